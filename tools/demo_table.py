@@ -1,38 +1,106 @@
 #!/usr/bin/env python3
-"""The paper's benchmark as far as it exists today: greedy vs the idealised MPC on the simulator
-(3 x DTU 10 MW, 5 D, 10 m/s, TI 7 %, wd 265/270/275, 300 s burn-in, 1000 s), both as LCM
-processes in lockstep; prints the table (gain over greedy, V30, max |yaw|). SAC-MPC joins it with
-the trainer (issues 5-6). Runs inside an LCM namespace (tools/wakesteer demo makes one)."""
+"""The paper's benchmark with the shipped policy: greedy, the idealised MPC and SAC-MPC (the
+controller running models/sac-mpc/policy.bin in C, mode mpc-policy) — and SAC-RL when
+models/sac-rl/ exists — on the simulator (3 x DTU 10 MW, 5 D, 10 m/s, TI 7 %, wd 265/270/275,
+300 s burn-in, 1000 s), all as LCM processes in lockstep. Prints the table (gain over greedy per
+wind direction and mean, V30, max |yaw|) and writes results/demo/ (demo.json, yaw_270.png,
+estimates.png). Runs inside an LCM namespace (tools/wakesteer demo makes one)."""
+from __future__ import annotations
+
+import argparse
 import json
 import pathlib
-import subprocess
 import sys
+import time
 
-TOOLS = pathlib.Path(__file__).resolve().parent
+REPO = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "trainer"))
 
-
-def run(controller, extra=()):
-    cmd = [sys.executable, str(TOOLS / "eval.py"), "--controller", controller, "--wd", "265", "--wd", "270",
-           "--wd", "275", *extra]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise SystemExit(proc.stderr.strip())
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+WDS = (265.0, 270.0, 275.0)
 
 
-def main():
-    rows = {"greedy": run("greedy"), "fixed 20/15/0": run("fixed", ["--yaw", "20,15,0"]),
-            "idealised MPC": run("mpc-ideal")}
-    base = {c["wd_deg"]: c["mean_farm_power_w"] for c in rows["greedy"]["cases"]}
-    print(f"{'controller':<16}{'wd 265':>10}{'wd 270':>10}{'wd 275':>10}{'mean':>10}{'V30 %':>8}{'max|yaw|':>10}{'wall s':>8}")
+def figures(out: pathlib.Path, rows: dict) -> list:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    made = []
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.4), sharey=True)
     for name, r in rows.items():
-        gains = [100 * (c["mean_farm_power_w"] / base[c["wd_deg"]] - 1) for c in r["cases"]]
-        mean = 100 * (sum(c["mean_farm_power_w"] for c in r["cases"]) / sum(base.values()) - 1)
+        c = next(c for c in r["cases"] if c["wd_deg"] == 270.0)
+        t = np.asarray(c["trace"]["t_s"]) - r["burn_in_s"]
+        yaw = np.asarray(c["trace"]["yaw_deg"])
+        for i, ax in enumerate(axes):
+            ax.plot(t, yaw[:, i], label=name)
+            ax.set(title=f"turbine {i}", xlabel="time after burn-in [s]")
+    axes[0].set_ylabel("yaw offset [deg]")
+    axes[0].legend(fontsize=8)
+    fig.suptitle("wd 270 deg: yaw trajectories")
+    fig.tight_layout()
+    fig.savefig(out / "yaw_270.png", dpi=110)
+    plt.close(fig)
+    made.append("yaw_270.png")
+    if "SAC-MPC" in rows:
+        fig, axes = plt.subplots(1, 3, figsize=(12, 3.4))
+        for c in rows["SAC-MPC"]["cases"]:
+            s = [x for x in c["mpc_inflow"] if x["true"]]
+            t = [x["t_s"] - rows["SAC-MPC"]["burn_in_s"] for x in s]
+            for j, (key, k, lab) in enumerate((("wd_deg", 1, "wd [deg]"), ("ws_mps", 0, "ws [m/s]"), ("ti", 2, "TI [-]"))):
+                ln, = axes[j].plot(t, [x[key] for x in s], "o-", ms=3, label=f"estimate, wd {c['wd_deg']:g}")
+                axes[j].plot(t, [x["true"][k] for x in s], "--", color=ln.get_color())
+                axes[j].set(xlabel="time after burn-in [s]", ylabel=lab)
+        axes[0].legend(fontsize=7)
+        fig.suptitle("SAC-MPC: the policy's inflow estimate (markers) and the true inflow (dashed)")
+        fig.tight_layout()
+        fig.savefig(out / "estimates.png", dpi=110)
+        plt.close(fig)
+        made.append("estimates.png")
+    return made
+
+
+def main(argv=None) -> int:
+    from wakesteer_trainer import closed_loop
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default=str(REPO / "results" / "demo"))
+    a = ap.parse_args(argv)
+    out = pathlib.Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    plan = [("greedy", "greedy", None), ("idealised MPC", "mpc-ideal", None)]
+    for name, ctrl, model in (("SAC-MPC", "mpc-policy", "sac-mpc"), ("SAC-RL", "rl-policy", "sac-rl")):
+        policy = REPO / "models" / model / "policy.bin"
+        if policy.is_file():
+            plan.append((name, ctrl, policy))
+        elif model == "sac-mpc":
+            print(f"note: {policy.relative_to(REPO)} is missing: SAC-MPC left out", flush=True)
+    rows = {}
+    t0 = time.time()
+    for k, (name, ctrl, policy) in enumerate(plan):
+        print(f"[{k + 1}/{len(plan)}] {name:<14} ({ctrl}{', ' + str(policy.relative_to(REPO)) if policy else ''}) ...",
+              end="", flush=True)
+        rows[name] = closed_loop.run_cases(ctrl, WDS, policy=str(policy) if policy else None, traces=True,
+                                           tool="wakesteer demo")
+        print(f" {rows[name]['wall_s']:.1f} s", flush=True)
+    base = rows["greedy"]
+    print()
+    print(f"{'controller':<16}{'wd 265':>10}{'wd 270':>10}{'wd 275':>10}{'mean':>10}{'V30 %':>8}{'max|yaw|':>10}")
+    table = {}
+    for name, r in rows.items():
+        g = closed_loop.gains_over(r, base)
         v30 = sum(c["v30_pct"] for c in r["cases"]) / len(r["cases"])
         ymax = max(c["yaw_deg_max_abs"] for c in r["cases"])
-        print(f"{name:<16}" + "".join(f"{g:>+9.1f}%" for g in gains) + f"{mean:>+9.1f}%{v30:>8.1f}{ymax:>10.1f}{r['wall_s']:>8.1f}")
-    print("gain: farm power over greedy, mean over 1000 s after a 300 s burn-in (paper: idealised MPC +22.2 %)")
+        table[name] = {"gain_pct": g["per_wd_pct"], "gain_mean_pct": g["mean_pct"], "v30_pct": v30,
+                       "yaw_deg_max_abs": ymax, "policy": r.get("policy")}
+        print(f"{name:<16}" + "".join(f"{v:>+9.1f}%" for v in g["per_wd_pct"].values()) +
+              f"{g['mean_pct']:>+9.1f}%{v30:>8.1f}{ymax:>10.1f}")
+    print("gain: farm power over greedy, mean over 1000 s after a 300 s burn-in, same simulator seed "
+          "(paper: SAC-MPC +23 %, idealised MPC +22.2 %)")
+    made = figures(out, rows)
+    (out / "demo.json").write_text(json.dumps({"table": table, "runs": {k: {kk: vv for kk, vv in v.items() if kk != "cases"}
+                                                                        for k, v in rows.items()},
+                                               "wall_s": round(time.time() - t0, 1)}, indent=1) + "\n")
+    print(f"written: {out}/demo.json, " + ", ".join(made) + f"  ({time.time() - t0:.0f} s)")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

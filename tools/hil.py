@@ -18,8 +18,11 @@ import statistics
 import sys
 import time
 
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "trainer"))
+
+
 def one_run(pace: float, steps: int, controller: str, wd: float, url: str) -> dict:
-    from simbus import SimBus, binary
+    from wakesteer_trainer.simbus import SimBus, binary
     from wakesteer_msgs import channels, farm_measurements_t, sim_control_t, sim_state_t, yaw_command_t
 
     run_id = int.from_bytes(os.urandom(4), "little")

@@ -152,6 +152,7 @@ const double *ControlCore::step(const ControlInput &in, ControlOutput *out) {
         t_prev_plan_s_ = t_plan_s_;
         o.solve = mpc_->solve(inflow, in.yaw_deg);
         o.solved = true;
+        o.inflow = inflow;
         if (o.solve.ok) {
           have_plan_ = true;
           t_plan_s_ = in.t_s;

@@ -66,6 +66,7 @@ struct ControlOutput {
   int8_t mode = kCmdGreedy;
   int32_t fallback_flags = 0;
   bool solved = false;        // an MPC solve ran at this step
+  Inflow inflow{};            // the inflow that solve used (valid when solved)
   Mpc::Solve solve;
 };
 

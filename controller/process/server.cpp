@@ -51,6 +51,7 @@ struct EnvState {
   int64_t n_deadline_misses = 0;
   int32_t last_evals = 0, last_reject = 0;
   double last_solve_ms = 0.0, max_solve_ms = 0.0;
+  Inflow last_inflow{0.0, 0.0, 0.0};  // of the latest solve (reported in the status)
 };
 
 class Controller {
@@ -216,6 +217,9 @@ class Controller {
     s.n_rejected_inflow = e.n_rejected_inflow;
     s.n_rejected_action = e.n_rejected_action;
     s.last_reject_reason = e.last_reject;
+    s.mpc_ws_mps = e.last_inflow.ws_mps;
+    s.mpc_wd_deg = e.last_inflow.wd_deg;
+    s.mpc_ti = e.last_inflow.ti;
     lcm_.publish(WAKESTEER_CHANNEL_CTRL_STATUS, &s);
   }
 
@@ -249,6 +253,7 @@ class Controller {
     if (out.solved) {
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       ++e.n_solves;
+      e.last_inflow = out.inflow;
       e.last_evals = out.solve.evaluations;
       e.last_solve_ms = ms;
       e.max_solve_ms = std::max(e.max_solve_ms, ms);
@@ -288,6 +293,7 @@ class Controller {
     if (m.header.episode > e.episode) {  // a new episode: start from what the turbines do now
       e.episode = m.header.episode;
       e.truth_valid = false;
+      e.last_inflow = Inflow{0.0, 0.0, 0.0};
       e.pending = false;
       e.input_meas_seq = -1;
       for (int i = 0; i < n; ++i) e.yaw[i] = m.yaw_offset_deg[i];

@@ -55,6 +55,11 @@ struct Env {
   // Counters (per episode) and message sequence numbers (per run).
   int64_t n_late = 0, n_rejected = 0;
   int64_t meas_seq = -1, truth_seq = -1, state_seq = -1, flow_seq = -1;
+  // The newest command taken (header.seq) and the reply sent to it: a client that lost the reply
+  // sends the command again, and gets the reply again instead of a second execution.
+  int64_t last_cmd_seq = -1;
+  bool have_last_reply = false;
+  msg::sim_state_t last_reply{};
 };
 
 class Server {
@@ -130,6 +135,10 @@ class Server {
     s.n_late_cmds = e ? e->n_late : 0;
     s.n_rejected_cmds = e ? e->n_rejected : 0;
     lcm_.publish(WAKESTEER_CHANNEL_SIM_STATE, &s);
+    if (e) {
+      e->last_reply = s;
+      e->have_last_reply = true;
+    }
   }
 
   void publish_state_of(int env_id) {
@@ -280,6 +289,21 @@ class Server {
       return;
     }
     Env &e = envs_[env_id];
+    if (c.header.seq <= e.last_cmd_seq && c.header.episode == e.episode) {
+      // Seen before (a retransmission): the reply again if it was the newest command and is
+      // answered; never a second execution.
+      if (c.header.seq == e.last_cmd_seq && e.steps_remaining == 0 && e.have_last_reply &&
+          e.last_reply.ack_seq == c.header.seq) {
+        msg::sim_state_t again = e.last_reply;
+        again.header.seq = ++e.state_seq;
+        lcm_.publish(WAKESTEER_CHANNEL_SIM_STATE, &again);
+      } else {
+        log_reject("sim_control_t " + std::to_string(c.header.seq) + " for env " + std::to_string(env_id) +
+                   ": already taken (newest " + std::to_string(e.last_cmd_seq) + ")");
+      }
+      return;
+    }
+    e.last_cmd_seq = c.header.seq;
     if (c.cmd == msg::sim_control_t::CMD_RESET) {
       reset(env_id, c);
       return;

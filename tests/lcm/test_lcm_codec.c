@@ -283,6 +283,12 @@ static void test_check_simulator(void)
     EXPECT_CODE(wakesteer_check_controller_status(&c), WAKESTEER_CHECK_BAD_ENUM);
     c.fallback_flags = 0, c.n_rejected_meas = -1;
     EXPECT_CODE(wakesteer_check_controller_status(&c), WAKESTEER_CHECK_OUT_OF_RANGE);
+    c.n_rejected_meas = 0, c.mpc_ws_mps = 10.0, c.mpc_wd_deg = 270.0, c.mpc_ti = 0.07;
+    EXPECT_CODE(wakesteer_check_controller_status(&c), OK);
+    c.mpc_wd_deg = 360.0;
+    EXPECT_CODE(wakesteer_check_controller_status(&c), WAKESTEER_CHECK_OUT_OF_RANGE);
+    c.mpc_wd_deg = 270.0, c.mpc_ti = NAN;
+    EXPECT_CODE(wakesteer_check_controller_status(&c), WAKESTEER_CHECK_NOT_FINITE);
 }
 
 /* A valid nx x ny snapshot (64 x 64 = MAX_POINTS) with a slightly negative near-wake value. */

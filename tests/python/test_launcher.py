@@ -54,7 +54,7 @@ def test_netns_creates_a_private_namespace_when_no_url_is_set():
                'echo "$LCM_DEFAULT_URL"; stat -L -c %i /proc/self/ns/net; ip -o link show | wc -l', env=env)
     assert proc.returncode == 0, proc.stderr
     url, inode, n_links = proc.stdout.split()
-    assert url.startswith("udpm://") and url.endswith("ttl=0")
+    assert url.startswith("udpm://") and "ttl=0" in url.split("?", 1)[1].split("&")
     assert int(inode) != _netns_inode()
     assert n_links == "1"  # loopback only
 

@@ -30,6 +30,7 @@ RUN_DEFAULTS = {
     "device": "cpu",
     "eval_episodes": 5,
     "keep_checkpoints": 2,
+    "eval_at_start": False, # evaluate the untrained policy once (step 0 of the curve)
 }
 
 SAC_DEFAULTS = {

@@ -62,6 +62,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import obs as obsmod
+from .simbus import RETRANSMIT_S, private_lcm_url  # noqa: F401  (private_lcm_url: part of the env's API)
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
 DT_S = 5.0
@@ -78,20 +79,6 @@ def _import_paths(build_dir: pathlib.Path) -> None:
     for p in (build_dir / "lcm_types" / "python", REPO_ROOT / "libwake" / "python"):
         if p.is_dir() and str(p) not in sys.path:
             sys.path.insert(0, str(p))
-
-
-def private_lcm_url(base: Optional[str] = None) -> str:
-    """A udpm URL on our own port: the group and ttl of `base` (default LCM_DEFAULT_URL, which
-    must carry ttl=0), port derived from the pid and an instance counter."""
-    base = base if base is not None else os.environ.get("LCM_DEFAULT_URL", "")
-    u = urllib.parse.urlsplit(base)
-    q = urllib.parse.parse_qs(u.query)
-    if u.scheme != "udpm" or q.get("ttl") != ["0"]:
-        raise RuntimeError("WakeFarmVecEnv needs a private LCM namespace: LCM_DEFAULT_URL must be a udpm URL with "
-                           "ttl=0 (run under `tools/wakesteer test` or `tools/wakesteer netns`), or pass lcm_url")
-    group = u.hostname or "239.255.76.67"
-    port = 20000 + (os.getpid() * 7 + next(_instances) * 101) % 40000
-    return f"udpm://{group}:{port}?ttl=0&recv_buf_size=4194304"
 
 
 def _meas_dtype():
@@ -158,7 +145,9 @@ class WakeFarmVecEnv(VectorEnv):
         # The simulator publishes a step's measurement before its reply, on the same socket: a
         # measurement missing once the reply is here is lost, so it is waited for only briefly.
         self.meas_grace_s = 0.02
-        self.n_dropped_meas = 0  # decision measurements lost by the socket (the env used the latest it had)
+        self.n_dropped_meas = 0
+        self.n_retransmits = 0  # commands sent again because their reply did not come
+        self._sent: dict = {}   # seq -> (bytes, last sent) of commands awaiting their reply  # decision measurements lost by the socket (the env used the latest it had)
         self.autoreset = autoreset
         self.reset_options = dict(reset_options or {})  # defaults under every reset's options
         self.num_envs = int(num_envs)
@@ -219,7 +208,9 @@ class WakeFarmVecEnv(VectorEnv):
     # ------------------------------------------------------------------ processes and LCM
     def _start(self, argv, penv, name):
         log = open(pathlib.Path(self._logdir.name) / f"{name}.log", "wb")
-        self._procs.append((name, subprocess.Popen(argv, env=penv, stdout=subprocess.DEVNULL, stderr=log), log))
+        from .simbus import die_with_parent  # a killed trainer takes its processes with it
+        self._procs.append((name, subprocess.Popen(argv, env=penv, stdout=subprocess.DEVNULL, stderr=log,
+                                                   preexec_fn=die_with_parent), log))
 
     def _log_tail(self) -> str:
         out = []
@@ -240,7 +231,8 @@ class WakeFarmVecEnv(VectorEnv):
                 self._idle.add(s.header.env_id)
                 self._n_turbines = s.n_turbines
             return
-        self._replies[s.ack_seq] = s
+        if s.ack_seq in self._sent:  # a second answer to a retransmitted command is dropped
+            self._replies[s.ack_seq] = s
 
     def _on_meas(self, _c, data):
         if len(data) != self._meas_dt.itemsize:
@@ -296,12 +288,28 @@ class WakeFarmVecEnv(VectorEnv):
         c.n_steps = fields.pop("n_steps", 1)
         for k, v in fields.items():
             setattr(c, k, v)
-        self._lc.publish(self._m["channels"].SIM_CTRL, c.encode())
+        data = c.encode()
+        self._lc.publish(self._m["channels"].SIM_CTRL, data)
+        self._sent[c.header.seq] = (data, time.monotonic())
         return c.header.seq
 
     def _await(self, seqs: dict, what: str) -> dict:
-        """seqs: env -> command seq. Waits for all replies, checks them; env -> sim_state_t."""
-        self._pump(lambda: all(q in self._replies for q in seqs.values()), what)
+        """seqs: env -> command seq. Waits for all replies, checks them; env -> sim_state_t.
+        A command unanswered for RETRANSMIT_S is sent again (a socket lost the command or its
+        reply; the simulator answers a repeat with the same reply and never runs it twice)."""
+        def answered():
+            now = time.monotonic()
+            for q in seqs.values():
+                if q in self._replies:
+                    self._sent.pop(q, None)
+                elif q in self._sent and now - self._sent[q][1] > RETRANSMIT_S:
+                    self.n_retransmits += 1
+                    self._lc.publish(self._m["channels"].SIM_CTRL, self._sent[q][0])
+                    self._sent[q] = (self._sent[q][0], now)
+            return all(q in self._replies for q in seqs.values())
+        self._pump(answered, what)
+        for q in seqs.values():
+            self._sent.pop(q, None)
         st = self._m["sim_state_t"]
         out = {}
         for e, q in seqs.items():

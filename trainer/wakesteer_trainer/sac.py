@@ -338,8 +338,9 @@ def env_get_state(envs) -> Any:
 def train(envs, agent: Agent, rb: ReplayBuffer, cfg: dict, total_steps: int,
           state: Optional[TrainState] = None, log: Optional[Callable[[dict], None]] = None,
           checkpoint: Optional[Callable[[TrainState], None]] = None,
-          evaluate_fn: Optional[Callable[[Agent], float]] = None,
-          progress: bool = False) -> TrainState:
+          evaluate_fn: Optional[Callable[[Agent, "TrainState"], float]] = None,
+          progress: bool = False, step_hook: Optional[Callable[[dict], dict]] = None,
+          postfix: str = "eval") -> TrainState:
     """Run until `state.env_steps >= total_steps` transitions (summed over envs).
 
     envs: a Gymnasium vector env with Box spaces. When `state.obs` is None the envs are reset
@@ -347,7 +348,9 @@ def train(envs, agent: Agent, rb: ReplayBuffer, cfg: dict, total_steps: int,
     restored the envs (their `set_state`) or reset them and set state.obs (episode restarted).
     cfg: the [sac] section. log: called with one dict per log line. checkpoint: called with the
     state every cfg["checkpoint_every"] vector steps (after the step's update). evaluate_fn:
-    called every cfg["eval_every"] transitions, its value logged as "eval_return"."""
+    called (agent, state) every cfg["eval_every"] transitions, its value logged as "eval_return"
+    and shown in the progress bar as `postfix`. step_hook: called with every step's infos; the
+    dict it returns is added to the "train" log lines (e.g. the farm's rolling V30)."""
     state = state or TrainState(int(cfg["seed"]))
     n = envs.num_envs
     mode = envs.metadata.get("autoreset_mode", None)
@@ -377,6 +380,7 @@ def train(envs, agent: Agent, rb: ReplayBuffer, cfg: dict, total_steps: int,
         else:
             actions = agent.act(state.obs).astype(np.float32)
         next_obs, rewards, terms, truncs, infos = envs.step(actions)
+        extra = step_hook(infos) if step_hook else {}
         valid = ~state.autoreset  # NEXT_STEP: a step after a done only resets that env
         real_next = next_obs.copy()
         done = np.logical_or(terms, truncs)
@@ -406,18 +410,16 @@ def train(envs, agent: Agent, rb: ReplayBuffer, cfg: dict, total_steps: int,
             dt = time.perf_counter() - t0
             log({"type": "train", "env_steps": state.env_steps, "global_step": state.global_step,
                  "updates": agent.n_updates, "steps_per_s": (state.env_steps - steps0) / max(dt, 1e-9),
-                 "updates_per_s": (agent.n_updates - upd0) / max(dt, 1e-9), **losses})
+                 "updates_per_s": (agent.n_updates - upd0) / max(dt, 1e-9), **losses, **extra})
         if evaluate_fn and eval_every > 0 and state.env_steps // eval_every > prev_steps // eval_every:
-            state.last_eval = float(evaluate_fn(agent))
+            state.last_eval = float(evaluate_fn(agent, state))
             if log:
                 log({"type": "eval", "env_steps": state.env_steps, "eval_return": state.last_eval})
-            if bar is not None:
-                bar.set_postfix(eval=round(state.last_eval, 1), alpha=round(agent.alpha, 4))
         if bar is not None:
             bar.update(state.env_steps - prev_steps)
-            if state.global_step % 50 == 0:
-                bar.set_postfix(eval=None if state.last_eval is None else round(state.last_eval, 1),
-                                alpha=round(agent.alpha, 4))
+            if state.global_step % 10 == 0 or state.env_steps >= total_steps:
+                bar.set_postfix({postfix: None if state.last_eval is None else round(state.last_eval, 2),
+                                 "alpha": round(agent.alpha, 4)}, refresh=False)
         if checkpoint and ck_every > 0 and state.global_step % ck_every == 0:
             checkpoint(state)
     if bar is not None:
@@ -462,10 +464,13 @@ def pendulum_env_fn(seed_offset: int = 0):
 
 
 def run_training(cfg: dict, make_vec_env: Callable[[dict], Any], make_eval_env: Callable | None = None,
-                 progress: bool = False, resume: bool = True) -> dict:
+                 progress: bool = False, resume: bool = True, make_evaluate: Callable | None = None,
+                 step_hook: Optional[Callable[[dict], dict]] = None, postfix: str = "eval") -> dict:
     """A whole run in its folder (config.run_dir): resumes from the folder's newest checkpoint
     when there is one (and `resume`), logs to log.jsonl, checkpoints to checkpoints/, evaluates
-    with `make_eval_env` (a single env). Returns a summary dict."""
+    with `make_eval_env` (a single env: mean return) or with the function
+    `make_evaluate(cfg, run_dir, logger)` returns (called (agent, state) -> score; with
+    run.eval_at_start also once before the first step of a new run). Returns a summary dict."""
     from . import checkpoint as ckpt
     from . import config as config_mod
 
@@ -492,16 +497,26 @@ def run_training(cfg: dict, make_vec_env: Callable[[dict], Any], make_eval_env: 
     if resumed_from is None:
         logger({"type": "start", "replay_buffer_bytes": rb.nbytes, "obs_dim": obs_dim,
                 "act_dim": act_dim})
-    evaluate_fn = None
-    if make_eval_env is not None:
-        evaluate_fn = lambda ag: evaluate(ag, make_eval_env, int(run["eval_episodes"]),
-                                          seed=int(sc["seed"]) + 10_000)
-    save = lambda st: ckpt.save_checkpoint(d / "checkpoints", agent, rb, st, envs, cfg,
-                                           keep=int(run["keep_checkpoints"]))
-    t0 = time.perf_counter()
-    steps0, upd0 = state.env_steps, agent.n_updates
-    state = train(envs, agent, rb, sc, int(run["total_steps"]), state, logger, save,
-                  evaluate_fn, progress)
+    try:
+        evaluate_fn = None
+        if make_evaluate is not None:
+            evaluate_fn = make_evaluate(cfg, d, logger)
+        elif make_eval_env is not None:
+            evaluate_fn = lambda ag, _st: evaluate(ag, make_eval_env, int(run["eval_episodes"]),  # noqa: E731
+                                                   seed=int(sc["seed"]) + 10_000)
+        if evaluate_fn is not None and resumed_from is None and run.get("eval_at_start") and state.env_steps == 0:
+            state.last_eval = float(evaluate_fn(agent, state))
+            logger({"type": "eval", "env_steps": state.env_steps, "eval_return": state.last_eval})
+        save = lambda st: ckpt.save_checkpoint(d / "checkpoints", agent, rb, st, envs, cfg,
+                                               keep=int(run["keep_checkpoints"]))
+        t0 = time.perf_counter()
+        steps0, upd0 = state.env_steps, agent.n_updates
+        state = train(envs, agent, rb, sc, int(run["total_steps"]), state, logger, save,
+                      evaluate_fn, progress, step_hook, postfix)
+    except BaseException:
+        envs.close()
+        logger.close()
+        raise
     wall = time.perf_counter() - t0
     if int(sc["checkpoint_every"]) > 0:
         save(state)

@@ -188,6 +188,9 @@ int controller_status(const M& m)
         m.n_rejected_meas < 0 || m.n_rejected_truth < 0 || m.n_rejected_inflow < 0 || m.n_rejected_action < 0)
         return WAKESTEER_CHECK_OUT_OF_RANGE;
     WAKESTEER_CHECK_RETURN(value(m.last_solve_time_ms, 0.0, HUGE_VAL));
+    WAKESTEER_CHECK_RETURN(value(m.mpc_ws_mps, 0.0, 100.0));
+    WAKESTEER_CHECK_RETURN(value(m.mpc_ti, 0.0, 1.0));
+    WAKESTEER_CHECK_RETURN(direction(m.mpc_wd_deg));
     return value(m.max_solve_time_ms, 0.0, HUGE_VAL);
 }
 

@@ -1,15 +1,48 @@
-"""A client of the simulator's LCM protocol for the tools (eval, hil, demo): subscribes to the
+"""A client of the simulator's LCM protocol (closed-loop evaluation, tools/hil.py): subscribes to the
 simulator's replies, sends sim_control_t commands with increasing sequence numbers, waits for the
 reply to a command, and stops waiting when a watched process dies or the deadline passes."""
 from __future__ import annotations
 
+import itertools
 import os
 import pathlib
 import select
 import subprocess
 import time
+import urllib.parse
+from typing import Optional
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
+REPO = pathlib.Path(__file__).resolve().parents[2]
+
+
+_instances = itertools.count()
+RETRANSMIT_S = 3.0  # a command unanswered this long is sent again (the simulator answers repeats)
+
+
+def private_lcm_url(base: Optional[str] = None) -> str:
+    """A udpm URL on our own port: the group and ttl of `base` (default LCM_DEFAULT_URL, which
+    must carry ttl=0), port derived from the pid and an instance counter."""
+    base = base if base is not None else os.environ.get("LCM_DEFAULT_URL", "")
+    u = urllib.parse.urlsplit(base)
+    q = urllib.parse.parse_qs(u.query)
+    if u.scheme != "udpm" or q.get("ttl") != ["0"]:
+        raise RuntimeError("WakeSteer needs a private LCM namespace: LCM_DEFAULT_URL must be a udpm URL with "
+                           "ttl=0 (run under `tools/wakesteer test` or `tools/wakesteer netns`), or pass lcm_url")
+    group = u.hostname or "239.255.76.67"
+    port = 20000 + (os.getpid() * 7 + next(_instances) * 101) % 40000
+    return f"udpm://{group}:{port}?ttl=0&recv_buf_size=4194304"
+
+
+def die_with_parent() -> None:
+    """preexec_fn for the processes the trainer and tools start: Linux sends them SIGTERM when the
+    starting thread exits (PR_SET_PDEATHSIG), so a killed trainer leaves no simulator or
+    controller behind. A no-op where prctl is unavailable."""
+    try:
+        import ctypes
+        import signal
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):
+        pass
 
 
 def build_dir() -> pathlib.Path:
@@ -26,17 +59,21 @@ class SimBus:
         import lcm
         from wakesteer_msgs import channels, header_t, sim_control_t, sim_state_t
         self._channels, self._header_t, self._sim_control_t, self.sim_state_t = channels, header_t, sim_control_t, sim_state_t
+        self.url = url
         self.lc = lcm.LCM(url)
         self.run_id, self.tool = run_id, tool
         self.deadline = time.time() + timeout_s
         self.states, self.processes, self._seq = [], [], 0
+        self._sent: dict = {}       # seq -> (bytes, last sent) of commands awaiting their reply
+        self.n_retransmits = 0
         self.lc.subscribe(channels.SIM_STATE, lambda c, d: self.states.append(sim_state_t.decode(d)))
 
     def subscribe(self, channel: str, handler) -> None:
         self.lc.subscribe(channel, handler)
 
     def start(self, *argv: str) -> subprocess.Popen:
-        proc = subprocess.Popen(list(argv))
+        proc = subprocess.Popen(list(argv), preexec_fn=die_with_parent,
+                                env=dict(os.environ, LCM_DEFAULT_URL=self.url))
         self.processes.append(proc)
         return proc
 
@@ -58,6 +95,8 @@ class SimBus:
                                s.header.run_id == self.run_id}) >= n_envs)
 
     def control(self, env: int, cmd: int, **fields) -> int:
+        """Publish a command; returns its seq. The bytes are kept until its reply came, so that
+        replies() can send it again when the reply (or the command) was lost by a socket."""
         c = self._sim_control_t()
         c.header = self._header_t()
         c.header.run_id, c.header.env_id, c.header.episode, c.header.seq = self.run_id, env, 1, self._seq
@@ -66,13 +105,30 @@ class SimBus:
         c.n_steps = fields.pop("n_steps", 1)
         for k, v in fields.items():
             setattr(c, k, v)
-        self.lc.publish(self._channels.SIM_CTRL, c.encode())
+        data = c.encode()
+        self.lc.publish(self._channels.SIM_CTRL, data)
+        self._sent[c.header.seq] = (data, time.time())
         return c.header.seq
 
     def replies(self, seqs: list) -> list:
         mine = lambda s, q: s.ack_seq == q and s.header.run_id == self.run_id  # noqa: E731
-        self.pump(lambda: all(any(mine(s, q) for s in self.states) for q in seqs))
-        return [next(s for s in self.states if mine(s, q)) for q in seqs]
+        got = {}
+
+        def done():
+            for q in seqs:
+                if q not in got:
+                    r = next((s for s in self.states if mine(s, q)), None)
+                    if r is not None:
+                        got[q] = r
+                        self._sent.pop(q, None)
+                    elif q in self._sent and time.time() - self._sent[q][1] > RETRANSMIT_S:
+                        self.n_retransmits += 1
+                        self.lc.publish(self._channels.SIM_CTRL, self._sent[q][0])
+                        self._sent[q] = (self._sent[q][0], time.time())
+            return len(got) == len(seqs)
+        self.pump(done)
+        self.states = [s for s in self.states if s.ack_seq not in got]  # bounded: answered replies go
+        return [got[q] for q in seqs]
 
     def close(self) -> None:
         """Close the simulator (the controller exits with it) and make sure both are gone."""

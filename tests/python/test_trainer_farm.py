@@ -1,0 +1,114 @@
+"""Farm training (wakesteer_trainer.farm) and the reproduction (tools/reproduce.py), end to end on
+the real simulator and controller processes, in miniature: 2 envs, short episodes, a few hundred
+transitions — every part runs (training, periodic evaluation through the controller's C path
+against greedy, checkpoints, V30, export, held-out evaluation, figures, resume)."""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import REPO_ROOT
+
+sys.path.insert(0, str(REPO_ROOT / "trainer"))
+pytest.importorskip("torch")
+
+from wakesteer_trainer import config as config_mod  # noqa: E402
+from wakesteer_trainer import farm  # noqa: E402
+
+TINY = ["run.num_envs=2", "farm.episode_s=600", "sac.learning_starts=40", "sac.batch_size=32",
+        "sac.buffer_size=2000", "eval.duration_s=300", "sac.checkpoint_every=20", "sac.log_every=5"]
+
+
+def _need_namespace():
+    if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
+        pytest.skip("needs the private LCM namespace of `tools/wakesteer test`")
+
+
+def _env(port):
+    return dict(os.environ, LCM_DEFAULT_URL=f"udpm://239.255.76.67:{port}?ttl=0")
+
+
+def test_config_errors_are_one_line():
+    with pytest.raises(config_mod.ConfigError, match="the farm trains"):
+        farm.load_config(None, ["run.env=pendulum"])
+    with pytest.raises(config_mod.ConfigError, match="eval.wds_deg"):
+        farm.load_config(None, ["eval.wds_deg=265,north"])
+    with pytest.raises(config_mod.ConfigError, match="farm.scenario"):
+        farm.load_config(None, ["farm.scenario=gusty"])
+    with pytest.raises(config_mod.ConfigError, match="unknown key"):
+        farm.load_config(None, ["farm.wind=3"])
+    cfg = farm.load_config(REPO_ROOT / "trainer" / "configs" / "sac-rl.toml", [])
+    assert cfg["run"]["env"] == "sac-rl" and cfg["run"]["num_envs"] == 30 and cfg["sac"]["eval_every"] == 25000
+
+
+def test_rolling_v30_window():
+    v = farm.RollingV30(window=3)
+    step = lambda counts: {"v30_count": np.array(counts), "turbine_samples": np.array([36] * len(counts)),  # noqa
+                           "_v30_count": np.ones(len(counts), bool)}
+    assert v(step([0, 36]))["v30_rolling_pct"] == pytest.approx(50.0)
+    r = v(step([36, 36]))  # window of 3 env steps: [36, 36, 36]
+    assert r["v30_rolling_pct"] == pytest.approx(100.0) and r["v30_window_steps"] == 3
+    # a finished env's step arrives in final_info (SAME_STEP autoreset); its own slot is masked out
+    info = {"v30_count": np.array([0, 0]), "turbine_samples": np.array([36, 36]), "_v30_count": np.array([True, False]),
+            "final_info": {"v30_count": np.array([0, 0]), "turbine_samples": np.array([36, 36]),
+                           "_v30_count": np.array([False, True])}}
+    assert v(info)["v30_rolling_pct"] == pytest.approx(100.0 / 3)
+
+
+def test_farm_training_evaluates_against_greedy_and_resumes(tmp_path):
+    _need_namespace()
+    cmd = [sys.executable, "-m", "wakesteer_trainer.farm", "--config", str(REPO_ROOT / "trainer" / "configs" / "sac-mpc.toml"),
+           "--no-progress", "--set", f"run.runs_dir={tmp_path}", "--set", "run.name=tiny", "--set", "run.total_steps=120",
+           "--set", "sac.eval_every=60", *sum((["--set", s] for s in TINY), [])]
+    env = dict(_env(7921), PYTHONPATH=os.pathsep.join([str(REPO_ROOT / "trainer"), os.environ.get("PYTHONPATH", "")]))
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    summary = json.loads(r.stdout.strip().splitlines()[-1])
+    assert summary["env_steps"] == 120 and summary["updates"] > 0
+    d = tmp_path / "tiny"
+    recs = [json.loads(x) for x in (d / "log.jsonl").read_text().splitlines()]
+    evals = [x for x in recs if x["type"] == "eval_detail"]
+    assert [x["env_steps"] for x in evals] == [0, 60, 120]      # at the start and every 60 transitions
+    for x in evals:
+        assert set(x["gain_pct"]) == {"265", "270", "275"} and x["controller"] == "mpc-policy"
+        assert all(len(v) == 3 for v in x["turbine_power_w"].values())
+        assert x["estimate_abs_error"]["wd_deg"] is not None and x["deadline_misses"] == 0
+    base = [x for x in recs if x["type"] == "baseline"]
+    assert base and base[0]["controller"] == "mpc-ideal" and base[0]["gain_mean_pct"] > 10  # idealised MPC
+    assert any("v30_rolling_pct" in x for x in recs if x["type"] == "train")
+    ev = json.loads((d / "eval" / "eval_000000120.json").read_text())
+    case = ev["result"]["cases"][1]
+    assert len(case["trace"]["t_s"]) == 60 and [s["t_s"] for s in case["mpc_inflow"]] == [300.0 + 60 * k for k in range(6)]
+    assert (d / "eval" / "greedy.json").is_file() and list((d / "checkpoints").glob("ckpt_*.pt"))
+    # Longer: resumes from the newest checkpoint (the baselines come from the cache)
+    r2 = subprocess.run([*cmd, "--set", "run.total_steps=160"], capture_output=True, text=True, env=env, timeout=600)
+    assert r2.returncode == 0, r2.stderr[-3000:]
+    s2 = json.loads(r2.stdout.strip().splitlines()[-1])
+    assert s2["env_steps"] == 160 and s2["resumed_from"].endswith("ckpt_000000000120.pt")
+
+
+def test_reproduce_in_miniature(tmp_path):
+    _need_namespace()
+    args = [sys.executable, str(REPO_ROOT / "tools" / "reproduce.py"), "--results-dir", str(tmp_path), "--run", "mini",
+            "--steps", "80", "--seeds", "1", "--no-progress", "--set", "sac.eval_every=80",
+            *sum((["--set", s] for s in TINY), [])]
+    r = subprocess.run(args, capture_output=True, text=True, env=_env(7922), timeout=900)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
+    root = tmp_path / "mini"
+    res = json.loads((root / "results.json").read_text())
+    assert set(res["algos"]) == {"sac-mpc", "sac-rl"}
+    assert res["baselines"]["mpc-ideal"]["gain_mean_pct"] > 10
+    for algo, a in res["algos"].items():
+        seed = a["per_seed"]["1"]
+        assert seed["env_steps"] == 80 and set(seed["paper_cases"]["gain_pct"]) == {"265", "270", "275"}
+        assert set(seed["held_out"]) == {"seed2", "seed3"}
+        assert set(seed["held_out"]["seed2"]["gain_pct"]) == {"262", "268", "272", "278"}
+        assert (root / "final" / f"{algo}-s1" / "policy" / "policy.bin").is_file()
+    for f in ("power_comp.png", "yaw_270.png", "estimates.png", "flow.png", "v30.png"):
+        assert (root / f).stat().st_size > 10_000, f
+    # Again: everything is done, so nothing is retrained
+    r2 = subprocess.run(args, capture_output=True, text=True, env=_env(7923), timeout=900)
+    assert r2.returncode == 0 and r2.stdout.count("skipped") == 2, r2.stdout[-2000:]

@@ -1,0 +1,165 @@
+#!/usr/bin/env python3
+"""bench train: the trainer's speed with the real simulator and controller processes (one JSON line).
+
+For SAC-MPC and SAC-RL: a short training with the shipped configs (30 envs, batch 256, 2 x 256
+networks, one update per vector step) — a warm-up of random actions, then steps with gradient
+updates, then one evaluation (the paper's three 1000 s cases through the controller's C path) —
+and the projected wall time of the paper's 500 k-step run from the measured parts:
+    warm-up steps x t_warm + (500 k - warm-up) x t_learn + (500 k / eval_every + 1) x t_eval
+    + the baselines once.
+Profile (where the time goes), per mode: wall seconds in the env's step (LCM round trips while
+the simulator and the controller work), in gradient updates, in action selection and in the
+evaluation; CPU seconds of the simulator, the controller and this (trainer) process.
+Runs inside an LCM namespace (tools/wakesteer bench train makes one).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import sys
+import tempfile
+import time
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "trainer"))
+
+
+def _cpu_s(pid: int) -> float:
+    try:
+        f = pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return float("nan")
+
+
+class TimedEnv:
+    """Forwards to a vector env, adding up the wall time of step()."""
+
+    def __init__(self, env):
+        self.env, self.step_s = env, 0.0
+
+    def __getattr__(self, k):
+        return getattr(self.env, k)
+
+    def step(self, actions):
+        t = time.perf_counter()
+        out = self.env.step(actions)
+        self.step_s += time.perf_counter() - t
+        return out
+
+
+def bench_mode(mode: str, warm: int, learn: int, num_envs: int, total: int) -> dict:
+    import torch
+
+    from wakesteer_trainer import farm, sac
+    cfg = farm.load_config(REPO / "trainer" / "configs" / f"{mode}.toml",
+                           [f"run.num_envs={num_envs}", f"sac.learning_starts={warm}"])
+    sc = cfg["sac"]
+    torch.set_num_threads(int(cfg["run"]["torch_threads"]))
+    sac.seed_everything(int(sc["seed"]))
+    env = farm.make_vec_env(cfg)
+    try:
+        obs_dim = env.single_observation_space.shape[0]
+        act_dim = env.single_action_space.shape[0]
+        agent = sac.Agent(obs_dim, act_dim, env.single_action_space.low, env.single_action_space.high, sc)
+        t_upd = [0.0]
+        upd = agent.update
+
+        def timed_update(batch):
+            t = time.perf_counter()
+            r = upd(batch)
+            t_upd[0] += time.perf_counter() - t
+            return r
+        agent.update = timed_update
+        act = agent.act
+        t_act = [0.0]
+
+        def timed_act(o, deterministic=False):
+            t = time.perf_counter()
+            r = act(o, deterministic)
+            t_act[0] += time.perf_counter() - t
+            return r
+        agent.act = timed_act
+        rb = sac.ReplayBuffer(obs_dim, act_dim, int(sc["buffer_size"]), seed=1)
+        tenv = TimedEnv(env)
+        pids = {name: proc.pid for name, proc, _ in env._procs}
+        cpu0 = {k: _cpu_s(p) for k, p in pids.items()}
+        me0 = time.process_time()
+        state = sac.TrainState(1)
+        t0 = time.perf_counter()
+        state = sac.train(tenv, agent, rb, sc, warm, state)        # random actions, no updates
+        t_warm = time.perf_counter() - t0
+        steps_warm = state.env_steps
+        step_s_warm = tenv.step_s
+        t1 = time.perf_counter()
+        state = sac.train(tenv, agent, rb, sc, warm + learn, state)  # with one update per vector step
+        t_learn = time.perf_counter() - t1
+        steps_learn = state.env_steps - steps_warm
+        cpu = {k: _cpu_s(p) - cpu0[k] for k, p in pids.items()}
+        me = time.process_time() - me0
+        n_updates = agent.n_updates
+    finally:
+        env.close()
+    # The evaluation (its own simulator and controller processes) and the baselines.
+    with tempfile.TemporaryDirectory(prefix="wakesteer-bench-") as d:
+        t2 = time.perf_counter()
+        for b in farm.baselines(cfg):
+            farm.evaluate_baseline(cfg, b, None)
+        t_base = time.perf_counter() - t2
+        t3 = time.perf_counter()
+        farm.evaluate_policy(cfg, agent.actor, d, label="bench")
+        t_eval = time.perf_counter() - t3
+    per_warm = t_warm / steps_warm
+    per_learn = t_learn / steps_learn
+    n_evals = total // int(sc["eval_every"]) + 1
+    projected = (min(warm, total) * per_warm + max(0, total - warm) * per_learn + n_evals * t_eval + t_base)
+    return {
+        "env_steps_per_s": steps_learn / t_learn,           # with updates (the run's steady state)
+        "env_steps_per_s_warmup": steps_warm / t_warm,      # random actions, no updates
+        "updates_per_s": n_updates / t_upd[0] if t_upd[0] else None,  # gradient updates alone
+        "updates": n_updates,
+        "projected_500k_s": projected,
+        "profile": {
+            "steps_measured": steps_warm + steps_learn,
+            "wall_s": t_warm + t_learn,
+            "env_step_s": tenv.step_s, "env_step_s_warmup": step_s_warm,
+            "update_s": t_upd[0], "act_s": t_act[0],
+            "other_s": t_warm + t_learn - tenv.step_s - t_upd[0] - t_act[0],
+            "eval_s_each": t_eval, "evals_in_500k": n_evals, "baselines_s": t_base,
+            "cpu_s": {**cpu, "trainer": me},
+        },
+    }
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="wakesteer bench train", description=__doc__.split("\n\n")[0],
+                                 epilog=__doc__.split("\n\n", 1)[1],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--envs", type=int, default=30)
+    ap.add_argument("--warmup", type=int, default=1500, help="transitions of random actions (default 1500)")
+    ap.add_argument("--learn", type=int, default=4500, help="transitions with updates (default 4500)")
+    ap.add_argument("--modes", default="sac-mpc,sac-rl")
+    ap.add_argument("--total", type=int, default=500_000, help="the run to project (default 500 k)")
+    a = ap.parse_args(argv)
+    if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
+        ap.error("no private LCM URL: run it as `tools/wakesteer bench train`")
+    if a.warmup < a.envs or a.learn < a.envs:
+        ap.error("--warmup and --learn must each be at least --envs transitions")
+    out = {"benchmark": "train", "num_envs": a.envs, "machine_cpus": os.cpu_count()}
+    for mode in a.modes.split(","):
+        r = bench_mode(mode.strip(), a.warmup, a.learn, a.envs, a.total)
+        key = mode.strip().replace("-", "_")
+        out[f"env_steps_per_s_{key}"] = round(r["env_steps_per_s"], 1)
+        out[f"projected_500k_s_{key}"] = round(r["projected_500k_s"], 0)
+        out[f"updates_per_s_{key}"] = round(r["updates_per_s"], 1) if r["updates_per_s"] else None
+        out[f"detail_{key}"] = r
+    ups = [out[k] for k in out if k.startswith("updates_per_s_") and out[k]]
+    out["updates_per_s"] = round(min(ups), 1) if ups else None
+    print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,434 @@
+#!/usr/bin/env python3
+"""reproduce: the paper's experiment end to end — train, evaluate, compare, draw.
+
+Trains SAC-MPC and SAC-RL (trainer/configs/<algo>.toml) with each seed for --steps transitions
+(the paper: 500 k), evaluates greedy, the idealised MPC and every trained policy per the paper's
+protocol (wd 265/270/275, 10 m/s, TI 7 %, 300 s burn-in, 1000 s, the controller's C path), and
+on held-out conditions (wind directions and simulator seeds the evaluation during training never
+used), and writes results/<run>/:
+  results.json           every number below, with the command, machine and wall time
+  power_comp.png         mean farm power vs training steps (mean and band over seeds; greedy and
+                         idealised-MPC lines) — the paper's Fig. "power_comp"
+  yaw_270.png            yaw trajectories at 270 deg, first 500 s: SAC-MPC, SAC-RL, idealised MPC
+  estimates.png          the SAC-MPC inflow estimates (wd, ws, TI) against the true values
+  flow.png               hub-height flow under the final yaw of the idealised MPC and SAC-MPC
+  v30.png                V30 (rolling 1000 env steps) vs training steps
+  runs/<algo>-s<seed>/   each training (config, log.jsonl, checkpoints/, eval/)
+  final/<algo>-s<seed>/  its exported policy (TorchScript, WSPOLICY, C source) and evaluations
+Resumable: run it again with the same --run and it continues every training from its newest
+checkpoint and skips what is done (a larger --steps extends the trainings).
+--ship copies each algorithm's best seed (paper cases) into models/<algo>/.
+Runs inside an LCM namespace (tools/wakesteer reproduce makes one).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import platform
+import shutil
+import subprocess
+import sys
+import time
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "trainer"))
+
+HELD_OUT_WDS = "262,268,272,278"
+HELD_OUT_SEEDS = (2, 3)
+ALGOS = ("sac-mpc", "sac-rl")
+
+
+def log(msg: str) -> None:
+    print(f"[reproduce {time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+
+def read_log(path: pathlib.Path) -> list:
+    out = []
+    if path.is_file():
+        for line in path.read_text().splitlines():
+            try:
+                out.append(json.loads(line))
+            except ValueError:
+                pass  # a line cut by a kill: the rest of the log still counts
+    return out
+
+
+def train_one(algo: str, seed: int, steps: int, root: pathlib.Path, overrides: list, progress: bool) -> pathlib.Path:
+    from wakesteer_trainer import farm, sac
+    name = f"{algo}-s{seed}"
+    run_dir = root / "runs" / name
+    done = [r for r in read_log(run_dir / "log.jsonl") if r.get("type") == "end" and r.get("env_steps", 0) >= steps]
+    if done:
+        log(f"{name}: trained ({steps} steps) — skipped")
+        return run_dir
+    cfg = farm.load_config(REPO / "trainer" / "configs" / f"{algo}.toml",
+                           [f"run.runs_dir={root / 'runs'}", f"run.name={name}", f"sac.seed={seed}",
+                            f"run.total_steps={steps}", *overrides])
+    log(f"{name}: training to {steps} steps (resumes from its checkpoints)")
+    s = sac.run_training(cfg, farm.make_vec_env, progress=progress, make_evaluate=farm.make_evaluate,
+                         step_hook=farm.RollingV30(cfg["run"]["v30_window"]), postfix="gain%")
+    log(f"{name}: {s['env_steps']} steps in {s['wall_s']:.0f} s, last evaluation {s['last_eval']:+.2f} %")
+    return run_dir
+
+
+def final_eval(algo: str, seed: int, root: pathlib.Path, overrides: list) -> dict:
+    """Export the run's final actor and evaluate it: the paper's cases (traces) and held-out ones."""
+    import numpy as np
+    import torch
+
+    from wakesteer_trainer import checkpoint, closed_loop, farm, sac
+    name = f"{algo}-s{seed}"
+    out = root / "final" / name
+    res_path = out / "evaluation.json"
+    run_dir = root / "runs" / name
+    path, ck = checkpoint.load_latest(run_dir / "checkpoints")
+    if ck is None:
+        raise SystemExit(f"reproduce: {name}: no checkpoint in {run_dir / 'checkpoints'}")
+    steps = int(ck["train"]["env_steps"])
+    if res_path.is_file():
+        cached = json.loads(res_path.read_text())
+        if cached.get("env_steps") == steps:
+            return cached
+    cfg = farm.load_config(run_dir / "config.toml", overrides)
+    obs_dim, act_dim = ck["agent"]["dims"]
+    actor = sac.Actor(obs_dim, act_dim, -np.ones(act_dim), np.ones(act_dim), hidden=ck["agent"]["actor"]["fc1.weight"].shape[0])
+    actor.load_state_dict(ck["agent"]["actor"])
+    with torch.no_grad():
+        pass
+    rev = json.loads((run_dir / "run.json").read_text()).get("git_revision", "unknown")
+    info = farm.export_policy(actor, algo, out / "policy", label=f"{name} {rev[:10]} step {steps}",
+                              yaw_limit_deg=cfg["farm"]["yaw_limit_deg"])
+    e = cfg["eval"]
+    ctrl = farm.POLICY_CONTROLLER[algo]
+    paper = closed_loop.run_cases(ctrl, farm.eval_wds(cfg), ws_mps=e["ws_mps"], ti=e["ti"], seed=e["seed"],
+                                  burn_in_s=e["burn_in_s"], duration_s=e["duration_s"], model=cfg["farm"]["model"],
+                                  policy=info["policy_bin"], traces=True, tool="wakesteer reproduce")
+    greedy = baseline(root, "greedy", cfg["eval"]["wds_deg"], e["seed"], cfg)
+    result = {"algo": algo, "seed": seed, "env_steps": steps, "checkpoint": path.name, "policy": info,
+              "paper_cases": {**farm._summary(paper, greedy), "estimate_abs_error": farm._estimate_errors(paper)},
+              "held_out": {}}
+    for s in HELD_OUT_SEEDS:
+        wds = [float(w) for w in HELD_OUT_WDS.split(",")]
+        r = closed_loop.run_cases(ctrl, wds, ws_mps=e["ws_mps"], ti=e["ti"], seed=s, burn_in_s=e["burn_in_s"],
+                                  duration_s=e["duration_s"], model=cfg["farm"]["model"], policy=info["policy_bin"],
+                                  tool="wakesteer reproduce")
+        result["held_out"][f"seed{s}"] = farm._summary(r, baseline(root, "greedy", HELD_OUT_WDS, s, cfg))
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "paper_cases_traces.json").write_text(json.dumps(paper) + "\n")
+    res_path.write_text(json.dumps(result, indent=1) + "\n")
+    return result
+
+
+def baseline(root: pathlib.Path, controller: str, wds: str, seed: int, cfg: dict, traces: bool = False) -> dict:
+    from wakesteer_trainer import closed_loop
+    e = cfg["eval"]
+    path = root / "baselines" / f"{controller}_wd{wds.replace(',', '-')}_seed{seed}.json"
+    if path.is_file():
+        r = json.loads(path.read_text())
+        if not traces or "trace" in r["cases"][0]:
+            return r
+    r = closed_loop.run_cases(controller, [float(w) for w in wds.split(",")], ws_mps=e["ws_mps"], ti=e["ti"], seed=seed,
+                              burn_in_s=e["burn_in_s"], duration_s=e["duration_s"], model=cfg["farm"]["model"],
+                              traces=traces, tool="wakesteer reproduce")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(r) + "\n")
+    return r
+
+
+def curves(run_dir: pathlib.Path) -> dict:
+    """Evaluation and V30 curves of one training from its log."""
+    recs = read_log(run_dir / "log.jsonl")
+    ev = [r for r in recs if r.get("type") == "eval_detail"]
+    tr = [r for r in recs if r.get("type") == "train" and "v30_rolling_pct" in r and r.get("v30_window_steps", 0) >= 1000]
+    ev_by = {}
+    for r in ev:  # a resumed run may repeat an evaluation: keep the latest
+        ev_by[r["env_steps"]] = r
+    ev = [ev_by[k] for k in sorted(ev_by)]
+    return {"steps": [r["env_steps"] for r in ev],
+            "farm_power_mw": [sum(r["farm_power_w"].values()) / len(r["farm_power_w"]) / 1e6 for r in ev],
+            "gain_pct": [r["gain_mean_pct"] for r in ev],
+            "v30_steps": [r["env_steps"] for r in tr], "v30_pct": [r["v30_rolling_pct"] for r in tr],
+            "wall_s": sum(r.get("wall_s", 0.0) for r in recs if r.get("type") == "end")}
+
+
+def stats(values):
+    import numpy as np
+    v = np.asarray(values, float)
+    return {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0, "n": int(len(v)),
+            "values": [float(x) for x in v]}
+
+
+def v30_early_late(c: dict, steps: int) -> tuple:
+    import numpy as np
+    if not c["v30_steps"]:
+        return None, None
+    s = np.asarray(c["v30_steps"])
+    v = np.asarray(c["v30_pct"])
+    early = v[np.searchsorted(s, 0.1 * steps) if np.searchsorted(s, 0.1 * steps) < len(v) else 0]
+    return float(early), float(v[-1])
+
+
+def figures(root: pathlib.Path, summary: dict, cfg: dict) -> list:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    made = []
+    colours = {"sac-mpc": "tab:blue", "sac-rl": "tab:orange", "mpc-ideal": "tab:green", "greedy": "k"}
+    greedy_mw = summary["baselines"]["greedy"]["farm_power_mean_mw"]
+    ideal_mw = summary["baselines"]["mpc-ideal"]["farm_power_mean_mw"]
+
+    # 1. power vs training steps
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for algo, a in summary["algos"].items():
+        cs = [curves(root / "runs" / f"{algo}-s{s}") for s in a["seeds"]]
+        cs = [c for c in cs if c["steps"]]
+        if not cs:
+            continue
+        n = min(len(c["steps"]) for c in cs)
+        x = np.asarray(cs[0]["steps"][:n])
+        y = np.array([c["farm_power_mw"][:n] for c in cs])
+        ax.plot(x, y.mean(0), color=colours[algo], label=f"{algo.upper()} (mean of {len(cs)} seeds)")
+        if len(cs) > 1:
+            ax.fill_between(x, y.min(0), y.max(0), color=colours[algo], alpha=0.2)
+    ax.axhline(greedy_mw, color="k", ls="--", label="greedy")
+    ax.axhline(ideal_mw, color=colours["mpc-ideal"], ls=":", label="idealised MPC")
+    ax.set(xlabel="training steps (transitions over all envs)", ylabel="mean farm power [MW]",
+           title="evaluation at wd 265/270/275, 1000 s")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(root / "power_comp.png", dpi=120)
+    plt.close(fig)
+    made.append("power_comp.png")
+
+    # 2. yaw trajectories at 270 deg, first 500 s; 3. estimates vs truth
+    def case270(trace_file):
+        r = json.loads(pathlib.Path(trace_file).read_text())
+        return next((c for c in r["cases"] if abs(c["wd_deg"] - 270.0) < 1e-6), None)
+    series = {}
+    for algo, a in summary["algos"].items():
+        if a.get("best_seed") is not None:
+            series[algo] = case270(root / "final" / f"{algo}-s{a['best_seed']}" / "paper_cases_traces.json")
+    ideal_file = root / "baselines" / f"mpc-ideal_wd{cfg['eval']['wds_deg'].replace(',', '-')}_seed{cfg['eval']['seed']}.json"
+    series["mpc-ideal"] = case270(ideal_file)
+    burn = cfg["eval"]["burn_in_s"]
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.4), sharey=True)
+    for i, ax in enumerate(axes):
+        for name, c in series.items():
+            if c is None:
+                continue
+            t = np.asarray(c["trace"]["t_s"]) - burn
+            yaw = np.asarray(c["trace"]["yaw_deg"])[:, i]
+            k = t <= 500
+            ax.plot(t[k], yaw[k], color=colours[name], label=name)
+        ax.set(title=f"turbine {i}", xlabel="time after burn-in [s]")
+    axes[0].set_ylabel("yaw offset [deg]")
+    axes[0].legend(fontsize=8)
+    fig.suptitle("yaw trajectories at wd 270 deg (best seed of each algorithm)")
+    fig.tight_layout()
+    fig.savefig(root / "yaw_270.png", dpi=120)
+    plt.close(fig)
+    made.append("yaw_270.png")
+
+    if "sac-mpc" in summary["algos"] and summary["algos"]["sac-mpc"].get("best_seed") is not None:
+        r = json.loads((root / "final" / f"sac-mpc-s{summary['algos']['sac-mpc']['best_seed']}" /
+                        "paper_cases_traces.json").read_text())
+        fig, axes = plt.subplots(1, 3, figsize=(12, 3.4))
+        for c in r["cases"]:
+            s = [x for x in c["mpc_inflow"] if x["true"]]
+            t = np.asarray([x["t_s"] for x in s]) - burn
+            for j, (key, k, lab) in enumerate((("wd_deg", 1, "wind direction [deg]"), ("ws_mps", 0, "wind speed [m/s]"),
+                                               ("ti", 2, "turbulence intensity [-]"))):
+                line, = axes[j].plot(t, [x[key] for x in s], "o-", ms=3, label=f"estimate, wd {c['wd_deg']:g}")
+                axes[j].plot(t, [x["true"][k] for x in s], "--", color=line.get_color(), label=f"true, wd {c['wd_deg']:g}")
+                axes[j].set(xlabel="time after burn-in [s]", ylabel=lab)
+        axes[0].legend(fontsize=7)
+        fig.suptitle("SAC-MPC: the agent's inflow estimate (what the MPC used) against the true inflow")
+        fig.tight_layout()
+        fig.savefig(root / "estimates.png", dpi=120)
+        plt.close(fig)
+        made.append("estimates.png")
+
+        # 4. flow fields under the final yaw (held for 400 s in the simulator, wd 270)
+        sim = pathlib.Path(os.environ.get("WAKESTEER_BUILD_DIR", REPO / "build")) / "simulator" / "process" / "wakesteer-sim"
+        finals = {n: [round(v, 2) for v in series[n]["trace"]["yaw_deg"][-1]] for n in ("mpc-ideal", "sac-mpc")
+                  if series.get(n)}
+        fig, axes = plt.subplots(len(finals), 1, figsize=(10, 3.2 * len(finals)), squeeze=False)
+        for ax, (name, yaws) in zip(axes[:, 0], finals.items()):
+            csv_path = root / f"flow_{name}.csv"
+            p = subprocess.run([str(sim), "--standalone", "--hold-yaw", ",".join(map(str, yaws)), "--wd", "270",
+                                "--burn-in", "300", "--duration", "100", "--seed", str(cfg["eval"]["seed"]),
+                                "--wake-margin", "6", "--flow", str(csv_path)], capture_output=True, text=True)
+            if p.returncode != 0:
+                raise SystemExit(f"reproduce: wakesteer-sim: {p.stderr.strip()}")
+            import csv
+            with open(csv_path) as f:
+                rows = list(csv.DictReader(f))
+            xs = np.unique([float(r["x_m"]) for r in rows])
+            ys = np.unique([float(r["y_m"]) for r in rows])
+            ws = np.array([float(r["ws_mps"]) for r in rows]).reshape(len(xs), len(ys)).T
+            im = ax.pcolormesh(xs / 178.3, ys / 178.3, ws, shading="auto", cmap="viridis", vmin=3, vmax=12)
+            ax.set(aspect="equal", ylabel="y / D", title=f"{name}: final yaw {yaws} deg, wd 270 (t = 400 s)")
+            fig.colorbar(im, ax=ax, label="m/s")
+            csv_path.unlink()
+        axes[-1, 0].set_xlabel("x / D")
+        fig.tight_layout()
+        fig.savefig(root / "flow.png", dpi=120)
+        plt.close(fig)
+        made.append("flow.png")
+
+    # 5. V30 vs training steps
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    for algo, a in summary["algos"].items():
+        for s in a["seeds"]:
+            c = curves(root / "runs" / f"{algo}-s{s}")
+            if c["v30_steps"]:
+                ax.plot(c["v30_steps"], c["v30_pct"], color=colours[algo], alpha=0.8,
+                        label=algo.upper() if s == a["seeds"][0] else None)
+    ax.set(xlabel="training steps", ylabel="V30 [%] (last 1000 env steps)", title="share of turbine 5 s samples with |yaw| > 30 deg")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(root / "v30.png", dpi=120)
+    plt.close(fig)
+    made.append("v30.png")
+    return made
+
+
+def ship(root: pathlib.Path, summary: dict, argv: list) -> list:
+    shipped = []
+    for algo, a in summary["algos"].items():
+        if a.get("best_seed") is None:
+            continue
+        seed = a["best_seed"]
+        src = root / "final" / f"{algo}-s{seed}"
+        dst = REPO / "models" / algo
+        dst.mkdir(parents=True, exist_ok=True)
+        for f in ("actor.pt", "policy.bin", "export.json"):
+            shutil.copy2(src / "policy" / f, dst / f)
+        shutil.copy2(root / "runs" / f"{algo}-s{seed}" / "config.toml", dst / "config.toml")
+        ev = json.loads((src / "evaluation.json").read_text())
+        ev["policy"] = {k: v for k, v in ev["policy"].items() if k in ("crc32", "obs_dim", "act_dim", "action_tag",
+                                                                         "obs_input", "label")}
+        (dst / "evaluation.json").write_text(json.dumps(ev, indent=1) + "\n")
+        run = json.loads((root / "runs" / f"{algo}-s{seed}" / "run.json").read_text())
+        (dst / "MODEL.md").write_text(
+            f"# {algo.upper()} policy (seed {seed}, {ev['env_steps']} training steps)\n\n"
+            f"Trained by `tools/wakesteer {' '.join(argv)}` (run folder {root.name}/runs/{algo}-s{seed}, "
+            f"git {run.get('git_revision', 'unknown')[:10]}), config in config.toml.\n\n"
+            f"- actor.pt: TorchScript, raw observation (ws, wd, yaw per turbine) -> action in [-1, 1]\n"
+            f"- policy.bin: the controller's WSPOLICY v1 file (CRC {ev['policy']['crc32']}); "
+            f"`tools/wakesteer eval --controller {'mpc-policy' if algo == 'sac-mpc' else 'rl-policy'}` uses it by default\n"
+            f"- evaluation.json: the paper's cases (wd 265/270/275, seed 1) and held-out ones "
+            f"(wd {HELD_OUT_WDS}, seeds {', '.join(map(str, HELD_OUT_SEEDS))}), gains over greedy\n\n"
+            f"Paper cases: mean gain {ev['paper_cases']['gain_mean_pct']:+.2f} % over greedy "
+            f"({', '.join(f'{k}: {v:+.1f} %' for k, v in ev['paper_cases']['gain_pct'].items())}), "
+            f"V30 {ev['paper_cases']['v30_pct']:.1f} %.\n")
+        shipped.append(str(dst.relative_to(REPO)))
+    return shipped
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    ap = argparse.ArgumentParser(prog="wakesteer reproduce", description=__doc__.split("\n\n")[0],
+                                 epilog=__doc__.split("\n\n", 1)[1],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--run", default="paper", help="results/<run>/ (default paper)")
+    ap.add_argument("--results-dir", default=str(REPO / "results"))
+    ap.add_argument("--steps", type=int, default=500_000, help="training transitions per run (paper: 500 000)")
+    ap.add_argument("--seeds", default="1,2,3")
+    ap.add_argument("--algos", default="sac-mpc,sac-rl")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="config override for every training")
+    ap.add_argument("--skip-train", action="store_true", help="only evaluate and draw what is trained")
+    ap.add_argument("--ship", action="store_true", help="copy each algorithm's best seed into models/<algo>/")
+    ap.add_argument("--no-progress", action="store_true")
+    a = ap.parse_args(argv)
+    if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
+        ap.error("no private LCM URL: run it as `tools/wakesteer reproduce`")
+    try:
+        seeds = [int(s) for s in a.seeds.split(",") if s.strip()]
+    except ValueError:
+        ap.error(f"--seeds {a.seeds!r}: comma-separated integers")
+    algos = [x.strip() for x in a.algos.split(",") if x.strip()]
+    bad = [x for x in algos if x not in ALGOS]
+    if bad or not seeds or a.steps < 1:
+        ap.error(f"--algos from {ALGOS}, >= 1 seed, --steps >= 1")
+    from wakesteer_trainer import config as config_mod
+    from wakesteer_trainer import farm
+    try:
+        cfg0 = farm.load_config(REPO / "trainer" / "configs" / "sac-mpc.toml", a.set)
+    except config_mod.ConfigError as e:
+        ap.error(str(e))
+    root = pathlib.Path(a.results_dir) / a.run
+    root.mkdir(parents=True, exist_ok=True)
+    t0 = time.time()
+    if not a.skip_train:
+        for algo in algos:
+            for s in seeds:
+                train_one(algo, s, a.steps, root, a.set, not a.no_progress)
+    e = cfg0["eval"]
+    greedy = baseline(root, "greedy", e["wds_deg"], e["seed"], cfg0, traces=True)
+    ideal = baseline(root, "mpc-ideal", e["wds_deg"], e["seed"], cfg0, traces=True)
+    mw = lambda r: sum(c["mean_farm_power_w"] for c in r["cases"]) / len(r["cases"]) / 1e6  # noqa: E731
+    summary = {"command": "tools/wakesteer reproduce " + " ".join(argv), "machine": {
+        "cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(), "python": platform.python_version()},
+        "steps": a.steps, "seeds": seeds,
+        "protocol": {"wds_deg": e["wds_deg"], "ws_mps": e["ws_mps"], "ti": e["ti"], "burn_in_s": e["burn_in_s"],
+                     "duration_s": e["duration_s"], "eval_seed": e["seed"], "held_out_wds_deg": HELD_OUT_WDS,
+                     "held_out_seeds": list(HELD_OUT_SEEDS)},
+        "baselines": {"greedy": {"farm_power_mean_mw": mw(greedy)},
+                      "mpc-ideal": {"farm_power_mean_mw": mw(ideal), **farm._summary(ideal, greedy)}},
+        "paper": {"sac-mpc_gain_pct": 23.0, "mpc-ideal_gain_pct": 22.2, "sac-rl_gain_pct": 22.0},
+        "algos": {}}
+    for s in HELD_OUT_SEEDS:
+        g = baseline(root, "greedy", HELD_OUT_WDS, s, cfg0)
+        i = baseline(root, "mpc-ideal", HELD_OUT_WDS, s, cfg0)
+        summary["baselines"]["mpc-ideal"][f"held_out_seed{s}"] = farm._summary(i, g)
+    for algo in algos:
+        per, trained = {}, []
+        for s in seeds:
+            if not (root / "runs" / f"{algo}-s{s}" / "checkpoints").is_dir():
+                continue
+            ev = final_eval(algo, s, root, [])
+            c = curves(root / "runs" / f"{algo}-s{s}")
+            early, late = v30_early_late(c, ev["env_steps"])
+            per[str(s)] = {**ev, "v30_early_pct": early, "v30_late_pct": late, "train_wall_s": c["wall_s"],
+                           "curve": {k: c[k] for k in ("steps", "gain_pct", "farm_power_mw")}}
+            trained.append(s)
+        if not trained:
+            continue
+        wds = list(per[str(trained[0])]["paper_cases"]["gain_pct"])
+        best = max(trained, key=lambda s: per[str(s)]["paper_cases"]["gain_mean_pct"])
+        summary["algos"][algo] = {
+            "seeds": trained, "best_seed": best,
+            "gain_mean_pct": stats([per[str(s)]["paper_cases"]["gain_mean_pct"] for s in trained]),
+            "gain_pct_per_wd": {w: stats([per[str(s)]["paper_cases"]["gain_pct"][w] for s in trained]) for w in wds},
+            "held_out_gain_mean_pct": stats([per[str(s)]["held_out"][k]["gain_mean_pct"] for s in trained
+                                             for k in per[str(s)]["held_out"]]),
+            "v30_early_pct": stats([per[str(s)]["v30_early_pct"] for s in trained if per[str(s)]["v30_early_pct"] is not None] or [0]),
+            "v30_late_pct": stats([per[str(s)]["v30_late_pct"] for s in trained if per[str(s)]["v30_late_pct"] is not None] or [0]),
+            "v30_eval_pct": stats([per[str(s)]["paper_cases"]["v30_pct"] for s in trained]),
+            "per_seed": per}
+    summary["figures"] = figures(root, summary, cfg0)
+    if a.ship:
+        summary["shipped"] = ship(root, summary, ["reproduce", *argv])
+    summary["wall_s"] = round(time.time() - t0, 1)
+    summary["train_wall_s_total"] = round(sum(p["train_wall_s"] for al in summary["algos"].values()
+                                              for p in al["per_seed"].values()), 1)
+    (root / "results.json").write_text(json.dumps(summary, indent=1) + "\n")
+    print(f"{'':<14}{'mean gain':>12}{'± seeds':>9}" + "".join(f"{'wd ' + w:>10}" for w in
+                                                             summary["baselines"]["mpc-ideal"]["gain_pct"]) + f"{'held-out':>10}{'V30 late':>10}")
+    bi = summary["baselines"]["mpc-ideal"]
+    print(f"{'idealised MPC':<14}{bi['gain_mean_pct']:>+11.1f}%{'':>9}" + "".join(f"{v:>+9.1f}%" for v in bi["gain_pct"].values()))
+    for algo, s in summary["algos"].items():
+        print(f"{algo.upper():<14}{s['gain_mean_pct']['mean']:>+11.1f}%{s['gain_mean_pct']['std']:>8.1f}%" +
+              "".join(f"{v['mean']:>+9.1f}%" for v in s["gain_pct_per_wd"].values()) +
+              f"{s['held_out_gain_mean_pct']['mean']:>+9.1f}%{s['v30_late_pct']['mean']:>9.1f}%")
+    print(f"results: {root / 'results.json'} and {', '.join(summary['figures'])}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
