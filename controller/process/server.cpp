@@ -26,6 +26,9 @@ namespace ctrl {
 namespace {
 
 namespace msg = wakesteer_msgs;
+// LCM queues at most this many undelivered messages a subscription (its default is 30, fewer than
+// one burst of 30+ envs' measurements: the rest would be dropped while the process is busy).
+constexpr int kLcmQueueCapacity = 4096;
 volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
@@ -67,11 +70,11 @@ class Controller {
       e.yaw.assign(n, 0.0);
       e.pending_bytes.reserve(8192);
     }
-    lcm_.subscribe(WAKESTEER_CHANNEL_MEAS, &Controller::on_measurement, this);
-    lcm_.subscribe(WAKESTEER_CHANNEL_TRUTH, &Controller::on_truth, this);
-    lcm_.subscribe(WAKESTEER_CHANNEL_INFLOW_EST, &Controller::on_estimate, this);
-    lcm_.subscribe(WAKESTEER_CHANNEL_YAW_RATE, &Controller::on_rates, this);
-    lcm_.subscribe(WAKESTEER_CHANNEL_SIM_STATE, &Controller::on_sim_state, this);
+    lcm_.subscribe(WAKESTEER_CHANNEL_MEAS, &Controller::on_measurement, this)->setQueueCapacity(kLcmQueueCapacity);
+    lcm_.subscribe(WAKESTEER_CHANNEL_TRUTH, &Controller::on_truth, this)->setQueueCapacity(kLcmQueueCapacity);
+    lcm_.subscribe(WAKESTEER_CHANNEL_INFLOW_EST, &Controller::on_estimate, this)->setQueueCapacity(kLcmQueueCapacity);
+    lcm_.subscribe(WAKESTEER_CHANNEL_YAW_RATE, &Controller::on_rates, this)->setQueueCapacity(kLcmQueueCapacity);
+    lcm_.subscribe(WAKESTEER_CHANNEL_SIM_STATE, &Controller::on_sim_state, this)->setQueueCapacity(kLcmQueueCapacity);
   }
 
   int run() {

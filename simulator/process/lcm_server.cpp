@@ -38,6 +38,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 namespace msg = wakesteer_msgs;
+// LCM queues at most this many undelivered messages a subscription (its default is 30, fewer than
+// one burst of 30+ envs' measurements: the rest would be dropped while the process is busy).
+constexpr int kLcmQueueCapacity = 4096;
 
 struct Env {
   std::unique_ptr<Farm> farm;
@@ -70,8 +73,8 @@ class Server {
       e.cmd_yaw.assign(e.farm->n_turbines(), 0.0);
       e.cmd_valid.assign(e.farm->n_turbines(), 0);
     }
-    lcm_.subscribe(WAKESTEER_CHANNEL_SIM_CTRL, &Server::on_control, this);
-    lcm_.subscribe(WAKESTEER_CHANNEL_YAW_CMD, &Server::on_yaw, this);
+    lcm_.subscribe(WAKESTEER_CHANNEL_SIM_CTRL, &Server::on_control, this)->setQueueCapacity(kLcmQueueCapacity);
+    lcm_.subscribe(WAKESTEER_CHANNEL_YAW_CMD, &Server::on_yaw, this)->setQueueCapacity(kLcmQueueCapacity);
   }
 
   int run() {

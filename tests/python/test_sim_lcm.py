@@ -234,3 +234,43 @@ def test_flow_snapshot_on_request(peer):
     assert behind < 7.0                                                   # the wake of turbine 0
     peer.control(sim_control_t.CMD_CLOSE, env_id=-1)
     assert peer.proc.wait(timeout=10) == 0
+
+
+def test_a_repeated_command_gets_its_reply_again_and_runs_once(peer):
+    """A client that lost a reply sends the command again (same seq): the simulator answers with
+    the same reply and does not run the command twice; an older seq is refused silently."""
+    c = sim_control_t()
+    c.header = peer.header()
+    c.cmd, c.seed, c.duration_s = sim_control_t.CMD_RESET, 5, 60.0
+    c.ws_mps, c.wd_deg, c.ti = 10.0, 270.0, 0.07
+    reset_bytes, reset_seq = c.encode(), c.header.seq
+    peer.raw(channels.SIM_CTRL, reset_bytes)
+    assert peer.reply_to(reset_seq).state == sim_state_t.STATE_READY
+    n_meas = len(peer.got["meas"])
+    s = sim_control_t()
+    s.header = peer.header()
+    s.cmd, s.n_steps = sim_control_t.CMD_STEP, 2
+    step_bytes, step_seq = s.encode(), s.header.seq
+    peer.raw(channels.SIM_CTRL, step_bytes)
+    answered = set()
+
+    def answer_new():
+        for m in list(peer.got["meas"]):
+            if m.header.env_id == 0 and m.header.seq not in answered:
+                answered.add(m.header.seq)
+                peer.yaw(m, [0.0, 0.0, 0.0])
+        return any(x.ack_seq == step_seq for x in peer.got["state"])
+
+    assert peer.pump(answer_new, 20)
+    first = peer.reply_to(step_seq)
+    assert first.step == 2
+    peer.raw(channels.SIM_CTRL, step_bytes)  # the retransmission
+    assert peer.pump(lambda: sum(x.ack_seq == step_seq for x in peer.got["state"]) == 2, 10)
+    again = [x for x in peer.got["state"] if x.ack_seq == step_seq][-1]
+    assert (again.step, again.state, again.meas_seq) == (first.step, first.state, first.meas_seq)
+    assert again.header.seq > first.header.seq
+    peer.raw(channels.SIM_CTRL, reset_bytes)  # an older command: no reply, no second reset
+    time.sleep(0.3)
+    peer.pump(lambda: False, 0.3)
+    assert not [x for x in peer.got["state"] if x.ack_seq == reset_seq][1:]
+    assert len(peer.got["meas"]) == n_meas + 2  # two steps, nothing re-run

@@ -46,6 +46,7 @@ SAC_DEFAULTS = {
     "policy_frequency": 2,
     "target_network_frequency": 1,
     "alpha": 0.2,                   # used when autotune is false
+    "alpha_init": 1.0,              # autotune's starting alpha (CleanRL, SB3: 1; SB3's "auto_0.1": 0.1)
     "autotune": True,               # target entropy -|A|
     "updates_per_step": 1,          # gradient updates per vector step (CleanRL: 1)
     "log_every": 1000,              # vector steps

@@ -62,7 +62,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import obs as obsmod
-from .simbus import RETRANSMIT_S, private_lcm_url  # noqa: F401  (private_lcm_url: part of the env's API)
+from .simbus import LCM_QUEUE_CAPACITY, RETRANSMIT_S, private_lcm_url  # noqa: F401  (private_lcm_url: part of the env's API)
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
 DT_S = 5.0
@@ -175,10 +175,11 @@ class WakeFarmVecEnv(VectorEnv):
         self._slots = [_EnvSlot() for _ in range(self.num_envs)]
         self._meas_dt = _meas_dtype()
         self._meas_fp = int.from_bytes(farm_measurements_t._get_packed_fingerprint(), "big")
-        self._lc.subscribe(channels.SIM_STATE, self._on_state)
-        self._lc.subscribe(channels.MEAS, self._on_meas)
-        self._lc.subscribe(channels.TRUTH, self._on_truth)
+        for ch, fn in ((channels.SIM_STATE, self._on_state), (channels.MEAS, self._on_meas),
+                       (channels.TRUTH, self._on_truth)):
+            self._lc.subscribe(ch, fn).set_queue_capacity(LCM_QUEUE_CAPACITY)
         self._status_sub = self._lc.subscribe(channels.CTRL_STATUS, self._on_status)
+        self._status_sub.set_queue_capacity(LCM_QUEUE_CAPACITY)
 
         self._logdir = tempfile.TemporaryDirectory(prefix="wakesteer-env-")
         penv = dict(os.environ, LCM_DEFAULT_URL=self.url)

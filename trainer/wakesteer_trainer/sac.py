@@ -176,6 +176,8 @@ class Agent:
         self.target_entropy = -float(act_dim)
         self.log_alpha = torch.zeros(1, requires_grad=True, device=self.device)
         if self.autotune:
+            with torch.no_grad():
+                self.log_alpha.fill_(float(np.log(float(cfg.get("alpha_init", 1.0)))))
             self.alpha = float(self.log_alpha.exp().item())
         else:
             self.alpha = float(cfg["alpha"])

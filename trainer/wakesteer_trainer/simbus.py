@@ -16,6 +16,7 @@ REPO = pathlib.Path(__file__).resolve().parents[2]
 
 
 _instances = itertools.count()
+LCM_QUEUE_CAPACITY = 4096  # messages LCM holds a subscription (its default, 30, drops bursts of 30+ envs)
 RETRANSMIT_S = 3.0  # a command unanswered this long is sent again (the simulator answers repeats)
 
 
@@ -66,10 +67,11 @@ class SimBus:
         self.states, self.processes, self._seq = [], [], 0
         self._sent: dict = {}       # seq -> (bytes, last sent) of commands awaiting their reply
         self.n_retransmits = 0
-        self.lc.subscribe(channels.SIM_STATE, lambda c, d: self.states.append(sim_state_t.decode(d)))
+        self.lc.subscribe(channels.SIM_STATE, lambda c, d: self.states.append(sim_state_t.decode(d))
+                          ).set_queue_capacity(LCM_QUEUE_CAPACITY)
 
     def subscribe(self, channel: str, handler) -> None:
-        self.lc.subscribe(channel, handler)
+        self.lc.subscribe(channel, handler).set_queue_capacity(LCM_QUEUE_CAPACITY)
 
     def start(self, *argv: str) -> subprocess.Popen:
         proc = subprocess.Popen(list(argv), preexec_fn=die_with_parent,

@@ -1,0 +1,98 @@
+#!/usr/bin/env python3
+"""estimate-sweep: how much the MPC gains from a *wrong* inflow estimate — the room SAC-MPC has.
+
+The MPC (controller mode mpc-estimate, the SAC-MPC path) is fed a constant estimate
+(true wd + dwd, true ws + dws, TI) instead of the agent's, at each wind direction, and the farm
+power over the evaluation is compared with the unbiased estimate (which is the idealised MPC) and
+with greedy. A grid of biases runs as one vector env (one farm per case), so the whole sweep takes
+one simulator and one controller process. The paper's stack showed that a constant wind-speed bias
+already gains a little over the idealised MPC, and wind-direction-dependent biases more.
+Prints one JSON line; runs inside an LCM namespace (tools/wakesteer estimate-sweep makes one).
+"""
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import os
+import pathlib
+import sys
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "trainer"))
+
+
+def floats(s: str) -> list:
+    return [float(v) for v in s.split(",") if v.strip()]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="wakesteer estimate-sweep", description=__doc__.split("\n\n")[0],
+                                 epilog=__doc__.split("\n\n", 1)[1],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--wd", default="265,270,275", help="true wind directions [deg]")
+    ap.add_argument("--dwd", default="-2,0,2", help="wind-direction biases of the estimate [deg]")
+    ap.add_argument("--dws", default="-1,-0.5,0,0.5,1", help="wind-speed biases [m/s]")
+    ap.add_argument("--ti", default="0.07", help="TI values of the estimate (the truth is 0.07)")
+    ap.add_argument("--duration", type=float, default=1020.0, help="agent-control seconds (multiple of 60)")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--json", help="also write the result here")
+    a = ap.parse_args(argv)
+    if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
+        ap.error("no private LCM URL: run it as `tools/wakesteer estimate-sweep`")
+    import numpy as np
+
+    from wakesteer_trainer import obs as obsmod
+    from wakesteer_trainer.env import WakeFarmVecEnv
+    wds, dwds, dwss, tis = floats(a.wd), floats(a.dwd), floats(a.dws), floats(a.ti)
+    cases = [(wd, dwd, dws, ti) for wd in wds for dwd, dws, ti in itertools.product(dwds, dwss, tis)]
+    if not 1 <= len(cases) <= 256:
+        ap.error(f"{len(cases)} cases: 1 .. 256 (one farm each)")
+    r = obsmod.INFLOW_RANGES
+
+    def normalised(v, lohi):
+        lo, hi = lohi
+        return float(np.clip(2.0 * (v - lo) / (hi - lo) - 1.0, -1.0, 1.0))
+    actions = np.array([[normalised(wd + dwd, r["wd_deg"]), normalised(10.0 + dws, r["ws_mps"]), normalised(ti, r["ti"])]
+                        for wd, dwd, dws, ti in cases], np.float32)
+    steps = int(round(a.duration / 60.0))
+    env = WakeFarmVecEnv(len(cases), "sac-mpc", episode_s=60.0 * steps, autoreset=False)
+    try:
+        env.reset(seed=0, options={"wd_deg": [c[0] for c in cases], "sim_seed": a.seed})
+        power = np.zeros(len(cases))
+        for _ in range(steps):
+            _, _, _, _, info = env.step(actions)
+            power += info["farm_power_w"] / steps
+    finally:
+        env.close()
+    out = {"benchmark": "estimate-sweep", "seed": a.seed, "duration_s": 60.0 * steps, "cases": []}
+    for (wd, dwd, dws, ti), p in zip(cases, power):
+        ref = next(pp for (w2, d2, s2, t2), pp in zip(cases, power) if w2 == wd and d2 == 0 and s2 == 0 and abs(t2 - 0.07) < 1e-9) \
+            if any(c[0] == wd and c[1] == 0 and c[2] == 0 and abs(c[3] - 0.07) < 1e-9 for c in cases) else None
+        out["cases"].append({"wd_deg": wd, "dwd_deg": dwd, "dws_mps": dws, "ti": ti, "farm_power_w": float(p),
+                             "vs_unbiased_pct": None if ref is None else 100.0 * (p / ref - 1.0)})
+    best = {}
+    for c in out["cases"]:
+        if c["vs_unbiased_pct"] is not None and (c["wd_deg"] not in best or c["vs_unbiased_pct"] > best[c["wd_deg"]]["vs_unbiased_pct"]):
+            best[c["wd_deg"]] = c
+    out["best_per_wd"] = {f"{k:g}": v for k, v in best.items()}
+    const = {}
+    for c in out["cases"]:  # one bias for every wd: the mean over wds
+        if c["vs_unbiased_pct"] is not None:
+            const.setdefault((c["dwd_deg"], c["dws_mps"], c["ti"]), []).append(c["farm_power_w"])
+    refs = [next(c["farm_power_w"] for c in out["cases"] if c["wd_deg"] == wd and c["dwd_deg"] == 0 and c["dws_mps"] == 0
+                 and abs(c["ti"] - 0.07) < 1e-9) for wd in wds] if all(wd in best for wd in wds) else None
+    if refs:
+        k, v = max(const.items(), key=lambda kv: sum(kv[1]))
+        out["best_constant_bias"] = {"dwd_deg": k[0], "dws_mps": k[1], "ti": k[2],
+                                     "vs_unbiased_pct": 100.0 * (sum(v) / sum(refs) - 1.0)}
+        out["best_wd_dependent_vs_unbiased_pct"] = 100.0 * (sum(b["farm_power_w"] for b in best.values()) / sum(refs) - 1.0)
+    text = json.dumps(out)
+    if a.json:
+        pathlib.Path(a.json).write_text(text + "\n")
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
