@@ -217,3 +217,33 @@ def test_refuses_without_private_namespace(monkeypatch):
         private_lcm_url()
     a, b = private_lcm_url("udpm://239.255.76.67:7667?ttl=0"), private_lcm_url("udpm://239.255.76.67:7667?ttl=0")
     assert a != b and "ttl=0" in a
+
+
+def test_attach_to_running_processes_and_rejoin():
+    """The env joins a simulator and a controller that run already (attach_run_id), leaves them
+    running on close, and a second env — a restarted trainer — rejoins the same run."""
+    _needs_lcm()
+    from wakesteer_trainer.env import WakeFarmVecEnv
+    url = "udpm://239.255.76.67:7931?ttl=0&recv_buf_size=4194304"
+    penv = dict(os.environ, LCM_DEFAULT_URL=url)
+    common = ["--envs", "2", "--run-id", "4242"]
+    procs = [subprocess.Popen([str(BUILD_DIR / "simulator" / "process" / "wakesteer-sim"), *common], env=penv,
+                              stderr=subprocess.DEVNULL),
+             subprocess.Popen([str(BUILD_DIR / "controller" / "process" / "wakesteer-controller"), *common,
+                               "--mode", "mpc-estimate", "--start-after", "300", "--input-timeout", "3"], env=penv,
+                              stderr=subprocess.DEVNULL)]
+    try:
+        time.sleep(0.5)  # the simulator's start announcement is long gone when the env comes
+        for attempt in range(2):
+            env = WakeFarmVecEnv(2, "sac-mpc", attach_run_id=4242, lcm_url=url, **FAST)
+            assert env._procs == [] and env.n_turbines == 3
+            obs, info = env.reset(seed=attempt)
+            assert np.all(info["t_s"] == 300.0)
+            obs, r, *_ , info = env.step(np.zeros((2, 3), np.float32))
+            assert np.all(info["t_s"] == 360.0) and np.all(r > 0)
+            env.close()
+            assert all(p.poll() is None for p in procs)  # still serving
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait()

@@ -3,8 +3,9 @@
 `WakeFarmVecEnv(num_envs, mode)` is a `gymnasium.vector.VectorEnv` of `num_envs` farms, all hosted
 by ONE `wakesteer-sim --envs N` process and served by ONE `wakesteer-controller --envs N` process
 (`--mode mpc-estimate` for mode "sac-mpc", `--mode rl-direct` for "sac-rl"), which the env starts
-itself and stops on close() (also a context manager). Every action passes the controller's safety
-layer. `WakeFarmEnv` is the single-env `gymnasium.Env` (one farm, the same processes with N = 1).
+itself and stops on close() (also a context manager) — or, with attach_run_id, joins a simulator and
+a controller already serving that run and leaves them running. Every action passes the controller's
+safety layer. `WakeFarmEnv` is the single-env `gymnasium.Env` (one farm, the same processes with N = 1).
 
 LCM isolation: the env refuses to run unless LCM_DEFAULT_URL is a udpm URL with ttl=0 (set inside
 the private namespace `tools/wakesteer test` / `netns` make) or `lcm_url` is given; it then uses
@@ -122,7 +123,8 @@ class WakeFarmVecEnv(VectorEnv):
                  burn_in_s: float = 300.0, model: str = "niayifar-jimenez", yaw_limit_deg: float = 33.0,
                  input_timeout_s: float = 30.0, timeout_s: float = 120.0, lcm_url: Optional[str] = None,
                  build_dir: Optional[str] = None, autoreset: bool = True, extra_sim_args: tuple = (),
-                 extra_controller_args: tuple = (), reset_options: Optional[dict] = None):
+                 extra_controller_args: tuple = (), reset_options: Optional[dict] = None,
+                 attach_run_id: Optional[int] = None):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {sorted(MODES)}")
         if scenario not in SCENARIOS:
@@ -164,8 +166,18 @@ class WakeFarmVecEnv(VectorEnv):
                        sim_control_t=sim_control_t, sim_state_t=sim_state_t, yaw_rate_action_t=yaw_rate_action_t,
                        controller_status_t=controller_status_t)
         self._wake = WakeModel()
-        self.url = private_lcm_url(lcm_url)
-        self.run_id = int.from_bytes(os.urandom(4), "little") + 1
+        # attach_run_id: join a simulator (--envs >= num_envs) and a controller (the mode's, with
+        # --start-after = burn_in_s) already serving that run id on lcm_url / LCM_DEFAULT_URL;
+        # nothing is started or closed, and episodes are numbered from the clock so that a
+        # restarted trainer's episodes are newer than the ones before it.
+        self.attached = attach_run_id is not None
+        if self.attached:
+            self.url = lcm_url or os.environ.get("LCM_DEFAULT_URL", "")
+            private_lcm_url(self.url)  # the same check: udpm with ttl=0
+            self.run_id = int(attach_run_id)
+        else:
+            self.url = private_lcm_url(lcm_url)
+            self.run_id = int.from_bytes(os.urandom(4), "little") + 1
         self._lc = lcm.LCM(self.url)
         self._seq = 0
         self._replies: dict = {}
@@ -173,6 +185,9 @@ class WakeFarmVecEnv(VectorEnv):
         self._idle: set = set()
         self._n_turbines = 0
         self._slots = [_EnvSlot() for _ in range(self.num_envs)]
+        if self.attached:
+            for slot in self._slots:
+                slot.episode = int(time.time() * 1000.0)
         self._meas_dt = _meas_dtype()
         self._meas_fp = int.from_bytes(farm_measurements_t._get_packed_fingerprint(), "big")
         for ch, fn in ((channels.SIM_STATE, self._on_state), (channels.MEAS, self._on_meas),
@@ -184,16 +199,18 @@ class WakeFarmVecEnv(VectorEnv):
         self._logdir = tempfile.TemporaryDirectory(prefix="wakesteer-env-")
         penv = dict(os.environ, LCM_DEFAULT_URL=self.url)
         common = ["--envs", str(self.num_envs), "--run-id", str(self.run_id)]
-        self._start([str(self._bdir / "simulator" / "process" / "wakesteer-sim"), *common, *extra_sim_args],
-                    penv, "sim")
-        self._start([str(self._bdir / "controller" / "process" / "wakesteer-controller"), *common,
-                     "--mode", ctrl_mode, "--start-after", repr(self.burn_in_s), "--model", model,
-                     "--yaw-limit", repr(float(yaw_limit_deg)), "--input-timeout", repr(float(input_timeout_s)),
-                     *extra_controller_args], penv, "controller")
+        if not self.attached:
+            self._start([str(self._bdir / "simulator" / "process" / "wakesteer-sim"), *common, *extra_sim_args],
+                        penv, "sim")
+            self._start([str(self._bdir / "controller" / "process" / "wakesteer-controller"), *common,
+                         "--mode", ctrl_mode, "--start-after", repr(self.burn_in_s), "--model", model,
+                         "--yaw-limit", repr(float(yaw_limit_deg)), "--input-timeout", repr(float(input_timeout_s)),
+                         *extra_controller_args], penv, "controller")
         try:
-            self._pump(lambda: len(self._idle) >= self.num_envs, "the simulator's start")
-            self.n_turbines = int(self._n_turbines)
+            if not self.attached:  # a running simulator announced its envs long ago: the handshake tells
+                self._pump(lambda: len(self._idle) >= self.num_envs, "the simulator's start")
             self._handshake()
+            self.n_turbines = int(self._n_turbines)
         except BaseException:
             self.close()
             raise
@@ -334,7 +351,8 @@ class WakeFarmVecEnv(VectorEnv):
         t = 0 measurement (not a decision point, as burn-in > 0); repeat with a new episode if not."""
         for attempt in range(20):
             seqs = {e: self._reset_cmd(e, 0, 270.0, SCENARIOS["constant"]) for e in range(self.num_envs)}
-            self._await(seqs, "the handshake reset")
+            replies = self._await(seqs, "the handshake reset")
+            self._n_turbines = replies[0].n_turbines
             t_end = time.monotonic() + 0.5 + 0.5 * attempt
             done = lambda: all((e, self._slots[e].episode) in self._status_seen for e in range(self.num_envs))  # noqa
             try:
