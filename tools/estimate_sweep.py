@@ -36,6 +36,9 @@ def main(argv=None) -> int:
     ap.add_argument("--ti", default="0.07", help="TI values of the estimate (the truth is 0.07)")
     ap.add_argument("--duration", type=float, default=1020.0, help="agent-control seconds (multiple of 60)")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--measured", action="store_true",
+                    help="also run estimates from the measurements: at each decision wd = the mean of the turbines' "
+                         "measured wd (ws 10, TI 0.07) — a policy that passes the measured wind direction through")
     ap.add_argument("--json", help="also write the result here")
     a = ap.parse_args(argv)
     if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
@@ -56,15 +59,27 @@ def main(argv=None) -> int:
     actions = np.array([[normalised(wd + dwd, r["wd_deg"]), normalised(10.0 + dws, r["ws_mps"]), normalised(ti, r["ti"])]
                         for wd, dwd, dws, ti in cases], np.float32)
     steps = int(round(a.duration / 60.0))
-    env = WakeFarmVecEnv(len(cases), "sac-mpc", episode_s=60.0 * steps, autoreset=False)
+    n_meas = len(wds) if a.measured else 0
+    env = WakeFarmVecEnv(len(cases) + n_meas, "sac-mpc", episode_s=60.0 * steps, autoreset=False)
+    lo, hi = obsmod.OBS_RANGES["wd_deg"]
     try:
-        env.reset(seed=0, options={"wd_deg": [c[0] for c in cases], "sim_seed": a.seed})
-        power = np.zeros(len(cases))
+        obs, _ = env.reset(seed=0, options={"wd_deg": [c[0] for c in cases] + wds[:n_meas], "sim_seed": a.seed})
+        power = np.zeros(len(cases) + n_meas)
+        est_err = [[] for _ in range(n_meas)]
         for _ in range(steps):
-            _, _, _, _, info = env.step(actions)
+            act = np.zeros((len(cases) + n_meas, 3), np.float32)
+            act[:len(cases)] = actions
+            for k in range(n_meas):  # the observation's wd inputs (index 1 of each turbine) back to degrees
+                wd_meas = float(np.mean(obs[len(cases) + k, 1::3])) * (hi - lo) / 2.0 + (hi + lo) / 2.0
+                est_err[k].append(abs(wd_meas - wds[k]))
+                act[len(cases) + k] = [normalised(wd_meas, r["wd_deg"]), normalised(10.0, r["ws_mps"]),
+                                       normalised(0.07, r["ti"])]
+            obs, _, _, _, info = env.step(act)
             power += info["farm_power_w"] / steps
     finally:
         env.close()
+    meas_power = power[len(cases):]
+    power = power[:len(cases)]
     out = {"benchmark": "estimate-sweep", "seed": a.seed, "duration_s": 60.0 * steps, "cases": []}
     for (wd, dwd, dws, ti), p in zip(cases, power):
         ref = next(pp for (w2, d2, s2, t2), pp in zip(cases, power) if w2 == wd and d2 == 0 and s2 == 0 and abs(t2 - 0.07) < 1e-9) \
@@ -87,6 +102,14 @@ def main(argv=None) -> int:
         out["best_constant_bias"] = {"dwd_deg": k[0], "dws_mps": k[1], "ti": k[2],
                                      "vs_unbiased_pct": 100.0 * (sum(v) / sum(refs) - 1.0)}
         out["best_wd_dependent_vs_unbiased_pct"] = 100.0 * (sum(b["farm_power_w"] for b in best.values()) / sum(refs) - 1.0)
+    if n_meas:
+        out["measured_wd"] = []
+        for k, wd in enumerate(wds):
+            ref = next((c["farm_power_w"] for c in out["cases"] if c["wd_deg"] == wd and c["dwd_deg"] == 0
+                        and c["dws_mps"] == 0 and abs(c["ti"] - 0.07) < 1e-9), None)
+            out["measured_wd"].append({"wd_deg": wd, "farm_power_w": float(meas_power[k]),
+                                       "mean_abs_wd_error_deg": float(np.mean(est_err[k])),
+                                       "vs_unbiased_pct": None if ref is None else 100.0 * (meas_power[k] / ref - 1.0)})
     text = json.dumps(out)
     if a.json:
         pathlib.Path(a.json).write_text(text + "\n")
