@@ -38,8 +38,12 @@ struct EnvState {
   std::unique_ptr<ControlCore> core;
   int64_t episode = -1;
   bool truth_valid = false;
+  int64_t truth_episode = -1;
   double truth_t_s = -1.0;
   Inflow truth{};
+  // Newest header.seq taken a channel (seq counts per run and never restarts at a reset): an equal
+  // or older one is a duplicate or a stale message and is dropped.
+  int64_t meas_seq = -1, truth_seq = -1, estimate_seq = -1, action_seq = -1;
   // An estimate (mpc-estimate) or rates (rl-direct) answering a measurement, and a measurement
   // waiting for one at a decision point.
   int64_t input_meas_seq = -1;
@@ -116,6 +120,25 @@ class Controller {
   int n_turbines() const { return static_cast<int>(cc_.x_m.size()); }
   EnvState *env_of(int id) { return id >= 0 && id < static_cast<int>(envs_.size()) ? &envs_[id] : nullptr; }
 
+  // Drops a message of another run: counted on the env it names (when that env exists here), so
+  // a status shows that foreign traffic reached this controller and was ignored.
+  void reject_foreign(const char *type, const msg::header_t &h, int64_t EnvState::*counter) {
+    if (EnvState *e = env_of(h.env_id)) {
+      ++(e->*counter);
+      e->last_reject = WAKESTEER_CHECK_WRONG_RUN;
+    }
+    log_reject(std::string(type) + " of run " + std::to_string(h.run_id));
+  }
+  // An older episode, or a seq not newer than the last one taken: counted and dropped.
+  bool stale(EnvState &e, const char *type, const msg::header_t &h, int64_t last_seq, int64_t EnvState::*counter) {
+    if (h.episode >= e.episode && h.seq > last_seq) return false;
+    ++(e.*counter);
+    e.last_reject = h.episode < e.episode ? WAKESTEER_CHECK_OLD_EPISODE : WAKESTEER_CHECK_STALE;
+    log_reject(std::string(type) + " of env " + std::to_string(h.env_id) +
+               (h.episode < e.episode ? ": old episode" : ": repeated or stale seq " + std::to_string(h.seq)));
+    return true;
+  }
+
   void on_sim_state(const lcm::ReceiveBuffer *rbuf, const std::string &) {
     msg::sim_state_t s{};
     if (s.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) return;
@@ -125,7 +148,7 @@ class Controller {
   void on_truth(const lcm::ReceiveBuffer *rbuf, const std::string &) {
     msg::inflow_truth_t t{};
     if (t.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) return log_reject("undecodable inflow_truth_t");
-    if (t.header.run_id != o_.run_id) return log_reject("inflow_truth_t of run " + std::to_string(t.header.run_id));
+    if (t.header.run_id != o_.run_id) return reject_foreign("inflow_truth_t", t.header, &EnvState::n_rejected_truth);
     EnvState *e = env_of(t.header.env_id);
     if (!e) return log_reject("inflow_truth_t of unknown env");
     if (const int rc = msg::check::inflow_truth(t)) {
@@ -133,8 +156,10 @@ class Controller {
       e->last_reject = rc;
       return log_reject(std::string("inflow_truth_t: ") + wakesteer_check_name(rc));
     }
-    if (t.header.episode < e->episode) return void(++e->n_rejected_truth);
+    if (stale(*e, "inflow_truth_t", t.header, e->truth_seq, &EnvState::n_rejected_truth)) return;
+    e->truth_seq = t.header.seq;
     e->truth = {t.ws_mps, t.wd_deg, t.ti};
+    e->truth_episode = t.header.episode;  // may be newer than e->episode: it precedes its reset's measurement
     e->truth_t_s = t.header.t_s;
     e->truth_valid = t.ws_mps > 0.0;
   }
@@ -143,15 +168,18 @@ class Controller {
     msg::inflow_estimate_t est{};
     if (est.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0)
       return log_reject("undecodable inflow_estimate_t");
-    if (est.header.run_id != o_.run_id) return log_reject("inflow_estimate_t of run " + std::to_string(est.header.run_id));
+    if (est.header.run_id != o_.run_id)
+      return reject_foreign("inflow_estimate_t", est.header, &EnvState::n_rejected_inflow);
     EnvState *e = env_of(est.header.env_id);
     if (!e) return log_reject("inflow_estimate_t of unknown env");
     const int rc = msg::check::inflow_estimate(est);
-    if (rc || est.header.episode < e->episode || !(est.ws_mps > 0.0)) {
+    if (rc || !(est.ws_mps > 0.0)) {
       ++e->n_rejected_inflow;
-      e->last_reject = rc;
-      return log_reject(std::string("inflow_estimate_t: ") + (rc ? wakesteer_check_name(rc) : "old episode or zero wind"));
+      e->last_reject = rc ? rc : WAKESTEER_CHECK_OUT_OF_RANGE;
+      return log_reject(std::string("inflow_estimate_t: ") + (rc ? wakesteer_check_name(rc) : "zero wind"));
     }
+    if (stale(*e, "inflow_estimate_t", est.header, e->estimate_seq, &EnvState::n_rejected_inflow)) return;
+    e->estimate_seq = est.header.seq;
     e->input_meas_seq = est.meas_seq;
     e->estimate = {est.ws_mps, est.wd_deg, est.ti};
     resume(est.header.env_id, est.meas_seq);
@@ -160,15 +188,17 @@ class Controller {
   void on_rates(const lcm::ReceiveBuffer *rbuf, const std::string &) {
     msg::yaw_rate_action_t a{};
     if (a.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) return log_reject("undecodable yaw_rate_action_t");
-    if (a.header.run_id != o_.run_id) return log_reject("yaw_rate_action_t of run " + std::to_string(a.header.run_id));
+    if (a.header.run_id != o_.run_id) return reject_foreign("yaw_rate_action_t", a.header, &EnvState::n_rejected_action);
     EnvState *e = env_of(a.header.env_id);
     if (!e) return log_reject("yaw_rate_action_t of unknown env");
     const int rc = msg::check::yaw_rate_action(a);
-    if (rc || a.header.episode < e->episode || a.n_turbines != n_turbines()) {
+    if (rc || a.n_turbines != n_turbines()) {
       ++e->n_rejected_action;
-      e->last_reject = rc;
-      return log_reject(std::string("yaw_rate_action_t: ") + (rc ? wakesteer_check_name(rc) : "old episode or wrong size"));
+      e->last_reject = rc ? rc : WAKESTEER_CHECK_BAD_COUNT;
+      return log_reject(std::string("yaw_rate_action_t: ") + (rc ? wakesteer_check_name(rc) : "wrong size"));
     }
+    if (stale(*e, "yaw_rate_action_t", a.header, e->action_seq, &EnvState::n_rejected_action)) return;
+    e->action_seq = a.header.seq;
     e->input_meas_seq = a.meas_seq;
     for (int i = 0; i < a.n_turbines; ++i) e->rates[i] = a.yaw_rate_deg_per_s[i];
     resume(a.header.env_id, a.meas_seq);
@@ -241,7 +271,8 @@ class Controller {
     in.wd_deg = e.wd.data();
     in.yaw_deg = e.yaw.data();
     if (cc_.mode == Mode::kMpcIdeal) {
-      in.inflow_valid = e.truth_valid && std::fabs(e.truth_t_s - m.header.t_s) < 1e-6;
+      in.inflow_valid = e.truth_valid && e.truth_episode == m.header.episode &&
+                        std::fabs(e.truth_t_s - m.header.t_s) < 1e-6;
       in.inflow = e.truth;
     } else if (cc_.mode == Mode::kMpcEstimate) {
       in.inflow_valid = with_input && e.input_meas_seq == m.header.seq;
@@ -274,28 +305,34 @@ class Controller {
     msg::farm_measurements_t m{};
     if (m.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0)
       return log_reject("undecodable farm_measurements_t");
-    if (m.header.run_id != o_.run_id) return log_reject("farm_measurements_t of run " + std::to_string(m.header.run_id));
+    if (m.header.run_id != o_.run_id)
+      return reject_foreign("farm_measurements_t", m.header, &EnvState::n_rejected_meas);
     const int id = m.header.env_id;
     EnvState *ep = env_of(id);
     if (!ep) return log_reject("farm_measurements_t of unknown env");
     EnvState &e = *ep;
+    // A duplicate (its answer went out already) or an older one (the simulator has moved on):
+    // dropped unanswered, so no measurement is ever answered, or steps the control law, twice.
+    if (msg::check::header(m.header) == WAKESTEER_CHECK_OK &&
+        stale(e, "farm_measurements_t", m.header, e.meas_seq, &EnvState::n_rejected_meas))
+      return;
     const int n = n_turbines();
     const int rc = msg::check::farm_measurements(m);
-    if (rc || m.n_turbines != n || m.header.episode < e.episode) {
+    if (rc || m.n_turbines != n) {
       ++e.n_rejected_meas;
-      e.last_reject = rc;
+      e.last_reject = rc ? rc : WAKESTEER_CHECK_BAD_COUNT;
       log_reject("farm_measurements_t of env " + std::to_string(id) + ": " +
-                 (rc ? wakesteer_check_name(rc) : m.n_turbines != n ? "wrong turbine count" : "old episode"));
+                 (rc ? wakesteer_check_name(rc) : "wrong turbine count"));
       // Answer anyway when it is of this run and episode, so lockstep never stalls: hold.
       if (m.header.episode >= e.episode && m.n_turbines >= 1 && m.n_turbines <= 128 && m.header.seq >= 0) {
+        e.meas_seq = std::max(e.meas_seq, m.header.seq);
         publish_command(id, m, kCmdHold, nullptr, false);
         publish_status(id, m, kCmdHold, kFallbackMeasStale);
       }
       return;
     }
     if (m.header.episode > e.episode) {  // a new episode: start from what the turbines do now
-      e.episode = m.header.episode;
-      e.truth_valid = false;
+      e.episode = m.header.episode;  // the truth stays: of this episode, it came just before
       e.last_inflow = Inflow{0.0, 0.0, 0.0};
       e.pending = false;
       e.input_meas_seq = -1;
@@ -305,6 +342,7 @@ class Controller {
     // Decision points of the trainer-driven modes wait for the trainer's input for this measurement.
     const bool waits = (cc_.mode == Mode::kMpcEstimate && e.core->solve_due(m.header.t_s)) ||
                        (cc_.mode == Mode::kRlDirect && e.core->rl_decision_due(m.header.t_s));
+    e.meas_seq = m.header.seq;
     if (waits && e.input_meas_seq != m.header.seq) {
       e.pending = true;
       e.pending_since = std::chrono::steady_clock::now();

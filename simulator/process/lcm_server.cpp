@@ -53,6 +53,7 @@ struct Env {
   Clock::time_point wait_since, next_deadline;
   // The newest accepted yaw command.
   int64_t cmd_meas_seq = -1;
+  int64_t cmd_seq = -1;        // its header.seq (the controller's seq counts per run, never restarts)
   std::vector<double> cmd_yaw;
   std::vector<int8_t> cmd_valid;
   // Counters (per episode) and message sequence numbers (per run).
@@ -103,6 +104,12 @@ class Server {
     // Rate-limited: the first 50, then every 1000th.
     if (n_logged_ <= 50 || n_logged_ % 1000 == 0)
       std::fprintf(stderr, "wakesteer-sim: rejected %s (%ld rejections so far)\n", what.c_str(), n_logged_);
+  }
+
+  // A message of another run names an env of its own experiment; counting it on ours shows in
+  // sim_state_t that foreign traffic arrived and was ignored.
+  void count_foreign(int env_id) {
+    if (env_id >= 0 && env_id < static_cast<int>(envs_.size())) ++envs_[env_id].n_rejected;
   }
 
   bool paced() const { return o_.mode == "paced"; }
@@ -268,7 +275,8 @@ class Server {
       log_reject("sim_control_t: undecodable bytes (" + std::to_string(rbuf->data_size) + " bytes)");
       return;
     }
-    if (c.header.run_id != o_.run_id) {
+    if (c.header.run_id != o_.run_id) {  // another experiment's: counted on the env it names
+      count_foreign(c.header.env_id);
       log_reject("sim_control_t of run " + std::to_string(c.header.run_id));
       return;
     }
@@ -301,6 +309,7 @@ class Server {
         again.header.seq = ++e.state_seq;
         lcm_.publish(WAKESTEER_CHANNEL_SIM_STATE, &again);
       } else {
+        ++e.n_rejected;
         log_reject("sim_control_t " + std::to_string(c.header.seq) + " for env " + std::to_string(env_id) +
                    ": already taken (newest " + std::to_string(e.last_cmd_seq) + ")");
       }
@@ -378,6 +387,7 @@ class Server {
       return;
     }
     if (y.header.run_id != o_.run_id) {
+      count_foreign(y.header.env_id);
       log_reject("yaw_command_t of run " + std::to_string(y.header.run_id));
       return;
     }
@@ -395,9 +405,12 @@ class Server {
     if (!e.ready || y.header.episode != e.episode) return reject("not of the current episode");
     if (y.n_turbines != e.farm->n_turbines()) return reject("wrong turbine count");
     if (y.meas_seq != e.meas_seq) return reject("stale: answers measurement " + std::to_string(y.meas_seq));
+    if (y.header.seq <= e.cmd_seq) return reject("repeated or stale seq " + std::to_string(y.header.seq));
+    if (y.meas_seq == e.cmd_meas_seq) return reject("measurement " + std::to_string(y.meas_seq) + " answered already");
     for (int i = 0; i < y.n_turbines; ++i)
       if (y.valid[i] && std::fabs(y.yaw_offset_deg[i]) > 90.0) return reject("offset beyond +/-90 deg");
     e.cmd_meas_seq = y.meas_seq;
+    e.cmd_seq = y.header.seq;
     for (int i = 0; i < y.n_turbines; ++i) {
       e.cmd_yaw[i] = y.yaw_offset_deg[i];
       e.cmd_valid[i] = y.valid[i] ? 1 : 0;

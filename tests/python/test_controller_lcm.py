@@ -11,7 +11,7 @@ import pytest
 
 lcm = pytest.importorskip("lcm")
 from wakesteer_msgs import (channels, controller_status_t, farm_measurements_t, header_t,  # noqa: E402
-                            inflow_estimate_t, yaw_command_t, yaw_rate_action_t)
+                            inflow_estimate_t, inflow_truth_t, yaw_command_t, yaw_rate_action_t)
 
 from conftest import REPO_ROOT
 
@@ -82,6 +82,38 @@ def _meas(seq, run_id=77, ws=10.0, yaw=(0.0, 0.0, 0.0)):
     m.power_w = [5e6] * 3 + [0.0] * 125
     m.status = [0] * 128
     return m
+
+
+def _truth(seq, run_id=77):
+    t = inflow_truth_t()
+    t.header = header_t()
+    t.header.run_id, t.header.env_id, t.header.episode, t.header.seq, t.header.t_s = run_id, 0, 1, seq, 5.0 * seq
+    t.ws_mps, t.wd_deg, t.ti = 10.0, 265.0, 0.07
+    return t
+
+
+def test_repeated_stale_and_foreign_messages_are_dropped_and_counted(controller):
+    """A measurement is answered once: its repeat, an older one and another run's are dropped
+    unanswered and counted, as is a repeated truth message; the next new one is answered. The
+    truth that precedes an episode's first measurement is used by it (a solve, not a fallback)."""
+    lc, got, pump, proc = controller
+    lc.publish(channels.TRUTH, _truth(1).encode())
+    lc.publish(channels.MEAS, _meas(1).encode())
+    assert pump(lambda: len(got["cmd"]) == 1 and len(got["status"]) == 1)
+    first = got["status"][0]
+    assert first.n_solves == 1 and not first.fallback_flags & controller_status_t.FALLBACK_INFLOW_STALE
+    lc.publish(channels.MEAS, _meas(1).encode())            # the same measurement again
+    lc.publish(channels.MEAS, _meas(0).encode())            # an older one
+    lc.publish(channels.MEAS, _meas(2, run_id=5).encode())  # another experiment's env 0
+    lc.publish(channels.TRUTH, _truth(1).encode())          # truth again
+    lc.publish(channels.TRUTH, _truth(2).encode())
+    lc.publish(channels.MEAS, _meas(2).encode())
+    assert pump(lambda: len(got["cmd"]) == 2 and len(got["status"]) == 2)
+    pump(lambda: False, timeout=0.3)
+    assert [c.meas_seq for c in got["cmd"]] == [1, 2]
+    s = got["status"][-1]
+    assert (s.n_rejected_meas, s.n_rejected_truth) == (3, 1)
+    assert proc.poll() is None
 
 
 def test_controller_answers_every_measurement_safely(controller):

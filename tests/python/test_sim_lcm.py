@@ -78,9 +78,10 @@ def peer(build_dir, request):
             assert ok, f"no sim_state_t for command {seq}"
             return next(s for s in got["state"] if s.ack_seq == seq)
 
-        def yaw(self, meas, offsets, run_id=RUN_ID, env_id=None, meas_seq=None):
+        def yaw(self, meas, offsets, run_id=RUN_ID, env_id=None, meas_seq=None, seq=None):
             y = yaw_command_t()
             y.header = self.header(meas.header.env_id if env_id is None else env_id, meas.header.episode, run_id)
+            y.header.seq = y.header.seq if seq is None else seq
             y.header.t_s = meas.header.t_s
             y.meas_seq = meas.header.seq if meas_seq is None else meas_seq
             y.mode = yaw_command_t.MODE_FIXED
@@ -88,6 +89,7 @@ def peer(build_dir, request):
             y.yaw_offset_deg = list(offsets) + [0.0] * (128 - len(offsets))
             y.valid = [1] * len(offsets) + [0] * (128 - len(offsets))
             lc.publish(channels.YAW_CMD, y.encode())
+            return y
 
         def raw(self, channel, data):
             lc.publish(channel, data)
@@ -274,3 +276,29 @@ def test_a_repeated_command_gets_its_reply_again_and_runs_once(peer):
     peer.pump(lambda: False, 0.3)
     assert not [x for x in peer.got["state"] if x.ack_seq == reset_seq][1:]
     assert len(peer.got["meas"]) == n_meas + 2  # two steps, nothing re-run
+
+
+def test_repeated_second_stale_and_foreign_yaw_commands_are_dropped_and_counted(peer):
+    """Only the first command that answers a measurement acts: its repeat, a second answer,
+    another run's command for the same env and an older seq are dropped and counted."""
+    seq = peer.control(sim_control_t.CMD_RESET, seed=1)
+    assert peer.reply_to(seq).state == sim_state_t.STATE_READY
+    meas = peer.got["meas"][-1]
+    first = peer.yaw(meas, [4.0, 0.0, 0.0])
+    peer.raw(channels.YAW_CMD, first.encode())             # the same message again
+    peer.yaw(meas, [-4.0, 0.0, 0.0])                       # a second answer (newer seq)
+    peer.yaw(meas, [-4.0, 0.0, 0.0], run_id=RUN_ID + 1)    # another experiment's env 0
+    state = peer.reply_to(peer.control(sim_control_t.CMD_STEP, n_steps=1))
+    assert state.step == 1 and state.n_rejected_cmds == 3
+    meas = peer.got["meas"][-1]
+    assert meas.yaw_offset_deg[0] == pytest.approx(2.5, abs=1e-3)   # towards the first's +4 at 0.5 deg/s
+    peer.yaw(meas, [0.0, 0.0, 0.0], seq=first.header.seq)  # an old seq for the new measurement
+    peer.yaw(meas, [4.0, 0.0, 0.0])
+    state = peer.reply_to(peer.control(sim_control_t.CMD_STEP, n_steps=1))
+    assert state.step == 2 and state.n_rejected_cmds == 4
+    assert peer.got["meas"][-1].yaw_offset_deg[0] == pytest.approx(4.0, abs=1e-3)
+    log = peer.proc.stderr
+    peer.control(sim_control_t.CMD_CLOSE, env_id=-1)
+    assert peer.proc.wait(timeout=10) == 0
+    text = log.read()
+    assert "answered already" in text and "repeated or stale seq" in text and "of run" in text
