@@ -7,6 +7,10 @@ burn-in + duration and writes per case: mean farm and turbine power over the dur
 turbine 5 s steps with |yaw| > 30 deg), the largest |yaw| and the simulator's deadline misses;
 with --traces also every 5 s sample (yaw, power, true inflow) and the inflow of every MPC solve.
 Must run inside an LCM namespace (tools/wakesteer eval makes one) or with LCM_DEFAULT_URL set.
+--lcm-log FILE records every message of the run (lcm-logger) for `tools/wakesteer replay FILE`.
+--attach RUN_ID starts no process: it drives a simulator and a controller started with
+--run-id RUN_ID (and the same --envs, --start-after) that listen on LCM_DEFAULT_URL as it is,
+e.g. on other hosts (ttl=1), and closes them at the end.
 The evaluation itself is wakesteer_trainer.closed_loop (also used by training and the demo).
 """
 from __future__ import annotations
@@ -40,6 +44,11 @@ def main(argv=None) -> int:
     ap.add_argument("--traces", action="store_true", help="add the 5 s traces and the MPC's inflow per solve")
     ap.add_argument("--json", help="write the result here (it is printed as well)")
     ap.add_argument("--timeout", type=float, default=600.0, help="give up after this many wall seconds")
+    ap.add_argument("--lcm-log", help="record the run's LCM traffic into this file (lcm-logger)")
+    ap.add_argument("--share-url", action="store_true",
+                    help="use LCM_DEFAULT_URL's port as it is (other experiments may share it)")
+    ap.add_argument("--attach", type=int, metavar="RUN_ID",
+                    help="drive the simulator and controller of this run id instead of starting them")
     args = ap.parse_args(argv)
     if args.controller == "fixed" and not args.yaw:
         ap.error("--controller fixed needs --yaw")
@@ -53,7 +62,8 @@ def main(argv=None) -> int:
         ap.error(f"--policy {args.policy}: no such file")
     result = closed_loop.run_cases(args.controller, args.wd or [270.0], ws_mps=args.ws, ti=args.ti, seed=args.seed,
                                    burn_in_s=args.burn_in, duration_s=args.duration, model=args.model,
-                                   policy=args.policy, yaw=args.yaw, traces=args.traces, timeout_s=args.timeout)
+                                   policy=args.policy, yaw=args.yaw, traces=args.traces, timeout_s=args.timeout,
+                                   share_url=args.share_url, attach=args.attach, lcm_log=args.lcm_log)
     text = json.dumps(result)
     if args.json:
         pathlib.Path(args.json).write_text(text + "\n")

@@ -8,7 +8,7 @@ import pytest
 from conftest import REPO_ROOT
 
 LAUNCHER = str(REPO_ROOT / "tools" / "wakesteer")
-COMMANDS = ["setup", "build", "test", "demo", "wake-eval", "sim", "sim-figures", "mpc-cost", "controller", "eval", "hil", "export", "bench", "netns"]
+COMMANDS = ["setup", "build", "test", "demo", "wake-eval", "sim", "sim-figures", "mpc-cost", "controller", "eval", "replay", "hil", "export", "bench", "netns"]
 
 
 def run(*args, env=None, timeout=300):

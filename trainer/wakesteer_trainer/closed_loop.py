@@ -9,17 +9,23 @@ C policy's, from controller_status_t) — what the figures plot.
 
 `run_cases` is used by `tools/wakesteer eval` (tools/eval.py), by the trainer's periodic evaluation
 (farm.py: the exported policy in the controller's C path, mpc-policy / rl-policy, against greedy on
-the same seeds) and by the demo. It needs an LCM URL with ttl=0 (a private namespace).
+the same seeds) and by the demo. It needs an LCM URL with ttl=0 (a private namespace), on a port of
+its own unless share_url (several experiments on one bus: the run ids keep them apart). attach=ID
+starts no process: it drives the simulator and controller of run ID already listening on `url`
+as given (any ttl: across hosts on purpose). lcm_log=FILE records the run (lcmlog.py, an LCM log)
+for tools/replay.py. Resets are repeated (a new episode each) until the controller answers the
+t = 0 measurement, so a controller that subscribed late costs a reset, not the run.
 """
 from __future__ import annotations
 
 import os
 import time
-from typing import Optional, Sequence
+from typing import Callable, Optional, Sequence
 
-from .simbus import SimBus, binary, private_lcm_url
+from .simbus import RETRANSMIT_S, SimBus, binary, private_lcm_url
 
 DT_S = 5.0
+HANDSHAKE_TRIES = 10  # resets (new episode each) until the controller answers the t = 0 measurement
 CONTROLLERS = ("greedy", "fixed", "mpc-ideal", "mpc-policy", "rl-policy")
 
 
@@ -27,8 +33,11 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
               seed: int = 1, burn_in_s: float = 300.0, duration_s: float = 1000.0,
               model: str = "niayifar-jimenez", policy: Optional[str] = None, yaw: Optional[str] = None,
               traces: bool = False, timeout_s: float = 600.0, url: Optional[str] = None,
-              tool: str = "wakesteer eval") -> dict:
+              share_url: bool = False, attach: Optional[int] = None, lcm_log: Optional[str] = None,
+              on_ready: Optional[Callable[[], None]] = None, tool: str = "wakesteer eval") -> dict:
     """Evaluate `controller` at each wind direction (one simulator env each, the same seed).
+    on_ready is called once the simulator and the controller answer, before the first step (e.g.
+    a barrier that makes experiments run at the same time).
     Raises SystemExit with one line on any failure (a process died, a refused reset, a timeout)."""
     if controller not in CONTROLLERS:
         raise SystemExit(f"{tool}: unknown controller {controller!r} (known: {', '.join(CONTROLLERS)})")
@@ -36,20 +45,26 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
         raise SystemExit(f"{tool}: --controller fixed needs --yaw")
     if not (0 < ws_mps <= 50 and 0 <= ti <= 0.5 and burn_in_s >= 0 and duration_s > 0 and wds_deg):
         raise SystemExit(f"{tool}: ws in (0, 50], ti in [0, 0.5], burn-in >= 0, duration > 0, >= 1 wd")
-    try:  # our own port (and 4 MB socket buffers) within the caller's private namespace
-        url = private_lcm_url(url)
-    except RuntimeError:
-        raise SystemExit(f"{tool}: no private LCM URL (run it through tools/wakesteer, or set LCM_DEFAULT_URL with ttl=0)") from None
+    if attach is not None:  # the caller chose the network (and started the processes)
+        url = url if url is not None else os.environ.get("LCM_DEFAULT_URL", "")
+        if not url.startswith("udpm://"):
+            raise SystemExit(f"{tool}: --attach needs an LCM URL (LCM_DEFAULT_URL, udpm://...)")
+    else:
+        try:  # our own port (and 4 MB socket buffers) within the caller's private namespace
+            url = private_lcm_url(url, own_port=not share_url)
+        except RuntimeError:
+            raise SystemExit(f"{tool}: no private LCM URL (run it through tools/wakesteer, or set LCM_DEFAULT_URL with ttl=0)") from None
     from wakesteer_msgs import (channels, controller_status_t, farm_measurements_t, inflow_truth_t,
                                 sim_control_t, sim_state_t)
 
     wds = [float(w) for w in wds_deg]
-    run_id = int.from_bytes(os.urandom(4), "little")
+    run_id = int(attach) if attach is not None else int.from_bytes(os.urandom(4), "little")
     n_steps = int(round((burn_in_s + duration_s) / DT_S))
     bus = SimBus(url, run_id, timeout_s, tool)
     meas = {i: [] for i in range(len(wds))}
     truth = {i: {} for i in range(len(wds))}
     status = {i: [] for i in range(len(wds))}
+    last_status = {}  # env -> the newest controller_status_t (its rejection counters)
 
     def mine(h):
         return h.run_id == run_id and h.env_id in meas
@@ -67,30 +82,53 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
     def on_status(_c, d):
         m = controller_status_t.decode(d)
         if mine(m.header):
-            status[m.header.env_id].append(m)
+            last_status[m.header.env_id] = m
+            if traces:
+                status[m.header.env_id].append(m)
 
     bus.subscribe(channels.MEAS, on_meas)
+    bus.subscribe(channels.CTRL_STATUS, on_status)
     if traces:
         bus.subscribe(channels.TRUTH, on_truth)
-        bus.subscribe(channels.CTRL_STATUS, on_status)
     common = ["--envs", str(len(wds)), "--run-id", str(run_id)]
-    ctrl_cmd = [binary("controller", "wakesteer-controller"), *common, "--mode", controller,
-                "--start-after", repr(float(burn_in_s)), "--model", model]
+    ctrl_args = ["--mode", controller, "--start-after", repr(float(burn_in_s)), "--model", model]
     if yaw:
-        ctrl_cmd += ["--yaw", yaw]
+        ctrl_args += ["--yaw", yaw]
     if policy:
-        ctrl_cmd += ["--policy", str(policy)]
+        ctrl_args += ["--policy", str(policy)]
     t_wall = time.time()
+    recorder = None
     try:
-        bus.start(binary("simulator", "wakesteer-sim"), *common)
-        bus.start(*ctrl_cmd)
-        bus.wait_idle(len(wds))
-        resets = [bus.control(e, sim_control_t.CMD_RESET, seed=int(seed), scenario_id=0, ws_mps=float(ws_mps),
-                              wd_deg=wd, ti=float(ti), duration_s=burn_in_s + duration_s)
-                  for e, wd in enumerate(wds)]
-        for r in bus.replies(resets):
-            if r.state != sim_state_t.STATE_READY:
-                raise SystemExit(f"{tool}: reset refused (error {r.error})")
+        if lcm_log:
+            from .lcmlog import Recorder
+            recorder = Recorder(lcm_log, bus.url, tool)
+            recorder.start({"run_id": run_id, "controller_args": [*common, *ctrl_args], "tool": tool})
+        if attach is None:
+            bus.start(binary("simulator", "wakesteer-sim"), *common)
+            bus.start(binary("controller", "wakesteer-controller"), *common, *ctrl_args)
+            bus.wait_idle(len(wds))
+        for attempt in range(HANDSHAKE_TRIES):  # reset until the controller is seen to answer
+            for e in range(len(wds)):
+                bus.episodes[e] = attempt + 1
+            resets = [bus.control(e, sim_control_t.CMD_RESET, seed=int(seed), scenario_id=0, ws_mps=float(ws_mps),
+                                  wd_deg=wd, ti=float(ti), duration_s=burn_in_s + duration_s)
+                      for e, wd in enumerate(wds)]
+            for r in bus.replies(resets):
+                if r.state != sim_state_t.STATE_READY:
+                    raise SystemExit(f"{tool}: reset refused (error {r.error})")
+            t_wait = time.time() + RETRANSMIT_S
+            answered = lambda: all(e in last_status and last_status[e].header.episode == bus.episodes[e]  # noqa: E731
+                                   for e in range(len(wds)))
+            bus.pump(lambda: answered() or time.time() > t_wait)
+            if answered():
+                break
+        else:
+            raise SystemExit(f"{tool}: no controller of run {run_id} answered on {url}")
+        for e in range(len(wds)):  # what came before the handshake's episode is not the run
+            meas[e] = [m for m in meas[e] if m.header.episode == bus.episodes[e]]
+            status[e] = [s for s in status[e] if s.header.episode == bus.episodes[e]]
+        if on_ready:
+            on_ready()
         done = 0
         final = []
         while done < n_steps:  # all envs step together, 12 steps (one MPC period) a command
@@ -101,11 +139,15 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
                 raise SystemExit(f"{tool}: step failed (error {bad[0].error})")
             done += k
         t_grace = time.time() + 2.0  # the last statuses may trail the simulator's final reply
-        bus.pump(lambda: not traces or time.time() > t_grace or all(
-            any(s.header.t_s >= burn_in_s + duration_s - 1e-6 for s in status[e]) for e in range(len(wds))))
+        bus.pump(lambda: time.time() > t_grace or all(
+            e in last_status and last_status[e].header.t_s >= burn_in_s + duration_s - 1e-6 for e in range(len(wds))))
         lates = [r.n_late_cmds for r in final]
     finally:
-        bus.close()
+        try:
+            bus.close()
+        finally:
+            if recorder:
+                recorder.stop()
     cases = []
     for e, wd in enumerate(wds):
         ms = [m for m in meas[e] if m.header.t_s > burn_in_s + 1e-9]
@@ -116,7 +158,11 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
         yaws = [abs(m.yaw_offset_deg[i]) for m in ms for i in range(n)]
         case = {"wd_deg": wd, "ws_mps": ws_mps, "ti": ti, "mean_farm_power_w": sum(turbine),
                 "mean_turbine_power_w": turbine, "v30_pct": 100.0 * sum(y > 30.0 for y in yaws) / len(yaws),
-                "yaw_deg_max_abs": max(yaws), "deadline_misses": int(lates[e]), "samples": len(ms)}
+                "yaw_deg_max_abs": max(yaws), "deadline_misses": int(lates[e]), "samples": len(ms),
+                # messages each process dropped (another run's, repeated, stale, failed checks)
+                "rejected": {"sim_cmds": int(final[e].n_rejected_cmds),
+                             "ctrl_meas": int(last_status[e].n_rejected_meas) if e in last_status else None,
+                             "ctrl_truth": int(last_status[e].n_rejected_truth) if e in last_status else None}}
         if traces:
             case["trace"] = {
                 "t_s": [m.header.t_s for m in ms],
@@ -132,7 +178,7 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
                 last = s.n_solves
             case["mpc_inflow"] = solves
         cases.append(case)
-    return {"controller": controller, "model": model, "seed": int(seed), "burn_in_s": burn_in_s,
+    return {"controller": controller, "model": model, "seed": int(seed), "burn_in_s": burn_in_s, "run_id": run_id,
             "lcm_retransmits": bus.n_retransmits,
             "duration_s": duration_s, "policy": str(policy) if policy else None,
             "wall_s": round(time.time() - t_wall, 2), "cases": cases}

@@ -20,15 +20,18 @@ LCM_QUEUE_CAPACITY = 4096  # messages LCM holds a subscription (its default, 30,
 RETRANSMIT_S = 3.0  # a command unanswered this long is sent again (the simulator answers repeats)
 
 
-def private_lcm_url(base: Optional[str] = None) -> str:
+def private_lcm_url(base: Optional[str] = None, own_port: bool = True) -> str:
     """A udpm URL on our own port: the group and ttl of `base` (default LCM_DEFAULT_URL, which
-    must carry ttl=0), port derived from the pid and an instance counter."""
+    must carry ttl=0), port derived from the pid and an instance counter. own_port=False: `base`
+    itself (experiments that share one bus on purpose; run ids keep them apart)."""
     base = base if base is not None else os.environ.get("LCM_DEFAULT_URL", "")
     u = urllib.parse.urlsplit(base)
     q = urllib.parse.parse_qs(u.query)
     if u.scheme != "udpm" or q.get("ttl") != ["0"]:
         raise RuntimeError("WakeSteer needs a private LCM namespace: LCM_DEFAULT_URL must be a udpm URL with "
                            "ttl=0 (run under `tools/wakesteer test` or `tools/wakesteer netns`), or pass lcm_url")
+    if not own_port:
+        return base
     group = u.hostname or "239.255.76.67"
     port = 20000 + (os.getpid() * 7 + next(_instances) * 101) % 40000
     return f"udpm://{group}:{port}?ttl=0&recv_buf_size=4194304"
@@ -65,6 +68,7 @@ class SimBus:
         self.run_id, self.tool = run_id, tool
         self.deadline = time.time() + timeout_s
         self.states, self.processes, self._seq = [], [], 0
+        self.episodes: dict = {}    # env -> episode its commands carry (1 unless a reset is repeated)
         self._sent: dict = {}       # seq -> (bytes, last sent) of commands awaiting their reply
         self.n_retransmits = 0
         self.lc.subscribe(channels.SIM_STATE, lambda c, d: self.states.append(sim_state_t.decode(d))
@@ -101,7 +105,8 @@ class SimBus:
         replies() can send it again when the reply (or the command) was lost by a socket."""
         c = self._sim_control_t()
         c.header = self._header_t()
-        c.header.run_id, c.header.env_id, c.header.episode, c.header.seq = self.run_id, env, 1, self._seq
+        c.header.run_id, c.header.env_id, c.header.seq = self.run_id, env, self._seq
+        c.header.episode = self.episodes.get(env, 1)
         self._seq += 1
         c.cmd = cmd
         c.n_steps = fields.pop("n_steps", 1)
