@@ -306,8 +306,13 @@ def ship(root: pathlib.Path, summary: dict, argv: list) -> list:
         src = root / "final" / f"{algo}-s{seed}"
         dst = REPO / "models" / algo
         dst.mkdir(parents=True, exist_ok=True)
-        for f in ("actor.pt", "policy.bin", "export.json"):
+        for f in ("actor.pt", "policy.bin"):
             shutil.copy2(src / "policy" / f, dst / f)
+        meta = json.loads((src / "policy" / "export.json").read_text())
+        for k in ("torchscript", "policy_bin", "c_source"):  # names inside models/<algo>/, not this machine's paths
+            meta.pop(k, None)
+        meta.update({"torchscript": "actor.pt", "policy_bin": "policy.bin"})
+        (dst / "export.json").write_text(json.dumps(meta, indent=1) + "\n")
         shutil.copy2(root / "runs" / f"{algo}-s{seed}" / "config.toml", dst / "config.toml")
         ev = json.loads((src / "evaluation.json").read_text())
         ev["policy"] = {k: v for k, v in ev["policy"].items() if k in ("crc32", "obs_dim", "act_dim", "action_tag",
@@ -316,7 +321,9 @@ def ship(root: pathlib.Path, summary: dict, argv: list) -> list:
         run = json.loads((root / "runs" / f"{algo}-s{seed}" / "run.json").read_text())
         (dst / "MODEL.md").write_text(
             f"# {algo.upper()} policy (seed {seed}, {ev['env_steps']} training steps)\n\n"
-            f"Trained by `tools/wakesteer {' '.join(argv)}` (run folder {root.name}/runs/{algo}-s{seed}, "
+            f"Trained by `tools/wakesteer reproduce --run {root.name} --steps {summary['steps']} --seeds "
+            f"{','.join(map(str, summary['algos'][algo]['seeds']))}` (the best of its seeds on the paper's cases; "
+            f"shipped by `tools/wakesteer {' '.join(argv)}`; run folder results/{root.name}/runs/{algo}-s{seed}, "
             f"git {run.get('git_revision', 'unknown')[:10]}), config in config.toml.\n\n"
             f"- actor.pt: TorchScript, raw observation (ws, wd, yaw per turbine) -> action in [-1, 1]\n"
             f"- policy.bin: the controller's WSPOLICY v1 file (CRC {ev['policy']['crc32']}); "
