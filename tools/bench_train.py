@@ -10,6 +10,7 @@ and the projected wall time of the paper's 500 k-step run from the measured part
 Profile (where the time goes), per mode: wall seconds in the env's step (LCM round trips while
 the simulator and the controller work), in gradient updates, in action selection and in the
 evaluation; CPU seconds of the simulator, the controller and this (trainer) process.
+The simulator's pooled turbulence boxes (built once a process) are built before the timing starts.
 Runs inside an LCM namespace (tools/wakesteer bench train makes one).
 """
 from __future__ import annotations
@@ -50,12 +51,12 @@ class TimedEnv:
         return out
 
 
-def bench_mode(mode: str, warm: int, learn: int, num_envs: int, total: int) -> dict:
+def bench_mode(mode: str, warm: int, learn: int, num_envs: int, total: int, overrides=()) -> dict:
     import torch
 
     from wakesteer_trainer import farm, sac
     cfg = farm.load_config(REPO / "trainer" / "configs" / f"{mode}.toml",
-                           [f"run.num_envs={num_envs}", f"sac.learning_starts={warm}"])
+                           [f"run.num_envs={num_envs}", f"sac.learning_starts={warm}", *overrides])
     sc = cfg["sac"]
     torch.set_num_threads(int(cfg["run"]["torch_threads"]))
     sac.seed_everything(int(sc["seed"]))
@@ -87,6 +88,7 @@ def bench_mode(mode: str, warm: int, learn: int, num_envs: int, total: int) -> d
         pids = {name: proc.pid for name, proc, _ in env._procs}
         cpu0 = {k: _cpu_s(p) for k, p in pids.items()}
         me0 = time.process_time()
+        env.reset(seed=12345)  # builds the simulator's pooled turbulence boxes (once a process) before timing
         state = sac.TrainState(1)
         t0 = time.perf_counter()
         state = sac.train(tenv, agent, rb, sc, warm, state)        # random actions, no updates
@@ -142,14 +144,16 @@ def main(argv=None) -> int:
     ap.add_argument("--learn", type=int, default=4500, help="transitions with updates (default 4500)")
     ap.add_argument("--modes", default="sac-mpc,sac-rl")
     ap.add_argument("--total", type=int, default=500_000, help="the run to project (default 500 k)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="config override, e.g. sac.updates_per_step=1 (the paper's ratio)")
     a = ap.parse_args(argv)
     if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
         ap.error("no private LCM URL: run it as `tools/wakesteer bench train`")
     if a.warmup < a.envs or a.learn < a.envs:
         ap.error("--warmup and --learn must each be at least --envs transitions")
-    out = {"benchmark": "train", "num_envs": a.envs, "machine_cpus": os.cpu_count()}
+    out = {"benchmark": "train", "num_envs": a.envs, "machine_cpus": os.cpu_count(), "overrides": a.set}
     for mode in a.modes.split(","):
-        r = bench_mode(mode.strip(), a.warmup, a.learn, a.envs, a.total)
+        r = bench_mode(mode.strip(), a.warmup, a.learn, a.envs, a.total, a.set)
         key = mode.strip().replace("-", "_")
         out[f"env_steps_per_s_{key}"] = round(r["env_steps_per_s"], 1)
         out[f"projected_500k_s_{key}"] = round(r["projected_500k_s"], 0)
