@@ -32,7 +32,7 @@ def main(argv=None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--controller", required=True, choices=list(closed_loop.CONTROLLERS))
     ap.add_argument("--policy", help="policy file for mpc-policy / rl-policy (default: the shipped one, "
-                                     "models/sac-mpc|sac-rl/policy.bin; without it the compiled-in one)")
+                                     "models/sac-mpc|sac-rl/policy.bin; 'builtin': the controller's compiled-in one)")
     ap.add_argument("--yaw", help="fixed offsets, e.g. 25,20,0 (--controller fixed)")
     ap.add_argument("--wd", type=float, action="append", help="wind direction [deg]; repeat for more cases")
     ap.add_argument("--ws", type=float, default=10.0)
@@ -54,11 +54,13 @@ def main(argv=None) -> int:
         ap.error("--controller fixed needs --yaw")
     if not (0 < args.ws <= 50 and 0 <= args.ti <= 0.5 and args.burn_in >= 0 and args.duration > 0):
         ap.error("ws in (0, 50], ti in [0, 0.5], burn-in >= 0, duration > 0")
-    if args.controller in SHIPPED and not args.policy:  # the shipped policy (models/), when there is one
+    if args.controller in SHIPPED and args.policy is None:  # the shipped policy (models/), when there is one
         shipped = REPO / "models" / SHIPPED[args.controller] / "policy.bin"
         if shipped.is_file():
             args.policy = str(shipped)
-    if args.policy and not pathlib.Path(args.policy).is_file():
+    if args.policy == "builtin":  # the controller's compiled-in policy (-DWAKESTEER_POLICY_C)
+        args.policy = None
+    elif args.policy and not pathlib.Path(args.policy).is_file():
         ap.error(f"--policy {args.policy}: no such file")
     result = closed_loop.run_cases(args.controller, args.wd or [270.0], ws_mps=args.ws, ti=args.ti, seed=args.seed,
                                    burn_in_s=args.burn_in, duration_s=args.duration, model=args.model,

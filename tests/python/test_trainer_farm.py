@@ -112,3 +112,18 @@ def test_reproduce_in_miniature(tmp_path):
     # Again: everything is done, so nothing is retrained
     r2 = subprocess.run(args, capture_output=True, text=True, env=_env(7923), timeout=900)
     assert r2.returncode == 0 and r2.stdout.count("skipped") == 2, r2.stdout[-2000:]
+
+
+@pytest.mark.parametrize("controller,model", [("mpc-policy", "sac-mpc"), ("rl-policy", "sac-rl")])
+def test_shipped_policies_reproduce_their_evaluation(controller, model):
+    """models/<algo>/ is what eval uses without --policy, and it gives the farm power its
+    evaluation.json documents (wd 270, seed 1, 300 s burn-in, 1000 s), exactly."""
+    _need_namespace()
+    doc = json.loads((REPO_ROOT / "models" / model / "evaluation.json").read_text())
+    env = dict(_env(7925), PYTHONPATH=os.pathsep.join([str(REPO_ROOT / "trainer"), os.environ.get("PYTHONPATH", "")]))
+    r = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "eval.py"), "--controller", controller, "--wd", "270"],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    res = json.loads(r.stdout.strip().splitlines()[-1])
+    assert res["policy"].endswith(f"models/{model}/policy.bin")
+    assert res["cases"][0]["mean_farm_power_w"] == pytest.approx(doc["paper_cases"]["farm_power_w"]["270"], rel=1e-12)

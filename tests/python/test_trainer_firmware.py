@@ -71,7 +71,7 @@ def test_controller_built_with_generated_c_source(build_dir, tmp_path):
     os.symlink(fw / "controller" / "process" / "wakesteer-controller",
                mix / "controller" / "process" / "wakesteer-controller")
     common = ["--controller", "mpc-policy", "--wd", "268", "--burn-in", "300", "--duration", "300", "--seed", "2"]
-    fw_run = _eval(mix, 7911, *common)["cases"][0]
+    fw_run = _eval(mix, 7911, *common, "--policy", "builtin")["cases"][0]
     file_run = _eval(build_dir, 7912, *common, "--policy", info["policy_bin"])["cases"][0]
     assert fw_run["mean_farm_power_w"] == file_run["mean_farm_power_w"]
     assert fw_run["yaw_deg_max_abs"] == file_run["yaw_deg_max_abs"] > 1.0  # the policy did steer
