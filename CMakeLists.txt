@@ -22,9 +22,11 @@ include(cmake/WakesteerWarnings.cmake)   # wakesteer_strict(<target>): warnings 
 if(WAKESTEER_SANITIZE)
   # vptr is left out: LCM's own lcm-cpp-impl.hpp (Debian liblcm-dev 1.3.1) casts its subscription
   # objects in a way UBSan's vptr check flags inside every raw-buffer subscription callback.
-  add_compile_options(-fsanitize=address,undefined -fno-sanitize=vptr -fno-omit-frame-pointer
-                      -fno-sanitize-recover=undefined)
-  add_link_options(-fsanitize=address,undefined)
+  # float-cast-overflow (a double out of an integer's range converted to it: undefined) is not part
+  # of GCC's "undefined" set; the handler fuzz target (tests/fuzz) needs it to see NaN/Inf indices.
+  add_compile_options(-fsanitize=address,undefined,float-cast-overflow -fno-sanitize=vptr -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined,float-cast-overflow)
+  add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

@@ -80,26 +80,35 @@ class Controller {
   int run() {
     while (!g_stop && !closing_) {
       if (lcm_.handleTimeout(20) < 0) {
+        if (g_stop) break;  // SIGINT/SIGTERM interrupted the wait: not an LCM error
         std::fprintf(stderr, "wakesteer-controller: LCM error, exiting\n");
         return 1;
       }
-      // A decision that waited too long for its estimate or rates goes ahead without it (the
-      // fallback flags say so): a dead trainer must not leave the farm without commands.
-      const auto now = std::chrono::steady_clock::now();
-      for (int id = 0; id < static_cast<int>(envs_.size()); ++id) {
-        EnvState &e = envs_[id];
-        if (e.pending && std::chrono::duration<double>(now - e.pending_since).count() > o_.input_timeout_s) {
-          ++e.n_deadline_misses;
-          std::fprintf(stderr, "wakesteer-controller: env %d: no %s for measurement in %.1f s, fallback\n", id,
-                       is_rl(cc_.mode) ? "yaw rates" : "inflow estimate", o_.input_timeout_s);
-          e.pending = false;
-          msg::farm_measurements_t m{};
-          if (m.decode(e.pending_bytes.data(), 0, static_cast<int>(e.pending_bytes.size())) >= 0) control(id, m, false);
-        }
-      }
+      expire_pending(false);
     }
     return 0;
   }
+
+  // A decision that waited too long for its estimate or rates goes ahead without it (the
+  // fallback flags say so): a dead trainer must not leave the farm without commands.
+  void expire_pending(bool expire_all) {
+    const auto now = std::chrono::steady_clock::now();
+    for (int id = 0; id < static_cast<int>(envs_.size()); ++id) {
+      EnvState &e = envs_[id];
+      if (e.pending &&
+          (expire_all || std::chrono::duration<double>(now - e.pending_since).count() > o_.input_timeout_s)) {
+        ++e.n_deadline_misses;
+        std::fprintf(stderr, "wakesteer-controller: env %d: no %s for measurement in %.1f s, fallback\n", id,
+                     is_rl(cc_.mode) ? "yaw rates" : "inflow estimate", o_.input_timeout_s);
+        e.pending = false;
+        msg::farm_measurements_t m{};
+        if (m.decode(e.pending_bytes.data(), 0, static_cast<int>(e.pending_bytes.size())) >= 0) control(id, m, false);
+      }
+    }
+  }
+
+  bool closing() const { return closing_; }
+  long n_rejected() const { return n_logged_; }
 
  private:
   const ControllerOptions &o_;
@@ -119,7 +128,9 @@ class Controller {
   void on_sim_state(const lcm::ReceiveBuffer *rbuf, const std::string &) {
     msg::sim_state_t s{};
     if (s.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) return;
-    if (s.header.run_id == o_.run_id && s.state == msg::sim_state_t::STATE_CLOSED) closing_ = true;
+    // Only a valid STATE_CLOSED of this run ends the process: a damaged one must not (the fuzz found it).
+    if (s.header.run_id == o_.run_id && s.state == msg::sim_state_t::STATE_CLOSED && !msg::check::sim_state(s))
+      closing_ = true;
   }
 
   void on_truth(const lcm::ReceiveBuffer *rbuf, const std::string &) {
@@ -226,15 +237,23 @@ class Controller {
     lcm_.publish(WAKESTEER_CHANNEL_CTRL_STATUS, &s);
   }
 
+  // The measured values the core sees. A sensor flagged faulty (status) may carry anything, NaN
+  // or 1e19 deg included: its last good value is held instead (the fuzz found such a yaw reaching
+  // the MPC's yaw history and libwake).
+  void take_measurement(EnvState &e, const msg::farm_measurements_t &m) {
+    using M = msg::farm_measurements_t;
+    for (int i = 0; i < n_turbines(); ++i) {
+      const int32_t s = m.status[i];
+      if (!(s & M::STATUS_WS_FAULT)) e.ws[i] = m.ws_mps[i];
+      if (!(s & M::STATUS_WD_FAULT)) e.wd[i] = m.wd_deg[i];
+      if (!(s & M::STATUS_YAW_FAULT)) e.yaw[i] = m.yaw_offset_deg[i];
+    }
+  }
+
   // One control step for a valid measurement; `with_input` says the awaited estimate/rates came.
   void control(int id, const msg::farm_measurements_t &m, bool with_input) {
     EnvState &e = envs_[id];
-    const int n = n_turbines();
-    for (int i = 0; i < n; ++i) {
-      e.ws[i] = m.ws_mps[i];
-      e.wd[i] = m.wd_deg[i];
-      e.yaw[i] = m.yaw_offset_deg[i];
-    }
+    take_measurement(e, m);
     ControlInput in;
     in.t_s = m.header.t_s;
     in.ws_mps = e.ws.data();
@@ -286,8 +305,10 @@ class Controller {
       e.last_reject = rc;
       log_reject("farm_measurements_t of env " + std::to_string(id) + ": " +
                  (rc ? wakesteer_check_name(rc) : m.n_turbines != n ? "wrong turbine count" : "old episode"));
-      // Answer anyway when it is of this run and episode, so lockstep never stalls: hold.
-      if (m.header.episode >= e.episode && m.n_turbines >= 1 && m.n_turbines <= 128 && m.header.seq >= 0) {
+      // Answer anyway when it is of this run and episode, so lockstep never stalls: hold. The hold
+      // copies the header and the count, and must pass its own check: a broken header gets no answer.
+      if (msg::check::header(m.header) == WAKESTEER_CHECK_OK && m.header.episode >= e.episode && m.n_turbines >= 1 &&
+          m.n_turbines <= 128) {
         publish_command(id, m, kCmdHold, nullptr, false);
         publish_status(id, m, kCmdHold, kFallbackMeasStale);
       }
@@ -299,7 +320,7 @@ class Controller {
       e.last_inflow = Inflow{0.0, 0.0, 0.0};
       e.pending = false;
       e.input_meas_seq = -1;
-      for (int i = 0; i < n; ++i) e.yaw[i] = m.yaw_offset_deg[i];
+      take_measurement(e, m);
       e.core->reset(e.yaw.data());
     }
     // Decision points of the trainer-driven modes wait for the trainer's input for this measurement.
@@ -317,6 +338,19 @@ class Controller {
 };
 
 }  // namespace
+
+struct LcmController::Impl {
+  Impl(const ControllerOptions &o, const ControlConfig &cc, lcm::LCM &lcm) : controller(o, cc, lcm) {}
+  Controller controller;  // subscribed with its own address: built in place, never moved
+};
+
+LcmController::LcmController(const ControllerOptions &options, const ControlConfig &config, lcm::LCM &lcm)
+    : impl_(std::make_unique<Impl>(options, config, lcm)) {}
+LcmController::~LcmController() = default;
+int LcmController::run() { return impl_->controller.run(); }
+void LcmController::expire_pending(bool expire_all) { impl_->controller.expire_pending(expire_all); }
+bool LcmController::closing() const { return impl_->controller.closing(); }
+long LcmController::n_rejected() const { return impl_->controller.n_rejected(); }
 
 const char *controller_usage() {
   return "usage: wakesteer-controller [options]\n"
@@ -343,14 +377,14 @@ bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::
     auto value = [&](std::string *v) { return args.value(v); };
     auto number = [&](double *v, double low, double high) { return args.number(v, low, high); };
     std::string text;
-    double v = 0.0;
+    int64_t whole = 0;
     if (arg == "--help" || arg == "-h") {
       o->help = true;
     } else if (arg == "--mode") {
       if (!value(&o->mode)) return false;
       Mode m;
       if (!parse_mode(o->mode, &m)) {
-        *error = "--mode: '" + o->mode + "' is not a mode (see --help)";
+        *error = "--mode: '" + o->mode + "' is not a mode";
         return false;
       }
     } else if (arg == "--policy") {
@@ -376,11 +410,10 @@ bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::
         return false;
       }
     } else if (arg == "--envs") {
-      if (!number(&v, 1, 256)) return false;
-      o->n_envs = static_cast<int>(v);
+      if (!args.integer(&whole, 1, 256)) return false;
+      o->n_envs = static_cast<int>(whole);
     } else if (arg == "--run-id") {
-      if (!number(&v, -9e15, 9e15)) return false;
-      o->run_id = static_cast<int64_t>(v);
+      if (!args.integer(&o->run_id, -9000000000000000, 9000000000000000)) return false;
     } else if (arg == "--dt") {
       if (!number(&o->dt_s, 0.5, 60)) return false;
     } else if (arg == "--period") {
@@ -408,9 +441,7 @@ bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::
   return true;
 }
 
-int run_controller(const ControllerOptions &options) {
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+ControlConfig control_config(const ControllerOptions &options) {
   ControlConfig cc;
   parse_mode(options.mode, &cc.mode);
   cc.fixed_yaw_deg = options.fixed_yaw_deg;
@@ -422,6 +453,13 @@ int run_controller(const ControllerOptions &options) {
   cc.rl_period_s = options.rl_period_s;
   cc.start_after_s = options.start_after_s;
   cc.yaw_limit_deg = options.yaw_limit_deg;
+  return cc;
+}
+
+int run_controller(const ControllerOptions &options) {
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  ControlConfig cc = control_config(options);
   if (cc.mode == Mode::kMpcPolicy || cc.mode == Mode::kRlPolicy) {
     static policy_storage_t storage;  // ~1 MiB, once
     char err[256];
@@ -450,7 +488,7 @@ int run_controller(const ControllerOptions &options) {
     std::fprintf(stderr, "wakesteer-controller: LCM init failed (is multicast routed? see README)\n");
     return 1;
   }
-  Controller controller(options, cc, lcm);
+  LcmController controller(options, cc, lcm);
   return controller.run();
 }
 

@@ -13,8 +13,15 @@
 #define WAKESTEER_CTRL_SERVER_HPP
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
+
+#include "control.hpp"
+
+namespace lcm {
+class LCM;
+}
 
 namespace ctrl {
 
@@ -39,7 +46,32 @@ struct ControllerOptions {
 
 bool parse_controller_options(int argc, char **argv, ControllerOptions *out, std::string *error);
 const char *controller_usage();
+// The control law the options ask for; the policy of mpc-policy / rl-policy is left to the caller
+// (run_controller loads --policy or the compiled-in one).
+ControlConfig control_config(const ControllerOptions &options);
 int run_controller(const ControllerOptions &options);
+
+// The process's LCM layer on a caller's LCM: run_controller passes LCM_DEFAULT_URL's, a test
+// "memq://" (in-process), so that the handlers can be driven without a network (tests/fuzz/).
+// Single-threaded: every handler runs inside lcm.handle*(). options and config must outlive it.
+class LcmController {
+ public:
+  LcmController(const ControllerOptions &options, const ControlConfig &config, lcm::LCM &lcm);
+  ~LcmController();
+  LcmController(const LcmController &) = delete;
+  LcmController &operator=(const LcmController &) = delete;
+
+  int run();  // until the simulator of its run closes or SIGINT/SIGTERM (0), or an LCM error (1)
+  // Decisions that waited for the trainer's input longer than --input-timeout (every waiting one
+  // with expire_all) go ahead without it; run() calls it after every wait.
+  void expire_pending(bool expire_all);
+  bool closing() const;     // the simulator of its run reported STATE_CLOSED
+  long n_rejected() const;  // inputs rejected (and logged) so far, all envs and channels
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 }  // namespace ctrl
 

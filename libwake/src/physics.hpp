@@ -93,7 +93,9 @@ inline void sincos_deg(double angle_deg, double *sin_out, double *cos_out) {
       1.0 + r2 * (-0.5 + r2 * (1.0 / 24 + r2 * (-1.0 / 720 + r2 * (1.0 / 40320 + r2 * (-1.0 / 3628800 +
           r2 * (1.0 / 479001600 + r2 * (-1.0 / 87178291200.0 + r2 * (1.0 / 20922789888000.0 +
           r2 * (-1.0 / 6402373705728000.0)))))))));
-  switch (static_cast<int>(k) & 3) {
+  // The quadrant; beyond 1e9 turns (or NaN) the angle has no precision left, and converting k to
+  // int would be undefined: quadrant 0 (the result is meaningless, never undefined).
+  switch (std::fabs(k) < 1e9 ? static_cast<int>(k) & 3 : 0) {
     case 0: *sin_out = sin_r; *cos_out = cos_r; break;
     case 1: *sin_out = cos_r; *cos_out = -sin_r; break;
     case 2: *sin_out = -sin_r; *cos_out = -cos_r; break;

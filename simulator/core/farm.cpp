@@ -22,11 +22,13 @@ constexpr double kDeg = kPi / 180.0;
 double wrap180(double deg) {
   double w = std::fmod(deg + 180.0, 360.0);
   if (w < 0) w += 360.0;
+  if (w >= 360.0) w -= 360.0;  // -tiny + 360 rounds to 360: [-180, 180) as documented
   return w - 180.0;
 }
 double wrap360(double deg) {
   double w = std::fmod(deg, 360.0);
   if (w < 0) w += 360.0;
+  if (w >= 360.0) w -= 360.0;  // -tiny + 360 rounds to 360 (a heading of 360 fails its check; the fuzz found it)
   return w;
 }
 

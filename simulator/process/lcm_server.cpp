@@ -77,8 +77,12 @@ class Server {
     lcm_.subscribe(WAKESTEER_CHANNEL_YAW_CMD, &Server::on_yaw, this)->setQueueCapacity(kLcmQueueCapacity);
   }
 
-  int run() {
+  void announce() {
     for (int e = 0; e < static_cast<int>(envs_.size()); ++e) reply(e, -1, 0, msg::sim_state_t::STATE_IDLE, 0);
+  }
+
+  int run() {
+    announce();
     while (!closing_) {
       const int wait_ms = next_wait_ms();
       const int rc = lcm_.handleTimeout(wait_ms);
@@ -91,12 +95,21 @@ class Server {
     return 0;
   }
 
+  bool closing() const { return closing_; }
+  long n_rejected() const { return n_logged_; }
+  void set_applied_observer(LcmServer::AppliedFn fn, void *user) {
+    applied_fn_ = fn;
+    applied_user_ = user;
+  }
+
  private:
   const SimOptions &o_;
   lcm::LCM &lcm_;
   std::vector<Env> envs_;
   bool closing_ = false;
   long n_logged_ = 0;
+  LcmServer::AppliedFn applied_fn_ = nullptr;
+  void *applied_user_ = nullptr;
 
   void log_reject(const std::string &what) {
     ++n_logged_;
@@ -127,8 +140,10 @@ class Server {
     s.header.episode = e ? std::max<int64_t>(0, e->episode) : 0;
     s.header.seq = e ? ++e->state_seq : 0;
     s.header.t_s = e && e->ready ? e->farm->t_s() : 0.0;
-    s.ack_seq = ack_seq;
-    s.ack_cmd = ack_cmd;
+    // A refused command may carry a negative seq or an unknown cmd: the reply must still pass its
+    // own check (sim_state_t: ack_seq >= -1, ack_cmd a CMD_* or 0), so those are not echoed.
+    s.ack_seq = std::max<int64_t>(-1, ack_seq);
+    s.ack_cmd = ack_cmd >= msg::sim_control_t::CMD_RESET && ack_cmd <= msg::sim_control_t::CMD_SNAPSHOT ? ack_cmd : 0;
     s.state = state;
     s.error = error;
     s.step = e ? e->step : 0;
@@ -165,7 +180,16 @@ class Server {
       meas.yaw_offset_deg[i] = m[i].yaw_offset_deg;
       meas.nacelle_heading_deg[i] = m[i].nacelle_heading_deg;
       meas.power_w[i] = m[i].power_w;
-      meas.status[i] = msg::farm_measurements_t::STATUS_OK;
+      // A reading outside the message's range (a 100 m/s inflow reads 100 + 1 ulp; the fuzz found
+      // it) is flagged as that sensor's fault: the message stays valid and says which value is not.
+      using M = msg::farm_measurements_t;
+      int32_t status = M::STATUS_OK;
+      if (msg::check::speed(m[i].ws_mps)) status |= M::STATUS_WS_FAULT;
+      if (msg::check::direction(m[i].wd_deg)) status |= M::STATUS_WD_FAULT;
+      if (msg::check::offset(m[i].yaw_offset_deg) || msg::check::direction(m[i].nacelle_heading_deg))
+        status |= M::STATUS_YAW_FAULT;
+      if (!std::isfinite(m[i].power_w)) status |= M::STATUS_POWER_FAULT;
+      meas.status[i] = status;
     }
     lcm_.publish(WAKESTEER_CHANNEL_MEAS, &meas);
   }
@@ -209,9 +233,13 @@ class Server {
   void advance(int env_id, bool command_fresh) {
     Env &e = envs_[env_id];
     std::string error;
-    if (command_fresh && !e.farm->set_yaw_command(e.cmd_yaw.data(), e.cmd_valid.data(), &error)) {
-      ++e.n_rejected;
-      log_reject("yaw command for env " + std::to_string(env_id) + ": " + error);
+    if (command_fresh) {
+      if (!e.farm->set_yaw_command(e.cmd_yaw.data(), e.cmd_valid.data(), &error)) {
+        ++e.n_rejected;
+        log_reject("yaw command for env " + std::to_string(env_id) + ": " + error);
+      } else if (applied_fn_) {
+        applied_fn_(applied_user_, env_id, e.farm->n_turbines(), e.cmd_yaw.data(), e.cmd_valid.data());
+      }
     }
     if (!e.farm->step(&error)) {
       std::fprintf(stderr, "wakesteer-sim: env %d: %s\n", env_id, error.c_str());
@@ -239,6 +267,7 @@ class Server {
     while (!paced() && e.steps_remaining > 0 && e.cmd_meas_seq == e.meas_seq) advance(env_id, true);
   }
 
+ public:
   void service_clock() {
     const auto now = Clock::now();
     for (int id = 0; id < static_cast<int>(envs_.size()); ++id) {
@@ -262,6 +291,7 @@ class Server {
     }
   }
 
+ private:
   void on_control(const lcm::ReceiveBuffer *rbuf, const std::string &) {
     msg::sim_control_t c{};
     if (c.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) {
@@ -408,13 +438,27 @@ class Server {
 
 }  // namespace
 
+struct LcmServer::Impl {
+  Impl(const SimOptions &options, lcm::LCM &lcm) : server(options, lcm) {}
+  Server server;  // subscribed with its own address: built in place, never moved
+};
+
+LcmServer::LcmServer(const SimOptions &options, lcm::LCM &lcm) : impl_(std::make_unique<Impl>(options, lcm)) {}
+LcmServer::~LcmServer() = default;
+int LcmServer::run() { return impl_->server.run(); }
+void LcmServer::announce() { impl_->server.announce(); }
+void LcmServer::service_clock() { impl_->server.service_clock(); }
+bool LcmServer::closing() const { return impl_->server.closing(); }
+long LcmServer::n_rejected() const { return impl_->server.n_rejected(); }
+void LcmServer::set_applied_observer(AppliedFn fn, void *user) { impl_->server.set_applied_observer(fn, user); }
+
 int run_lcm_server(const SimOptions &options) {
   lcm::LCM lcm;  // LCM_DEFAULT_URL (the launcher sets a ttl=0 URL in a private namespace)
   if (!lcm.good()) {
     std::fprintf(stderr, "wakesteer-sim: LCM init failed (is multicast routed? see README)\n");
     return 1;
   }
-  Server server(options, lcm);
+  LcmServer server(options, lcm);
   return server.run();
 }
 

@@ -44,7 +44,7 @@ bool parse_sim_options(int argc, char **argv, SimOptions *o, std::string *error)
     auto value = [&](std::string *v) { return args.value(v); };
     auto number = [&](double *v, double low, double high) { return args.number(v, low, high); };
     std::string text;
-    double v = 0.0;
+    int64_t whole = 0;
     if (arg == "--help" || arg == "-h") {
       o->help = true;
     } else if (arg == "--standalone") {
@@ -91,18 +91,17 @@ bool parse_sim_options(int argc, char **argv, SimOptions *o, std::string *error)
     } else if (arg == "--duration") {
       if (!number(&o->duration_s, 0.0, 1e8)) return false;
     } else if (arg == "--seed") {
-      if (!number(&v, 0.0, 9.0e15)) return false;
-      o->seed = static_cast<uint64_t>(v);
+      if (!args.integer(&whole, 0, 9000000000000000)) return false;
+      o->seed = static_cast<uint64_t>(whole);
     } else if (arg == "--trace") {
       if (!value(&o->trace_csv)) return false;
     } else if (arg == "--flow") {
       if (!value(&o->flow_csv)) return false;
     } else if (arg == "--envs") {
-      if (!number(&v, 1.0, 256.0)) return false;
-      o->n_envs = static_cast<int>(v);
+      if (!args.integer(&whole, 1, 256)) return false;
+      o->n_envs = static_cast<int>(whole);
     } else if (arg == "--run-id") {
-      if (!number(&v, -9.0e15, 9.0e15)) return false;
-      o->run_id = static_cast<int64_t>(v);
+      if (!args.integer(&o->run_id, -9000000000000000, 9000000000000000)) return false;
     } else if (arg == "--mode") {
       if (!value(&o->mode)) return false;
       if (o->mode != "lockstep" && o->mode != "paced") {

@@ -8,7 +8,8 @@ import pytest
 from conftest import REPO_ROOT
 
 LAUNCHER = str(REPO_ROOT / "tools" / "wakesteer")
-COMMANDS = ["setup", "build", "test", "demo", "wake-eval", "sim", "sim-figures", "mpc-cost", "controller", "eval", "hil", "export", "bench", "netns"]
+COMMANDS = ["setup", "build", "test", "fuzz", "demo", "wake-eval", "sim", "sim-figures", "mpc-cost", "controller", "eval",
+            "hil", "export", "bench", "netns"]
 
 
 def run(*args, env=None, timeout=300):
@@ -30,7 +31,8 @@ def test_every_command_has_help(cmd):
 
 
 @pytest.mark.parametrize("args", [["frobnicate"], ["build", "--bogus"], ["bench", "nothing"],
-                                  ["demo", "--nope"], ["test", "--nope"]])
+                                  ["demo", "--nope"], ["test", "--nope"], ["fuzz", "--nope"],
+                                  ["fuzz", "--handler", "nothing"]])
 def test_wrong_command_or_flag_is_one_clear_error(args):
     proc = run(*args)
     assert proc.returncode == 2

@@ -5,6 +5,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -105,6 +106,18 @@ class ArgReader {
       return false;
     }
     *out = v;
+    return true;
+  }
+  // A whole number within bounds (counts, ids, seeds: 2.5 envs is a wrong value, not 2).
+  bool integer(int64_t *out, int64_t low, int64_t high) {
+    std::string text;
+    if (!value(&text)) return false;
+    double v;
+    if (!to_double(text, &v) || v != std::floor(v) || v < static_cast<double>(low) || v > static_cast<double>(high)) {
+      *error_ = arg_ + ": '" + text + "' is not a whole number in [" + std::to_string(low) + ", " + std::to_string(high) + "]";
+      return false;
+    }
+    *out = static_cast<int64_t>(v);
     return true;
   }
 

@@ -1,0 +1,53 @@
+"""wakesteer-sim and wakesteer-controller given wrong flag values: each says so in exactly one line
+on stderr, naming the process and the flag, prints nothing on stdout, and exits non-zero before it
+touches LCM (a timeout here would mean it started serving instead)."""
+import subprocess
+
+import pytest
+
+SIM_CASES = [
+    (["--dt", "abc"], "--dt"), (["--dt", "0"], "--dt"), (["--dt", "nan"], "--dt"), (["--dt", "1e400"], "--dt"),
+    (["--dt"], "--dt"), (["--envs", "0"], "--envs"), (["--envs", "1.5"], "--envs"), (["--envs", "300"], "--envs"),
+    (["--seed", "-1"], "--seed"), (["--seed", "2.5"], "--seed"), (["--run-id", "1e20"], "--run-id"),
+    (["--run-id", "0.5"], "--run-id"), (["--mode", "fast"], "--mode"), (["--pace", "-1"], "--pace"),
+    (["--layout", "0,0;1"], "--layout"), (["--layout", "/nonexistent.csv"], "--layout"),
+    (["--hold-yaw", "1,2"], "--hold-yaw"), (["--hold-yaw", "100,0,0"], "--hold-yaw"),
+    (["--hold-yaw", "a,b,c"], "--hold-yaw"), (["--ws", "-1"], "--ws"), (["--ti", "2"], "--ti"),
+    (["--wd-noise", "abc"], "--wd-noise"), (["--bogus"], "--bogus"),
+    (["--standalone", "--scenario", "bogus"], "bogus"), (["--standalone", "--scenario", "csv:/nonexistent"], "/nonexistent"),
+    (["--standalone", "--yaw-step", "garbage"], "--yaw-step"), (["--standalone", "--yaw-step", "10:7:5"], "--yaw-step"),
+    (["--standalone", "--yaw-step", "10:0:95"], "--yaw-step"),
+]
+
+CONTROLLER_CASES = [
+    (["--mode", "bogus"], "--mode"), (["--mode"], "--mode"), (["--yaw", "abc"], "--yaw"), (["--mode", "fixed"], "--yaw"),
+    (["--mode", "fixed", "--yaw", "10,10"], "--yaw"), (["--mode", "fixed", "--yaw", "50,0,0"], "--yaw"),
+    (["--envs", "0"], "--envs"), (["--envs", "300"], "--envs"), (["--envs", "2.5"], "--envs"),
+    (["--run-id", "abc"], "--run-id"), (["--run-id", "1.5"], "--run-id"), (["--dt", "0.1"], "--dt"),
+    (["--period", "0"], "--period"), (["--rl-period", "0"], "--rl-period"), (["--yaw-limit", "91"], "--yaw-limit"),
+    (["--yaw-limit", "nan"], "--yaw-limit"), (["--model", "nope"], "--model"), (["--layout", "x"], "--layout"),
+    (["--input-timeout", "-1"], "--input-timeout"), (["--solve-budget-ms", "0"], "--solve-budget-ms"),
+    (["--start-after", "-5"], "--start-after"), (["--bogus"], "--bogus"),
+    (["--mode", "mpc-policy", "--policy", "/nonexistent"], "/nonexistent"), (["--mode", "rl-policy"], "--policy"),
+]
+
+
+def _one_clear_error(binary, name, args, mentions):
+    proc = subprocess.run([str(binary), *args], capture_output=True, text=True, timeout=60)
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert proc.returncode != 0, (args, proc.stderr)
+    assert proc.stdout == "", (args, proc.stdout)
+    assert len(lines) == 1, (args, proc.stderr)
+    assert lines[0].startswith(f"{name}: ") and mentions in lines[0], (args, lines[0])
+    assert lines[0].count("see --help") <= 1, lines[0]
+
+
+@pytest.mark.parametrize("args,mentions", SIM_CASES, ids=[" ".join(a) for a, _ in SIM_CASES])
+def test_simulator_wrong_flag_values(build_dir, args, mentions):
+    _one_clear_error(build_dir / "simulator" / "process" / "wakesteer-sim", "wakesteer-sim", args, mentions)
+
+
+@pytest.mark.parametrize("args,mentions", CONTROLLER_CASES, ids=[" ".join(a) for a, _ in CONTROLLER_CASES])
+def test_controller_wrong_flag_values(build_dir, args, mentions):
+    _one_clear_error(build_dir / "controller" / "process" / "wakesteer-controller", "wakesteer-controller", args,
+                     mentions)
