@@ -6,6 +6,7 @@ add_library(wakesteer_sim_core STATIC
   core/turbulence.cpp
   core/scenario.cpp
   core/shared_tables.cpp
+  core/failures.cpp
   core/farm.cpp)
 target_include_directories(wakesteer_sim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core)
 target_link_libraries(wakesteer_sim_core PUBLIC libwake SUNDIALS::cvode SUNDIALS::nvecserial)

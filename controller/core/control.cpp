@@ -60,6 +60,16 @@ ControlCore::ControlCore(const ControlConfig &config)
     cfg_.mpc.yaw_rate_max_deg_s = cfg_.yaw_rate_max_deg_s;
     mpc_ = std::make_unique<Mpc>(cfg_.mpc, cfg_.x_m, cfg_.y_m);
   }
+  if (cfg_.plausibility) {
+    cfg_.plausibility_config.dt_s = cfg_.dt_s;
+    cfg_.plausibility_config.yaw_rate_max_deg_s = cfg_.yaw_rate_max_deg_s;
+    lw_turbine turbine;
+    lw_turbine_dtu10mw(&turbine);  // the farm's turbines (as the MPC's model)
+    monitor_ = std::make_unique<PlausibilityMonitor>(cfg_.plausibility_config, turbine, n_);
+  }
+  for (auto *v : {&model_yaw_, &ws_clean_, &wd_clean_, &ws_last_good_, &wd_last_good_}) v->assign(n_, 0.0);
+  frozen_.assign(n_, 0);
+  out_of_service_.assign(n_, 0);
   proposed_.assign(n_, 0.0);
   command_.assign(n_, 0.0);
   rl_target_.assign(n_, 0.0);
@@ -70,7 +80,15 @@ ControlCore::ControlCore(const ControlConfig &config)
 
 void ControlCore::reset(const double *yaw_deg) {
   safety_.reset(yaw_deg);
-  if (mpc_) mpc_->clear_history();
+  if (mpc_) {
+    mpc_->clear_history();
+    mpc_->set_frozen(nullptr);
+    mpc_->set_out_of_service(nullptr);
+  }
+  if (monitor_) monitor_->reset();
+  std::fill(frozen_.begin(), frozen_.end(), 0);
+  std::fill(out_of_service_.begin(), out_of_service_.end(), 0);
+  have_command_ = false;
   have_plan_ = have_rl_target_ = false;
   episode_started_ = false;
 }
@@ -92,7 +110,67 @@ const double *ControlCore::redo_with_previous_plan(const ControlInput &in, Contr
   o.fallback_flags |= kFallbackSolver;
   std::fill(proposed_.begin(), proposed_.end(), 0.0);
   propose_from_plan(in.t_s, &o);
+  if (o.mode != kCmdGreedy) hold_faulted_turbines(in);
   return finish(&o, out);
+}
+
+bool ControlCore::check_measurements(const ControlInput &in) {
+  if (!monitor_ || !in.heading_deg || !in.power_w) {
+    std::copy(in.yaw_deg, in.yaw_deg + n_, model_yaw_.begin());
+    std::copy(in.ws_mps, in.ws_mps + n_, ws_clean_.begin());
+    std::copy(in.wd_deg, in.wd_deg + n_, wd_clean_.begin());
+    return false;
+  }
+  MeasurementFrame f;
+  f.t_s = in.t_s;
+  f.ws_mps = in.ws_mps;
+  f.wd_deg = in.wd_deg;
+  f.yaw_deg = in.yaw_deg;
+  f.heading_deg = in.heading_deg;
+  f.power_w = in.power_w;
+  f.status = in.status;
+  if (!have_command_) {  // an episode's first frame: the last good values start here
+    std::copy(in.ws_mps, in.ws_mps + n_, ws_last_good_.begin());
+    std::copy(in.wd_deg, in.wd_deg + n_, wd_last_good_.begin());
+  }
+  const uint32_t all = monitor_->update(f, have_command_ ? command_.data() : nullptr);
+  const double wd_median = monitor_->healthy_wd_median_deg();
+  for (int i = 0; i < n_; ++i) {
+    const uint32_t fault = monitor_->fault(i);
+    // A silent turbine's yaw reading is stale: what it was told is the better model.
+    model_yaw_[i] = (fault & kFaultSilent) && have_command_ ? command_[i] : in.yaw_deg[i];
+    if (fault & (kFaultWsBad | kFaultSilent)) {
+      const double ws_p = fault & (kFaultSilent | kFaultTripped) ? std::nan("") : monitor_->ws_from_power(in.power_w[i], in.yaw_deg[i]);
+      ws_clean_[i] = std::isfinite(ws_p) ? ws_p : ws_last_good_[i];
+    } else {
+      ws_clean_[i] = ws_last_good_[i] = in.ws_mps[i];
+    }
+    if (fault & (kFaultWdBias | kFaultSilent)) {
+      wd_clean_[i] = std::isfinite(wd_median) ? wd_median : wd_last_good_[i];
+    } else {
+      wd_clean_[i] = wd_last_good_[i] = in.wd_deg[i];
+    }
+    frozen_[i] = (fault & (kFaultSilent | kFaultTripped)) || monitor_->yaw_stuck(i) ? 1 : 0;
+    out_of_service_[i] = fault & kFaultTripped ? 1 : 0;
+  }
+  if (mpc_) {
+    mpc_->set_frozen(frozen_.data());
+    mpc_->set_out_of_service(out_of_service_.data());
+  }
+  // The trainer's policy saw none of this: its actions are not to be trusted on faulted inputs.
+  const bool trainer_driven = cfg_.mode == Mode::kMpcEstimate || cfg_.mode == Mode::kRlDirect;
+  return trainer_driven && (all & (kFaultWsBad | kFaultWdBias | kFaultSilent | kFaultTripped));
+}
+
+// A stuck actuator is held where it is; a silent turbine keeps its last command (nothing moves a
+// turbine the controller cannot see); a slow actuator is still commanded (it gets there, late).
+void ControlCore::hold_faulted_turbines(const ControlInput &in) {
+  if (!monitor_ || cfg_.mode == Mode::kGreedy) return;
+  for (int i = 0; i < n_; ++i) {
+    const uint32_t fault = monitor_->fault(i);
+    if (fault & kFaultSilent) proposed_[i] = have_command_ ? command_[i] : 0.0;
+    else if (monitor_->yaw_stuck(i)) proposed_[i] = in.yaw_deg[i];
+  }
 }
 
 // The plan's yaw at the end of the coming step (the actuator follows the ramp at its rate), or
@@ -109,8 +187,14 @@ void ControlCore::propose_from_plan(double t_s, ControlOutput *o) {
 // The safety layer last, on every command.
 const double *ControlCore::finish(ControlOutput *o, ControlOutput *out) {
   const uint32_t s = safety_.apply(proposed_.data(), command_.data());
+  have_command_ = true;
   if (s & kSafetyYawClipped) o->fallback_flags |= kFallbackYawClipped;
   if (s & kSafetyRateClipped) o->fallback_flags |= kFallbackRateClipped;
+  if (monitor_) {
+    o->turbine_fault = monitor_->faults();
+    for (int i = 0; i < n_; ++i)
+      if (monitor_->fault(i)) o->fallback_flags |= kFallbackTurbineFault;
+  }
   if (out) *out = *o;
   return command_.data();
 }
@@ -123,16 +207,25 @@ void ControlCore::observation(const ControlInput &in, float *obs_out) const {
   }
 }
 
-const double *ControlCore::step(const ControlInput &in, ControlOutput *out) {
+const double *ControlCore::step(const ControlInput &raw, ControlOutput *out) {
   ControlOutput o;
   if (!episode_started_) {
-    t_episode0_s_ = in.t_s;
+    t_episode0_s_ = raw.t_s;
     episode_started_ = true;
   }
+  // The measurements checked; from here on the core sees them cleaned of faulted readings.
+  const bool farm_greedy = check_measurements(raw);
+  ControlInput in = raw;
+  in.yaw_deg = model_yaw_.data();
+  in.ws_mps = ws_clean_.data();
+  in.wd_deg = wd_clean_.data();
   if (mpc_) mpc_->push_history(in.yaw_deg);  // what the turbines really did
   std::fill(proposed_.begin(), proposed_.end(), 0.0);
   const bool acting = in.t_s >= cfg_.start_after_s;
-  if (acting && cfg_.mode == Mode::kFixed) {
+  if (acting && farm_greedy && cfg_.mode != Mode::kGreedy) {
+    o.mode = kCmdGreedy;
+    o.fallback_flags |= kFallbackGreedy;
+  } else if (acting && cfg_.mode == Mode::kFixed) {
     o.mode = kCmdFixed;
     std::copy(cfg_.fixed_yaw_deg.begin(), cfg_.fixed_yaw_deg.end(), proposed_.begin());
   } else if (acting && is_mpc(cfg_.mode)) {
@@ -195,6 +288,7 @@ const double *ControlCore::step(const ControlInput &in, ControlOutput *out) {
       o.fallback_flags |= kFallbackGreedy;
     }
   }
+  if (acting && o.mode != kCmdGreedy) hold_faulted_turbines(raw);
   return finish(&o, out);
 }
 

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "mpc.hpp"
+#include "plausibility.hpp"
 #include "policy.h"
 #include "safety.hpp"
 
@@ -32,6 +33,7 @@ enum Fallback : int32_t {
   kFallbackMeasStale = 2,
   kFallbackSolver = 4,
   kFallbackGreedy = 8,
+  kFallbackTurbineFault = 16,
   kFallbackYawClipped = 32,
   kFallbackRateClipped = 64,
 };
@@ -49,6 +51,8 @@ struct ControlConfig {
   double yaw_limit_deg = 33.0;                  // safety layer and MPC bounds
   double yaw_rate_max_deg_s = 0.5;
   const policy_t *policy = nullptr;             // kMpcPolicy, kRlPolicy (raw-observation policy)
+  bool plausibility = true;                     // check the measurements and react (issue 7)
+  PlausibilityConfig plausibility_config;       // its dt and rate are set from the above
 };
 
 // Everything step() reads. Pointers to n_turbines values each; truth/estimate/rates as their
@@ -56,6 +60,9 @@ struct ControlConfig {
 struct ControlInput {
   double t_s = 0.0;
   const double *ws_mps = nullptr, *wd_deg = nullptr, *yaw_deg = nullptr;  // measured
+  // For the plausibility checks (all null: no checks): nacelle heading, power, status bits.
+  const double *heading_deg = nullptr, *power_w = nullptr;
+  const int32_t *status = nullptr;
   bool inflow_valid = false;  // kMpcIdeal: truth of this step; kMpcEstimate: the estimate for it
   Inflow inflow{};
   bool rates_valid = false;   // kRlDirect: rates for this decision
@@ -68,7 +75,24 @@ struct ControlOutput {
   bool solved = false;        // an MPC solve ran at this step
   Inflow inflow{};            // the inflow that solve used (valid when solved)
   Mpc::Solve solve;
+  const uint32_t *turbine_fault = nullptr;  // n TurbineFault bit sets (latched), or null
 };
+
+// Reactions to what the plausibility checks find (issue 7), per turbine and for the farm:
+//   yaw actuator stuck       left out of the MPC's optimisation, modelled and held at its measured
+//                            offset (it cannot follow anyway); the others are planned around it
+//   yaw actuator slow        flagged, still commanded: it turns (late) and the MPC re-plans from
+//                            its measured offset at every solve
+//   silent                   left out, held at its last command and modelled by it: nothing moves
+//                            a turbine the controller cannot see
+//   tripped                  out of service in the wake model (no power, no wake) and left out;
+//                            the others are steered for the farm that is left; trainer-driven
+//                            modes: greedy for the farm
+//   anemometer / vane fault  the embedded policies (mpc-policy, rl-policy) see the wind speed from
+//                            the turbine's power curve (or its last good value) and the healthy
+//                            vanes' median instead; trainer-driven modes (mpc-estimate, rl-direct)
+//                            cannot clean the trainer's input: greedy for the farm; modes that read
+//                            no wind sensor (greedy, fixed, mpc-ideal): flagged only
 
 class ControlCore {
  public:
@@ -87,8 +111,10 @@ class ControlCore {
   // keep the previous plan) and recompute that step's command from it. Null when there was no
   // previous plan (the new one then stands).
   const double *redo_with_previous_plan(const ControlInput &in, ControlOutput *out);
-  // The observation the policies see: per turbine (ws, wd, yaw), raw (the policy normalises).
+  // The observation the policies see: per turbine (ws, wd, yaw), raw (the policy normalises),
+  // with faulted sensors replaced (see the reactions above).
   void observation(const ControlInput &in, float *obs_out) const;
+  const PlausibilityMonitor *monitor() const { return monitor_.get(); }
 
  private:
   ControlConfig cfg_;
@@ -100,6 +126,13 @@ class ControlCore {
   bool had_plan_before_ = false;
   bool episode_started_ = false;
   std::vector<double> proposed_, command_, rl_target_, rates_;
+  std::unique_ptr<PlausibilityMonitor> monitor_;
+  bool have_command_ = false;                       // command_ went out (the monitor's reference)
+  std::vector<double> model_yaw_, ws_clean_, wd_clean_, ws_last_good_, wd_last_good_;
+  std::vector<unsigned char> frozen_, out_of_service_;
+  // The monitor's step and the inputs cleaned of faulted readings; true: greedy for the farm.
+  bool check_measurements(const ControlInput &in);
+  void hold_faulted_turbines(const ControlInput &in);
   std::vector<float> obs_, action_;
   void propose_from_plan(double t_s, ControlOutput *o);
   const double *finish(ControlOutput *o, ControlOutput *out);

@@ -58,6 +58,8 @@ Mpc::Mpc(const MpcConfig &config, const std::vector<double> &x_m, const std::vec
   position_.assign(n_, 0);
   fixed_part_.assign(n_, 0.0);
   affected_.assign(n_, 0);
+  frozen_.assign(n_, 0);
+  out_of_service_.assign(n_, 0);
   const size_t entries = static_cast<size_t>(n_) * n_steps_;
   state_size_ = lw_delayed_state_size(wake_);
   prefix_state_.assign(entries * state_size_, 0.0);
@@ -316,6 +318,7 @@ Mpc::Solve Mpc::solve(const Inflow &inflow, const double *yaw0_deg) {
   const std::vector<int> order = order_;
   for (int p = n_ - 1; p >= 0; --p) {
     const int j = order[p];
+    if (frozen_[j]) continue;  // held at its yaw0 (o = 0.5, 0.5)
     if (!begin_turbine(inflow, yaw0_deg, o.data(), j)) return result;
     double lb[2], ub[2];
     o1_bounds(j, &lb[0], &ub[0]);
@@ -343,6 +346,20 @@ Mpc::Solve Mpc::solve(const Inflow &inflow, const double *yaw0_deg) {
   std::copy(yaw0_deg, yaw0_deg + n_, plan_yaw0_.begin());  // the plan starts from here
   have_plan_ = true;
   return result;
+}
+
+void Mpc::set_frozen(const unsigned char *frozen) {
+  for (int i = 0; i < n_; ++i) frozen_[i] = frozen ? frozen[i] : 0;
+}
+
+void Mpc::set_out_of_service(const unsigned char *out) {
+  bool changed = false;
+  for (int i = 0; i < n_; ++i) {
+    const unsigned char o = out && out[i] ? 1 : 0;
+    changed |= o != out_of_service_[i];
+    out_of_service_[i] = o;
+  }
+  if (changed) lw_set_out_of_service(wake_, out_of_service_.data());
 }
 
 double Mpc::planned_yaw_deg(int i, double t_s) const {

@@ -68,6 +68,12 @@ class Mpc {
     int evaluations = 0;  // cost evaluations (each turbine's own cost counts one)
     bool ok = false;
   };
+  // Turbines left out of the optimisation (a failed actuator or a silent turbine): their plan is to
+  // hold the yaw they start from. frozen: n flags, null for none.
+  void set_frozen(const unsigned char *frozen);
+  // Turbines out of service (tripped): the wake model gives them no power and no wake, so the
+  // others are steered for the farm that is left. out: n flags, null for none.
+  void set_out_of_service(const unsigned char *out);
   // Back-to-front sequential optimisation from the hold plan; the plan is kept for planned_yaw().
   Solve solve(const Inflow &inflow, const double *yaw0_deg);
   // Yaw of turbine i t_s after the last solve, by its planned trajectory.
@@ -100,6 +106,8 @@ class Mpc {
   std::vector<int> position_;     // [turbine]: its position in order_
   std::vector<double> fixed_part_;  // per receiver: its sum when unaffected by turbine j
   std::vector<unsigned char> affected_;
+  std::vector<unsigned char> frozen_;  // [turbine]: held, not optimised
+  std::vector<unsigned char> out_of_service_;  // [turbine]: as last given to the wake model
   Inflow inflow_{};
   int current_j_ = -1;
   void *opt_ = nullptr;             // nlopt_opt, created once

@@ -52,7 +52,8 @@ struct EnvState {
   bool pending = false;
   std::vector<char> pending_bytes;
   std::chrono::steady_clock::time_point pending_since;
-  std::vector<double> ws, wd, yaw;
+  std::vector<double> ws, wd, yaw, heading, power;
+  std::vector<int32_t> status;
   int64_t cmd_seq = -1, status_seq = -1;
   int64_t n_solves = 0, n_rejected_meas = 0, n_rejected_truth = 0, n_rejected_inflow = 0, n_rejected_action = 0;
   int64_t n_deadline_misses = 0;
@@ -72,6 +73,9 @@ class Controller {
       e.ws.assign(n, 0.0);
       e.wd.assign(n, 0.0);
       e.yaw.assign(n, 0.0);
+      e.heading.assign(n, 0.0);
+      e.power.assign(n, 0.0);
+      e.status.assign(n, 0);
       e.pending_bytes.reserve(8192);
     }
     lcm_.subscribe(WAKESTEER_CHANNEL_MEAS, &Controller::on_measurement, this)->setQueueCapacity(kLcmQueueCapacity);
@@ -266,6 +270,11 @@ class Controller {
     s.mpc_ws_mps = e.last_inflow.ws_mps;
     s.mpc_wd_deg = e.last_inflow.wd_deg;
     s.mpc_ti = e.last_inflow.ti;
+    // What the plausibility checks found (latched for the episode), also on a hold.
+    if (const PlausibilityMonitor *monitor = e.core->monitor()) {
+      s.n_turbines = n_turbines();
+      for (int i = 0; i < s.n_turbines; ++i) s.turbine_fault[i] = static_cast<int32_t>(monitor->fault(i));
+    }
     lcm_.publish(WAKESTEER_CHANNEL_CTRL_STATUS, &s);
   }
 
@@ -278,7 +287,12 @@ class Controller {
       const int32_t s = m.status[i];
       if (!(s & M::STATUS_WS_FAULT)) e.ws[i] = m.ws_mps[i];
       if (!(s & M::STATUS_WD_FAULT)) e.wd[i] = m.wd_deg[i];
-      if (!(s & M::STATUS_YAW_FAULT)) e.yaw[i] = m.yaw_offset_deg[i];
+      if (!(s & M::STATUS_YAW_FAULT)) {
+        e.yaw[i] = m.yaw_offset_deg[i];
+        e.heading[i] = m.nacelle_heading_deg[i];
+      }
+      if (!(s & M::STATUS_POWER_FAULT)) e.power[i] = m.power_w[i];
+      e.status[i] = s;
     }
   }
 
@@ -291,6 +305,9 @@ class Controller {
     in.ws_mps = e.ws.data();
     in.wd_deg = e.wd.data();
     in.yaw_deg = e.yaw.data();
+    in.heading_deg = e.heading.data();
+    in.power_w = e.power.data();
+    in.status = e.status.data();
     if (cc_.mode == Mode::kMpcIdeal) {
       in.inflow_valid = e.truth_valid && e.truth_episode == m.header.episode &&
                         std::fabs(e.truth_t_s - m.header.t_s) < 1e-6;
@@ -404,6 +421,7 @@ const char *controller_usage() {
          "  --dt S            step of the simulator and the MPC (default 5)\n"
          "  --period S        MPC re-solve period (default 60)   --rl-period S  SAC-RL decisions (10)\n"
          "  --start-after S   greedy until this time of an episode (burn-in; default 0)\n"
+         "  --no-plausibility do not check the measurements (anemometer, vane, actuator, trip, silence)\n"
          "  --yaw-limit DEG   |yaw| limit of the MPC and the safety layer (default 33; rl-policy: the\n"
          "                    policy's own unless given)\n"
          "  --input-timeout S wall time a decision waits for the trainer's estimate or rates (default 5)\n"
@@ -458,6 +476,8 @@ bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::
       if (!number(&o->dt_s, 0.5, 60)) return false;
     } else if (arg == "--period") {
       if (!number(&o->period_s, 1, 3600)) return false;
+    } else if (arg == "--no-plausibility") {
+      o->plausibility = false;
     } else if (arg == "--start-after") {
       if (!number(&o->start_after_s, 0, 1e8)) return false;
     } else if (arg == "--yaw-limit") {
@@ -492,6 +512,7 @@ ControlConfig control_config(const ControllerOptions &options) {
   cc.mpc_period_s = options.period_s;
   cc.rl_period_s = options.rl_period_s;
   cc.start_after_s = options.start_after_s;
+  cc.plausibility = options.plausibility;
   cc.yaw_limit_deg = options.yaw_limit_deg;
   return cc;
 }

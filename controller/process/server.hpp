@@ -35,6 +35,7 @@ struct ControllerOptions {
   double dt_s = 5.0;
   double period_s = 60.0;
   double start_after_s = 0.0;
+  bool plausibility = true;  // --no-plausibility turns the measurement checks off
   double yaw_limit_deg = 33.0;
   bool yaw_limit_given = false;
   double rl_period_s = 10.0;

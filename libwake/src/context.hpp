@@ -42,6 +42,7 @@ struct lw_context {
   double geometry_wd_deg = 0.0;
   std::vector<double> dw_pos_m, hcw_pos_m;   // [turbine]
   std::vector<int> order;                    // order[p] = turbine at downwind position p
+  std::vector<unsigned char> out_of_service; // [turbine]: no power, no thrust, no wake
   // Jiménez moments per ordered pair p < q: M_n = sum_k w_k trapz_weight_k w_k^(2n+1) with
   // w_k = (1 + beta x_k / D)^-2, so deflection = dw sum_n tan_coeff_n A^(2n+1) M_n.
   // Filled lazily for a source row p the first time that source is yawed.

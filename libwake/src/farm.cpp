@@ -213,13 +213,18 @@ void propagate_range(lw_context &c, const lw_inflow &inflow, int first_source, i
     double sin_yaw, cos_yaw;
     sincos_deg(c.yaw_pos_deg[p], &sin_yaw, &cos_yaw);
     double power = 0.0, ct = 0.0;
-    c.table_index.power_ct(c.turbine, ws_eff * cos_yaw, &power, &ct);
+    const bool in_service = !c.out_of_service[src];
+    if (in_service) c.table_index.power_ct(c.turbine, ws_eff * cos_yaw, &power, &ct);
     ct *= cos_yaw * cos_yaw;
     c.ws_eff_pos[p] = ws_eff;
     c.ct_pos[p] = ct;
     c.ti_eff_pos[p] = ti_eff;
     c.power_pos[p] = power;
     if (p == last_position) break;
+    if (!in_service) {  // a stopped rotor: no thrust, no wake (its tower's is neglected)
+      c.source_pos[p] = lw_source_state{};
+      continue;
+    }
 
     // Its wake on every turbine downstream in the order.
     const lw_source_state s = make_source(c, ws_eff, ct, ti, ti_eff, sin_yaw, cos_yaw);
@@ -275,6 +280,7 @@ extern "C" lw_context *lw_context_create(int max_turbines, const lw_turbine *tur
     c->dw_pos_m.assign(n, 0.0);
     c->hcw_pos_m.assign(n, 0.0);
     c->order.assign(n, 0);
+    c->out_of_service.assign(n, 0);
     c->jimenez_moments.assign(pairs * kTanTerms, 0.0);
     c->moments_valid.assign(n, 0);
     for (auto *v : {&c->deficit_acc, &c->added_ti_max, &c->yaw_pos_deg, &c->ws_eff_pos, &c->ct_pos,
@@ -317,9 +323,18 @@ extern "C" lw_status lw_set_layout(lw_context *context, int n_turbines, const do
   for (int i = 0; i < n_turbines; ++i)
     if (!std::isfinite(x_m[i]) || !std::isfinite(y_m[i])) return LW_ERR_NONFINITE;
   context->n_turbines = n_turbines;
+  std::fill(context->out_of_service.begin(), context->out_of_service.end(), 0);
   std::copy(x_m, x_m + n_turbines, context->x_m.begin());
   std::copy(y_m, y_m + n_turbines, context->y_m.begin());
   context->geometry_valid = false;
+  ++context->generation;
+  return LW_OK;
+}
+
+extern "C" lw_status lw_set_out_of_service(lw_context *context, const unsigned char *out_i) {
+  if (!context) return LW_ERR_ARGUMENT;
+  if (context->n_turbines < 1) return LW_ERR_NO_LAYOUT;
+  for (int i = 0; i < context->n_turbines; ++i) context->out_of_service[i] = out_i && out_i[i] ? 1 : 0;
   ++context->generation;
   return LW_OK;
 }

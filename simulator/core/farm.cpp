@@ -136,6 +136,21 @@ struct Farm::Impl {
   std::mt19937_64 sensor_rng;
   std::vector<TurbineMeasurement> measured;
 
+  // Injected failures (failures.hpp): the list, their own random stream, and what they act on.
+  std::vector<Failure> failures;            // capacity kMaxFailures, reserved once
+  std::mt19937_64 failure_rng;
+  std::vector<double> yaw_rate_scale;       // 1, or the failed actuator's factor (0: stuck)
+  std::vector<double> stuck_ws_mps;         // an anemometer's value at its onset (NaN: not stuck yet)
+  std::vector<TurbineMeasurement> last_sent;  // a silent turbine repeats these
+  // The failure of this kind acting on turbine i at t (its magnitude), or null.
+  const Failure *failing(FailureKind kind, int i, double t) const {
+    for (const Failure &f : failures)
+      if (f.kind == kind && f.turbine == i && f.active(t)) return &f;
+    return nullptr;
+  }
+  // The actuators' factors for the step from t; true when one changed (the rhs jumps).
+  bool update_actuator_failures(double t);
+
   long heading_index(int i) const { return i; }
   long power_index(int i) const { return n + i; }
   long slot_index(int slot) const { return 2L * n + 6L * slot; }
@@ -214,7 +229,7 @@ void Farm::Impl::rhs(double t, const double *s, double *ds) const {
   for (int i = 0; i < n; ++i) {
     // Yaw actuator: turns at the rate limit towards its target and stops there (the stop is a root
     // of yaw_roots(), where CVODE halts and the motion is switched off).
-    ds[heading_index(i)] = yaw_direction[i] * cfg.yaw_rate_max_deg_s;
+    ds[heading_index(i)] = yaw_direction[i] * cfg.yaw_rate_max_deg_s * yaw_rate_scale[i];
     // Power lag towards the power at the last step boundary (inflow held over the step).
     ds[power_index(i)] = cfg.power_lag_s > 0.0 ? (power_inst_w[i] - s[power_index(i)]) / cfg.power_lag_s : 0.0;
   }
@@ -227,7 +242,7 @@ void Farm::Impl::rhs(double t, const double *s, double *ds) const {
     const double x_R = std::max(0.0, particle_distance(slot, s)) / radius_m;
     // Hill-vortex self-induced velocity (Larsen et al. 2020): 0.4 dU_w (-cos(yaw) e - sin(yaw) n),
     // dU_w the particle's largest deficit: it slows every wake and drifts yawed ones crosswind.
-    const double hill = cfg.hill_coefficient * p.u_scale_mps * table->max_deficit(p.ti, p.ct, x_R);
+    const double hill = p.ct > 0.0 ? cfg.hill_coefficient * p.u_scale_mps * table->max_deficit(p.ti, p.ct, x_R) : 0.0;
     d[0] = q[3] + hill * (-p.cos_yaw * p.frame.ex - p.sin_yaw * p.frame.nx);
     d[1] = q[4] + hill * (-p.cos_yaw * p.frame.ey - p.sin_yaw * p.frame.ny);
     d[2] = q[5];
@@ -288,6 +303,7 @@ double Farm::Impl::wake_deficit(int j, double px, double py, double pz, double *
   auto add = [&](int slot, double weight) {
     if (slot < 0 || weight <= 0.0) return;
     const Particle &p = particles[slot];
+    if (p.ct <= 0.0) return;  // released by a tripped (stopped) rotor: no deficit
     const double x_R = std::max(0.0, particle_distance(slot, s)) / radius_m;
     // A yawed rotor's axial deficit is reduced by cos(yaw) (DWM_FACTS; Larsen et al. 2020).
     const double scale = weight * p.u_scale_mps * p.cos_yaw;
@@ -346,6 +362,7 @@ void Farm::Impl::update_truth() {
     const double yaw = wrap180(inflow.wd_deg - (heading_ref_deg[i] + s[heading_index(i)]));
     double power = 0.0, ct = 0.0;
     lw_turbine_power_ct(&cfg.turbine, ws, yaw, &power, &ct);
+    if (failing(FailureKind::kTrip, i, t)) power = ct = 0.0;  // stopped: no power, no thrust, no wake
     truth[i].rotor_ws_mps = ws;
     truth[i].yaw_offset_deg = yaw;
     truth[i].ct = ct;
@@ -452,7 +469,34 @@ void Farm::Impl::sample_measurements() {
     m.yaw_offset_deg = truth[i].yaw_offset_deg;
     m.nacelle_heading_deg = wrap360(heading);
     m.power_w = truth[i].power_w;
+    // Injected sensor failures, on top of the values above (whose random draws they leave alone).
+    const double t = step_t0;
+    if (failing(FailureKind::kAnemometerStuck, i, t)) {
+      if (std::isnan(stuck_ws_mps[i])) stuck_ws_mps[i] = m.ws_mps;
+      m.ws_mps = stuck_ws_mps[i];
+    } else {
+      stuck_ws_mps[i] = std::nan("");
+    }
+    if (const Failure *f = failing(FailureKind::kAnemometerNoisy, i, t))
+      m.ws_mps = std::clamp(m.ws_mps + failure_magnitude(*f) * normal(failure_rng), 0.0, 100.0);
+    if (const Failure *f = failing(FailureKind::kAnemometerGarbage, i, t))
+      m.ws_mps = failure_magnitude(*f) * (static_cast<double>(failure_rng() >> 11) * 0x1.0p-53);
+    if (const Failure *f = failing(FailureKind::kVaneBias, i, t)) m.wd_deg = wrap360(m.wd_deg + failure_magnitude(*f));
+    if (failing(FailureKind::kSilent, i, t) && steps_since_reset > 0) m = last_sent[i];
+    last_sent[i] = m;
   }
+}
+
+bool Farm::Impl::update_actuator_failures(double t) {
+  bool changed = false;
+  for (int i = 0; i < n; ++i) {
+    double scale = 1.0;
+    if (failing(FailureKind::kYawStuck, i, t)) scale = 0.0;
+    else if (const Failure *f = failing(FailureKind::kYawSlow, i, t)) scale = failure_magnitude(*f);
+    if (scale != yaw_rate_scale[i]) changed = true;
+    yaw_rate_scale[i] = scale;
+  }
+  return changed;
 }
 
 bool Farm::Impl::update_yaw_motion() {
@@ -571,6 +615,10 @@ Farm::Farm(const FarmConfig &config) : config_(config), impl_(std::make_unique<I
   m.power_inst_w.assign(m.n, 0.0);
   m.rotor_lateral_mps.assign(m.n, 0.0);
   m.measured.assign(m.n, TurbineMeasurement{});
+  m.failures.reserve(kMaxFailures);
+  m.yaw_rate_scale.assign(m.n, 1.0);
+  m.stuck_ws_mps.assign(m.n, std::nan(""));
+  m.last_sent.assign(m.n, TurbineMeasurement{});
   if (SUNContext_Create(nullptr, &m.sun) != 0) throw std::runtime_error("SUNContext_Create failed");
   m.build_cvode(64 + 8 * m.n);
 }
@@ -631,6 +679,9 @@ bool Farm::reset(uint64_t seed, const Scenario &scenario, const double *initial_
   m.box_shift_x = (static_cast<double>(place() >> 11) * 0x1.0p-53) * tc.nx * tc.dx_m;
   m.box_shift_y = (static_cast<double>(place() >> 11) * 0x1.0p-53) * tc.ny * tc.dy_m;
   m.sensor_rng.seed(splitmix64(seed ^ 0x5E5508ULL));
+  m.failure_rng.seed(splitmix64(seed ^ 0xFA11ED5ULL));
+  std::fill(m.stuck_ws_mps.begin(), m.stuck_ws_mps.end(), std::nan(""));
+  m.update_actuator_failures(0.0);
 
   // Deficit tables for the scenario's TI range.
   double ti_low = m.inflow.ti, ti_high = m.inflow.ti;
@@ -711,6 +762,7 @@ bool Farm::step(std::string *error) {
     return false;
   }
   const double t0 = t_s_, t1 = t_s_ + m.cfg.dt_s;
+  if (m.update_actuator_failures(t0)) m.needs_reinit = true;  // an actuator failed or recovered
   // CVODE restarts only after a release event changed the state; between events it carries on
   // (yaw commands and scenario changes only make the right-hand side jump at a stop time).
   if (m.needs_reinit && CVodeReInit(m.cvode, t0, m.y) != CV_SUCCESS) {
@@ -766,6 +818,24 @@ bool Farm::step(std::string *error) {
   m.sample_measurements();
   return true;
 }
+
+bool Farm::add_failure(const Failure &failure, std::string *error) {
+  std::string why;
+  if (!validate_failure(failure, n_, &why)) {
+    if (error) *error = why;
+    return false;
+  }
+  if (static_cast<int>(impl_->failures.size()) >= kMaxFailures) {
+    if (error) *error = "at most " + std::to_string(kMaxFailures) + " failures per env";
+    return false;
+  }
+  impl_->failures.push_back(failure);  // within the reserved capacity
+  return true;
+}
+
+void Farm::clear_failures() { impl_->failures.clear(); }
+
+int Farm::n_failures() const { return static_cast<int>(impl_->failures.size()); }
 
 InflowState Farm::truth() const { return impl_->inflow; }
 

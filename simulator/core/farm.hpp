@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "ainslie.hpp"
+#include "failures.hpp"
 #include "scenario.hpp"
 #include "turbulence.hpp"
 
@@ -88,6 +89,11 @@ class Farm {
   bool set_yaw_command(const double *yaw_offset_deg, const int8_t *valid, std::string *error);
   // Advance one output step dt_s.
   bool step(std::string *error);
+  // Failures (failures.hpp), timed in episode time; they stay over resets until cleared. False and a
+  // reason when invalid or when kMaxFailures are set already.
+  bool add_failure(const Failure &failure, std::string *error);
+  void clear_failures();
+  int n_failures() const;
 
   double t_s() const { return t_s_; }
   int n_turbines() const { return n_; }

@@ -71,9 +71,11 @@ class Server {
   Server(const SimOptions &o, lcm::LCM &lcm) : o_(o), lcm_(lcm), envs_(o.n_envs) {
     for (Env &e : envs_) {
       e.farm = std::make_unique<Farm>(o.farm);
+      for (const Failure &f : o.failures) e.farm->add_failure(f, nullptr);  // validated with the options
       e.cmd_yaw.assign(e.farm->n_turbines(), 0.0);
       e.cmd_valid.assign(e.farm->n_turbines(), 0);
     }
+    for (const Failure &f : o.failures) std::fprintf(stderr, "wakesteer-sim: every env: failure %s\n", describe_failure(f).c_str());
     lcm_.subscribe(WAKESTEER_CHANNEL_SIM_CTRL, &Server::on_control, this)->setQueueCapacity(kLcmQueueCapacity);
     lcm_.subscribe(WAKESTEER_CHANNEL_YAW_CMD, &Server::on_yaw, this)->setQueueCapacity(kLcmQueueCapacity);
   }
@@ -150,7 +152,7 @@ class Server {
     // A refused command may carry a negative seq or an unknown cmd: the reply must still pass its
     // own check (sim_state_t: ack_seq >= -1, ack_cmd a CMD_* or 0), so those are not echoed.
     s.ack_seq = std::max<int64_t>(-1, ack_seq);
-    s.ack_cmd = ack_cmd >= msg::sim_control_t::CMD_RESET && ack_cmd <= msg::sim_control_t::CMD_SNAPSHOT ? ack_cmd : 0;
+    s.ack_cmd = ack_cmd >= msg::sim_control_t::CMD_RESET && ack_cmd <= msg::sim_control_t::CMD_FAILURE ? ack_cmd : 0;
     s.state = state;
     s.error = error;
     s.step = e ? e->step : 0;
@@ -350,6 +352,7 @@ class Server {
       reset(env_id, c);
       return;
     }
+    if (c.cmd == msg::sim_control_t::CMD_FAILURE) return inject_failure(env_id, c);
     if (c.cmd == msg::sim_control_t::CMD_SNAPSHOT) {
       if (!e.ready || c.header.episode != e.episode) {
         log_reject("snapshot of env " + std::to_string(env_id) + (e.ready ? " of another episode" : " before reset"));
@@ -376,6 +379,32 @@ class Server {
     e.next_deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                          std::chrono::duration<double>(o_.farm.dt_s / o_.pace));
     try_advance_lockstep(env_id);
+  }
+
+  // CMD_FAILURE: add one to the env's farm (or clear them all); it acts from its start time of
+  // every episode on. Any time, also between steps or before the first reset.
+  void inject_failure(int env_id, const msg::sim_control_t &c) {
+    Env &e = envs_[env_id];
+    const int8_t ok_state = e.ready ? (episode_over(e) ? msg::sim_state_t::STATE_DONE : msg::sim_state_t::STATE_READY)
+                                    : msg::sim_state_t::STATE_IDLE;
+    if (c.failure_kind == msg::sim_control_t::FAILURE_CLEAR) {
+      e.farm->clear_failures();
+      std::fprintf(stderr, "wakesteer-sim: env %d: failures cleared\n", env_id);
+      return reply(env_id, c.header.seq, c.cmd, ok_state, 0);
+    }
+    Failure f;
+    f.kind = static_cast<FailureKind>(c.failure_kind);  // 1 .. 8 by its check: the same values
+    f.turbine = c.failure_turbine;
+    f.t_start_s = c.failure_t_start_s;
+    f.duration_s = c.failure_duration_s;
+    f.magnitude = c.failure_magnitude;
+    std::string why;
+    if (!e.farm->add_failure(f, &why)) {
+      log_reject("failure for env " + std::to_string(env_id) + ": " + why);
+      return reply(env_id, c.header.seq, c.cmd, msg::sim_state_t::STATE_ERROR, msg::sim_state_t::ERR_BAD_COMMAND);
+    }
+    std::fprintf(stderr, "wakesteer-sim: env %d: failure %s\n", env_id, describe_failure(f).c_str());
+    reply(env_id, c.header.seq, c.cmd, ok_state, 0);
   }
 
   void reset(int env_id, const msg::sim_control_t &c) {

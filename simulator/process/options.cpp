@@ -27,6 +27,10 @@ const char *sim_usage() {
          "                    the same for ws- and ti-, joined by ',' | csv:PATH\n"
          "  --hold-yaw LIST   fixed yaw offsets [deg], one per turbine (default 0)\n"
          "  --yaw-step T:I:DEG   at time T set turbine I's held yaw to DEG\n"
+         "  --failure KIND:TURBINE:T_START[:DURATION[:MAGNITUDE]]   inject a failure from T_START [s] of\n"
+         "                    every episode (repeatable); KIND: anemometer-stuck, anemometer-noisy (std,\n"
+         "                    3 m/s), anemometer-garbage (upper bound, 40 m/s), vane-bias (10 deg), yaw-stuck,\n"
+         "                    yaw-slow (rate factor, 0.2), trip, silent; DURATION 0: to the end\n"
          "  --burn-in S --duration S   statistics over [burn-in, burn-in + duration] (300, 1000)\n"
          "  --seed N          seed of every random input (default 1)\n"
          "  --trace FILE      per-step CSV trace   --flow FILE  final hub-height flow field CSV\n"
@@ -84,6 +88,19 @@ bool parse_sim_options(int argc, char **argv, SimOptions *o, std::string *error)
         *error = "--hold-yaw: '" + text + "' is not a comma-separated list of numbers";
         return false;
       }
+    } else if (arg == "--failure") {
+      std::string spec, why;
+      Failure f;
+      if (!value(&spec)) return false;
+      if (!parse_failure(spec, &f, &why)) {
+        *error = "--failure: " + why;
+        return false;
+      }
+      if (o->failures.size() >= static_cast<size_t>(kMaxFailures)) {
+        *error = "--failure: at most " + std::to_string(kMaxFailures) + " failures";
+        return false;
+      }
+      o->failures.push_back(f);
     } else if (arg == "--yaw-step") {
       if (!value(&o->yaw_step)) return false;
     } else if (arg == "--burn-in") {
@@ -119,6 +136,13 @@ bool parse_sim_options(int argc, char **argv, SimOptions *o, std::string *error)
     *error = "--hold-yaw has " + std::to_string(o->hold_yaw_deg.size()) + " values for " +
              std::to_string(o->farm.x_m.size()) + " turbines";
     return false;
+  }
+  for (const Failure &f : o->failures) {  // against the layout, which may come after the flag
+    std::string why;
+    if (!validate_failure(f, static_cast<int>(o->farm.x_m.size()), &why)) {
+      *error = "--failure: " + why;
+      return false;
+    }
   }
   for (double yaw : o->hold_yaw_deg) {
     if (std::fabs(yaw) > 90.0) {

@@ -14,6 +14,7 @@ struct SimOptions {
   bool standalone = false;
   bool help = false;
   FarmConfig farm;
+  std::vector<Failure> failures;  // --failure, on every env and episode (failures.hpp)
   // Standalone run.
   std::vector<double> hold_yaw_deg;  // empty: zeros
   double ws_mps = 10.0, wd_deg = 270.0, ti = 0.07;

@@ -51,6 +51,10 @@ int run_standalone(const SimOptions &o) {
     return 2;
   }
   Farm farm(o.farm);
+  for (const Failure &f : o.failures) {  // validated with the options
+    farm.add_failure(f, nullptr);
+    std::fprintf(stderr, "wakesteer-sim: failure %s\n", describe_failure(f).c_str());
+  }
   const int n = farm.n_turbines();
   YawStep yaw_step;
   if (!parse_yaw_step(o.yaw_step, n, &yaw_step, &error)) {

@@ -4,6 +4,11 @@ target_link_libraries(test_ctrl_mpc PRIVATE wakesteer_ctrl_core)
 wakesteer_strict(test_ctrl_mpc)
 add_test(NAME ctrl_mpc COMMAND test_ctrl_mpc)
 
+add_executable(test_ctrl_plausibility test_plausibility.cpp)
+target_link_libraries(test_ctrl_plausibility PRIVATE wakesteer_ctrl_core)
+wakesteer_strict(test_ctrl_plausibility)
+add_test(NAME ctrl_plausibility COMMAND test_ctrl_plausibility)
+
 if(NOT WAKESTEER_SANITIZE)  # it interposes the allocator
   add_executable(test_ctrl_control test_control.cpp)
   target_link_libraries(test_ctrl_control PRIVATE wakesteer_ctrl_core)

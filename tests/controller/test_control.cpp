@@ -17,6 +17,12 @@ namespace {
 
 struct Farm3 {
   double ws[3] = {10, 7, 6}, wd[3] = {270, 270, 270}, yaw[3] = {0, 0, 0};
+  // For the plausibility checks: nacelle heading, power (DTU 10 MW curve), status bits.
+  double heading[3] = {270, 270, 270}, power[3] = {0, 0, 0};
+  int32_t status[3] = {0, 0, 0};
+  double rate_factor[3] = {1, 1, 1};  // an actuator's rate as a fraction of 0.5 deg/s
+  lw_turbine turbine{};
+  Farm3() { lw_turbine_dtu10mw(&turbine); }
   ctrl::ControlInput input(double t) {
     ctrl::ControlInput in;
     in.t_s = t;
@@ -25,9 +31,28 @@ struct Farm3 {
     in.yaw_deg = yaw;
     return in;
   }
+  // A turbulent step k (the checks read a steady flow as a silent farm) with every sensor wired.
+  ctrl::ControlInput measured(int k) {
+    const double mean[3] = {10, 7, 6};
+    for (int i = 0; i < 3; ++i) {
+      ws[i] = mean[i] + 0.5 * std::sin(0.37 * k + 2.1 * i);
+      wd[i] = 270.0 + 0.8 * std::sin(0.23 * k + 1.7 * i);
+      heading[i] = 270.0 + yaw[i];
+      double ct = 0.0;
+      lw_turbine_power_ct(&turbine, ws[i], yaw[i], &power[i], &ct);
+    }
+    ctrl::ControlInput in = input(5.0 * k);
+    in.heading_deg = heading;
+    in.power_w = power;
+    in.status = status;
+    return in;
+  }
   // The actuator follows the command at 0.5 deg/s over a 5 s step.
   void follow(const double *cmd) {
-    for (int i = 0; i < 3; ++i) yaw[i] += std::fmax(-2.5, std::fmin(2.5, cmd[i] - yaw[i]));
+    for (int i = 0; i < 3; ++i) {
+      const double step = 2.5 * rate_factor[i];
+      yaw[i] += std::fmax(-step, std::fmin(step, cmd[i] - yaw[i]));
+    }
   }
 };
 
@@ -194,7 +219,7 @@ void test_no_allocation_in_the_loop() {
   long loop_allocs = 0, solve_allocs = 0, solves = 0;
   ctrl::ControlOutput out;
   for (int k = 0; k < 10000; ++k) {
-    ctrl::ControlInput in = f.input(5.0 * k);
+    ctrl::ControlInput in = f.measured(k);  // the plausibility checks run too
     in.rates_valid = true;
     in.yaw_rate_deg_s = rates;
     in.inflow_valid = true;
@@ -220,6 +245,101 @@ void test_no_allocation_in_the_loop() {
   CHECK(solves > 100);
 }
 
+// The reactions to what the plausibility checks find (control.hpp): an MPC-ideal core on a
+// turbulent row; the failure starts at step 36 (t = 180 s), after the first plan is under way.
+struct FaultRun {
+  ctrl::ControlCore core;
+  Farm3 f;
+  ctrl::ControlOutput out;
+  const double *cmd = nullptr;
+  explicit FaultRun(ctrl::Mode mode) : core(config(mode)) { core.reset(f.yaw); }
+  static ctrl::ControlConfig config(ctrl::Mode mode) {
+    ctrl::ControlConfig c;
+    c.mode = mode;
+    return c;
+  }
+  // One step k: measure, let `corrupt` change the readings, command, follow.
+  template <class F>
+  void step(int k, F corrupt) {
+    ctrl::ControlInput in = f.measured(k);
+    corrupt(k, f);
+    in.inflow_valid = true;
+    in.inflow = {10, 265, 0.07};
+    cmd = core.step(in, &out);
+    f.follow(cmd);
+  }
+};
+constexpr int kOnset = 36;
+
+void test_reaction_trip_keeps_steering_the_rest() {
+  FaultRun r(ctrl::Mode::kMpcIdeal);
+  double yaw_at_trip = 0.0;
+  for (int k = 0; k < 80; ++k) {
+    r.step(k, [&](int kk, Farm3 &f) {
+      if (kk == kOnset) yaw_at_trip = f.yaw[0];
+      if (kk >= kOnset) f.power[0] = 0.0;
+    });
+    if (k < kOnset) CHECK(r.out.turbine_fault[0] == 0);
+  }
+  CHECK(r.out.turbine_fault[0] & ctrl::kFaultTripped);
+  CHECK(r.out.turbine_fault[1] == 0 && r.out.turbine_fault[2] == 0);
+  CHECK(r.out.mode == ctrl::kCmdMpc);  // not greedy: the row behind it is still steered
+  CHECK(r.out.fallback_flags & ctrl::kFallbackTurbineFault);
+  CHECK(std::fabs(r.cmd[0] - yaw_at_trip) < 2.5 + 1e-9);  // left out of the plan: it stays
+  CHECK(r.cmd[1] < -5.0);                                  // turbine 1 still steers turbine 2's inflow
+}
+
+void test_reaction_stuck_is_held_slow_is_commanded() {
+  FaultRun stuck(ctrl::Mode::kMpcIdeal), slow(ctrl::Mode::kMpcIdeal);
+  for (int k = 0; k < 80; ++k) {
+    if (k == 2) {  // the first plan asks turbine 0 for about -13 deg: it cannot get there
+      stuck.f.rate_factor[0] = 0.0;
+      slow.f.rate_factor[0] = 0.2;
+    }
+    stuck.step(k, [](int, Farm3 &) {});
+    slow.step(k, [](int, Farm3 &) {});
+  }
+  CHECK(stuck.out.turbine_fault[0] == ctrl::kFaultYawActuator && slow.out.turbine_fault[0] == ctrl::kFaultYawActuator);
+  CHECK(stuck.out.turbine_fault[1] == 0 && slow.out.turbine_fault[1] == 0);
+  CHECK_NEAR(stuck.cmd[0], stuck.f.yaw[0], 1e-12);  // held where it is
+  CHECK(slow.f.yaw[0] < -10.0);                      // still commanded: it got there, late
+}
+
+void test_reaction_silent_holds_the_last_command() {
+  FaultRun r(ctrl::Mode::kMpcIdeal);
+  double held[3] = {0, 0, 0}, last_cmd1 = 0.0, cmd1_at_detection = std::nan("");
+  for (int k = 0; k < 80; ++k) {
+    r.step(k, [&](int kk, Farm3 &f) {
+      if (kk == kOnset) {
+        held[0] = f.ws[1];
+        held[1] = f.wd[1];
+        held[2] = f.power[1];
+      }
+      if (kk >= kOnset) {
+        f.ws[1] = held[0];
+        f.wd[1] = held[1];
+        f.power[1] = held[2];
+      }
+    });
+    if ((r.out.turbine_fault[1] & ctrl::kFaultSilent) && std::isnan(cmd1_at_detection)) cmd1_at_detection = last_cmd1;
+    last_cmd1 = r.cmd[1];
+  }
+  CHECK(r.out.turbine_fault[1] & ctrl::kFaultSilent);
+  CHECK(r.out.turbine_fault[0] == 0 && r.out.turbine_fault[2] == 0);
+  CHECK_NEAR(r.cmd[1], cmd1_at_detection, 1e-12);  // not moved since
+  CHECK(r.cmd[1] < -5.0);
+}
+
+void test_reaction_trainer_mode_goes_greedy() {
+  // mpc-estimate: the trainer's estimate came from readings the checks now distrust.
+  FaultRun r(ctrl::Mode::kMpcEstimate);
+  for (int k = 0; k < 60; ++k) r.step(k, [](int kk, Farm3 &f) {
+    if (kk >= kOnset) f.ws[1] = 25.0 + (kk % 3);  // garbage: far from the power's wind speed
+  });
+  CHECK(r.out.turbine_fault[1] & ctrl::kFaultWsImplausible);
+  CHECK(r.out.mode == ctrl::kCmdGreedy && (r.out.fallback_flags & ctrl::kFallbackGreedy));
+}
+
 }  // namespace
 
 int main() {
@@ -228,6 +348,10 @@ int main() {
   test_overrun_keeps_the_previous_plan();
   test_rl_direct_rates();
   test_policy_mode();
+  test_reaction_trip_keeps_steering_the_rest();
+  test_reaction_stuck_is_held_slow_is_commanded();
+  test_reaction_silent_holds_the_last_command();
+  test_reaction_trainer_mode_goes_greedy();
   test_no_allocation_in_the_loop();
   return TEST_RESULT();
 }

@@ -87,9 +87,33 @@ void test_quality_against_grid() {
   std::printf("worst DIRECT gap to a 61 x 21 grid: %.3f %%\n", 100 * worst);
 }
 
+// A tripped turbine out of service: the cost counts no power of it and no wake from it, so turbine 1
+// makes what a free-stream turbine does; a frozen turbine keeps its hold plan; both clear again.
+void test_out_of_service_and_frozen() {
+  ctrl::Mpc mpc(ctrl::MpcConfig{}, kRowX, kRowY);
+  const double zero[3] = {0, 0, 0}, hold[6] = {0.5, 0.5, 0.5, 0.5, 0.5, 0.5};
+  double j_all = 0, j_out = 0, j_back = 0;
+  CHECK(mpc.cost({10, 265, 0.07}, zero, hold, &j_all));
+  const unsigned char out0[3] = {1, 0, 0};
+  mpc.set_out_of_service(out0);
+  mpc.set_frozen(out0);
+  CHECK(mpc.cost({10, 265, 0.07}, zero, hold, &j_out));
+  std::printf("hold cost: all in service %.4f GJ, turbine 0 out %.4f GJ\n", j_all * 1e-9, j_out * 1e-9);
+  CHECK(j_out < j_all - 1e9 && j_out > 0.5 * j_all);  // T0's ~10 MW x 500 s gone, T1 gains some back
+  const ctrl::Mpc::Solve s = mpc.solve({10, 265, 0.07}, zero);
+  CHECK(s.ok && s.j_opt >= s.j_hold);
+  CHECK(mpc.plan()[0] == 0.5 && mpc.plan()[1] == 0.5);  // frozen: held
+  CHECK(mpc.planned_yaw_deg(1, 500) < -5.0);             // turbine 1 steers for turbine 2
+  mpc.set_out_of_service(nullptr);
+  mpc.set_frozen(nullptr);
+  CHECK(mpc.cost({10, 265, 0.07}, zero, hold, &j_back));
+  CHECK(j_back == j_all);
+}
+
 }  // namespace
 
 int main() {
+  test_out_of_service_and_frozen();
   test_basis_and_penalty();
   test_hold_cost_and_paper_optimum();
   test_quality_against_grid();

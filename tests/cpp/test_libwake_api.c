@@ -321,7 +321,43 @@ static void test_batch_and_flow_field(void) {
   }
 }
 
+/* A turbine out of service makes no power and no wake: the row with turbine 0 out equals the row of
+ * turbines 1 and 2 alone; the delayed evaluation follows it; set_layout puts it back in service. */
+static void test_out_of_service(void) {
+  lw_context *c = make_context("niayifar-jimenez", 3);
+  const lw_inflow inflow = {10.0, 270.0, 0.07};
+  CHECK(lw_set_out_of_service(c, NULL) == LW_ERR_NO_LAYOUT);
+  CHECK(lw_set_layout(c, 3, kRowX, kRowY) == LW_OK);
+  const unsigned char out0[3] = {1, 0, 0};
+  double p_all[3], p_out[3], p_two[2], ct_out[3], p_delayed[3];
+  const double yaw[3] = {20.0, 10.0, 0.0};
+  lw_farm_result r_all = {NULL, NULL, NULL, p_all}, r_out = {NULL, ct_out, NULL, p_out}, r_two = {NULL, NULL, NULL, p_two};
+  CHECK(lw_evaluate(c, &inflow, yaw, &r_all) == LW_OK);
+  CHECK(lw_set_out_of_service(c, out0) == LW_OK);
+  CHECK(lw_evaluate(c, &inflow, yaw, &r_out) == LW_OK);
+  CHECK(p_out[0] == 0.0 && ct_out[0] == 0.0);
+  CHECK(p_out[1] > p_all[1] + 1e5); /* turbine 1 is out of turbine 0's wake */
+  int steps[9];
+  CHECK(lw_delay_matrix(c, 10.0, 270.0, 5.0, NULL, steps) == LW_OK);
+  double traj[3 * 3];
+  for (int k = 0; k < 3; ++k) for (int i = 0; i < 3; ++i) traj[k * 3 + i] = yaw[i];
+  CHECK(lw_evaluate_delayed(c, &inflow, traj, 3, 2, steps, p_delayed) == LW_OK);
+  CHECK_NEAR(p_delayed[1], p_out[1], 1e-6);
+  CHECK_NEAR(p_delayed[2], p_out[2], 1e-6);
+  lw_context *two = make_context("niayifar-jimenez", 2);
+  CHECK(lw_set_layout(two, 2, kRowX + 1, kRowY + 1) == LW_OK);
+  CHECK(lw_evaluate(two, &inflow, yaw + 1, &r_two) == LW_OK);
+  CHECK_NEAR(p_out[1], p_two[0], 1e-6);
+  CHECK_NEAR(p_out[2], p_two[1], 1e-6);
+  CHECK(lw_set_layout(c, 3, kRowX, kRowY) == LW_OK); /* back in service */
+  CHECK(lw_evaluate(c, &inflow, yaw, &r_out) == LW_OK);
+  for (int i = 0; i < 3; ++i) CHECK_NEAR(p_out[i], p_all[i], 1e-6);
+  lw_context_destroy(two);
+  lw_context_destroy(c);
+}
+
 int main(void) {
+  test_out_of_service();
   test_arguments();
   test_turbine();
   test_delay_matrix();

@@ -228,6 +228,13 @@ class SimRig {
     } else if (u < 0.885) {
       c = control(id, msg::sim_control_t::CMD_CLOSE);
       if (rng_.chance(0.5)) c.header.env_id = msg::header_t::ENV_ALL;
+    } else if (u < 0.91) {  // failure injection: every kind, any turbine, times and magnitudes at their edges
+      c = control(id, msg::sim_control_t::CMD_FAILURE);
+      c.failure_kind = static_cast<int8_t>(rng_.between(-1, 9));
+      c.failure_turbine = static_cast<int32_t>(rng_.between(-1, kTurbines));
+      c.failure_t_start_s = rng_.chance(0.5) ? e.t_s + 5.0 * static_cast<double>(rng_.below(20)) : nasty_double(rng_, 0.0, 1e4);
+      c.failure_duration_s = rng_.chance(0.5) ? 0.0 : nasty_double(rng_, 0.0, 1e3);
+      c.failure_magnitude = rng_.chance(0.5) ? 0.0 : nasty_double(rng_, 0.0, 50.0);
     } else {
       c = control(id, static_cast<int8_t>(rng_.between(-1, 6)));
     }

@@ -11,7 +11,7 @@ int8_t any_int8(Rng &rng) { return static_cast<int8_t>(static_cast<int64_t>(rng.
 void mutate_control(Rng &rng, msg::sim_control_t *c, int n_envs, int n_turbines) {
   const int n = 1 + static_cast<int>(rng.below(3));
   for (int k = 0; k < n; ++k) {
-    switch (rng.below(11)) {
+    switch (rng.below(12)) {
       case 0: mutate_header(rng, &c->header, n_envs); break;
       case 1: c->cmd = static_cast<int8_t>(rng.chance(0.5) ? rng.between(-1, 6) : any_int8(rng)); break;
       case 2: c->n_steps = nasty_int32(rng, 1, 1000); break;
@@ -31,6 +31,14 @@ void mutate_control(Rng &rng, msg::sim_control_t *c, int n_envs, int n_turbines)
       case 8: {
         const double d[] = {0.0, 1e-9, 4.999, 5.0, 1e308};
         c->duration_s = rng.chance(0.5) ? d[rng.below(5)] : nasty_double(rng, 0.0, 1e6);
+        break;
+      }
+      case 10: {  // the failure fields (CMD_FAILURE)
+        c->failure_kind = rng.chance(0.6) ? static_cast<int8_t>(rng.between(-1, 9)) : any_int8(rng);
+        c->failure_turbine = rng.chance(0.6) ? static_cast<int32_t>(rng.between(-1, n_turbines)) : nasty_int32(rng, 0, 2);
+        c->failure_t_start_s = nasty_double(rng, 0.0, 1e4);
+        c->failure_duration_s = nasty_double(rng, 0.0, 1e3);
+        c->failure_magnitude = nasty_double(rng, 0.0, 50.0);
         break;
       }
       case 9: c->n_turbines = rng.chance(0.6) ? static_cast<int32_t>(rng.between(-1, 4)) : nasty_int32(rng, 0, 128); break;

@@ -101,6 +101,11 @@ static const field_t sim_control_fields[] = {
     SCALAR(sim_control_t, KIND_F64, duration_s),
     SCALAR(sim_control_t, KIND_I32, n_turbines),
     ARRAY(sim_control_t, KIND_F64, yaw_offset_init_deg),
+    SCALAR(sim_control_t, KIND_I8, failure_kind),
+    SCALAR(sim_control_t, KIND_I32, failure_turbine),
+    SCALAR(sim_control_t, KIND_F64, failure_t_start_s),
+    SCALAR(sim_control_t, KIND_F64, failure_duration_s),
+    SCALAR(sim_control_t, KIND_F64, failure_magnitude),
 };
 static const field_t sim_state_fields[] = {
     HEADER(sim_state_t),
@@ -134,6 +139,8 @@ static const field_t controller_status_fields[] = {
     SCALAR(controller_status_t, KIND_I64, n_rejected_inflow),
     SCALAR(controller_status_t, KIND_I64, n_rejected_action),
     SCALAR(controller_status_t, KIND_I32, last_reject_reason),
+    SCALAR(controller_status_t, KIND_I32, n_turbines),
+    ARRAY(controller_status_t, KIND_I32, turbine_fault),
 };
 static const field_t flow_snapshot_fields[] = {
     HEADER(flow_snapshot_t),

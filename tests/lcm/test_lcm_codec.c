@@ -251,7 +251,18 @@ static void test_check_simulator(void)
     EXPECT_CODE(wakesteer_check_sim_control(&s), OK);
     s.header.env_id = WAKESTEER_MSGS_HEADER_T_ENV_ALL; /* a snapshot is of one env */
     EXPECT_CODE(wakesteer_check_sim_control(&s), WAKESTEER_CHECK_BAD_HEADER);
-    s.header.env_id = 0, s.cmd = WAKESTEER_MSGS_SIM_CONTROL_T_CMD_SNAPSHOT + 1;
+    s.header.env_id = 0, s.cmd = WAKESTEER_MSGS_SIM_CONTROL_T_CMD_FAILURE; /* a failure injection */
+    s.failure_kind = WAKESTEER_MSGS_SIM_CONTROL_T_FAILURE_YAW_STUCK, s.failure_turbine = 1, s.failure_t_start_s = 600.0;
+    EXPECT_CODE(wakesteer_check_sim_control(&s), OK);
+    s.failure_kind = WAKESTEER_MSGS_SIM_CONTROL_T_FAILURE_SILENT + 1;
+    EXPECT_CODE(wakesteer_check_sim_control(&s), WAKESTEER_CHECK_BAD_ENUM);
+    s.failure_kind = WAKESTEER_MSGS_SIM_CONTROL_T_FAILURE_CLEAR, s.failure_turbine = MAX_T;
+    EXPECT_CODE(wakesteer_check_sim_control(&s), WAKESTEER_CHECK_BAD_COUNT);
+    s.failure_turbine = 0, s.failure_duration_s = -1.0;
+    EXPECT_CODE(wakesteer_check_sim_control(&s), WAKESTEER_CHECK_OUT_OF_RANGE);
+    s.failure_duration_s = 0.0, s.failure_magnitude = NAN;
+    EXPECT_CODE(wakesteer_check_sim_control(&s), WAKESTEER_CHECK_NOT_FINITE);
+    s.failure_magnitude = 0.0, s.cmd = WAKESTEER_MSGS_SIM_CONTROL_T_CMD_FAILURE + 1;
     EXPECT_CODE(wakesteer_check_sim_control(&s), WAKESTEER_CHECK_BAD_ENUM);
     s.cmd = -1;
     EXPECT_CODE(wakesteer_check_sim_control(&s), WAKESTEER_CHECK_BAD_ENUM);
@@ -268,7 +279,7 @@ static void test_check_simulator(void)
     EXPECT_CODE(wakesteer_check_sim_state(&st), WAKESTEER_CHECK_BAD_COUNT);
     st.n_turbines = 3, st.ack_seq = 9, st.ack_cmd = WAKESTEER_MSGS_SIM_CONTROL_T_CMD_SNAPSHOT; /* its reply */
     EXPECT_CODE(wakesteer_check_sim_state(&st), OK);
-    st.ack_cmd = WAKESTEER_MSGS_SIM_CONTROL_T_CMD_SNAPSHOT + 1;
+    st.ack_cmd = WAKESTEER_MSGS_SIM_CONTROL_T_CMD_FAILURE + 1;
     EXPECT_CODE(wakesteer_check_sim_state(&st), WAKESTEER_CHECK_BAD_ENUM);
 
     wakesteer_msgs_controller_status_t c;
@@ -281,6 +292,13 @@ static void test_check_simulator(void)
     EXPECT_CODE(wakesteer_check_controller_status(&c), OK);
     c.fallback_flags = 128;
     EXPECT_CODE(wakesteer_check_controller_status(&c), WAKESTEER_CHECK_BAD_ENUM);
+    c.fallback_flags = 0, c.n_turbines = 3, c.turbine_fault[2] = WAKESTEER_MSGS_CONTROLLER_STATUS_T_TFAULT_MASK;
+    EXPECT_CODE(wakesteer_check_controller_status(&c), OK);
+    c.turbine_fault[2] = 128; /* an unknown fault bit */
+    EXPECT_CODE(wakesteer_check_controller_status(&c), WAKESTEER_CHECK_BAD_ENUM);
+    c.turbine_fault[2] = 0, c.n_turbines = MAX_T + 1;
+    EXPECT_CODE(wakesteer_check_controller_status(&c), WAKESTEER_CHECK_BAD_COUNT);
+    c.n_turbines = 0;
     c.fallback_flags = 0, c.n_rejected_meas = -1;
     EXPECT_CODE(wakesteer_check_controller_status(&c), WAKESTEER_CHECK_OUT_OF_RANGE);
     c.n_rejected_meas = 0, c.mpc_ws_mps = 10.0, c.mpc_wd_deg = 270.0, c.mpc_ti = 0.07;

@@ -138,7 +138,12 @@ static void check_on_cpp_types()
     EXPECT(ws::check::sim_control(s) == WAKESTEER_CHECK_BAD_HEADER);  // ENV_ALL: CLOSE only
     s.header.env_id = 2;
     EXPECT(ws::check::sim_control(s) == WAKESTEER_CHECK_OK);
-    s.cmd = ws::sim_control_t::CMD_SNAPSHOT + 1;
+    s.cmd = ws::sim_control_t::CMD_FAILURE;
+    s.failure_kind = ws::sim_control_t::FAILURE_TRIP;
+    EXPECT(ws::check::sim_control(s) == WAKESTEER_CHECK_OK);
+    s.failure_kind = -1;
+    EXPECT(ws::check::sim_control(s) == WAKESTEER_CHECK_BAD_ENUM);
+    s.cmd = ws::sim_control_t::CMD_FAILURE + 1;
     EXPECT(ws::check::sim_control(s) == WAKESTEER_CHECK_BAD_ENUM);
 }
 

@@ -288,14 +288,14 @@ def test_c_check_snapshot_command_and_reply(msgs, tool):
     assert check(tool, c) == (0, "OK")
     c.header.env_id = msgs.header_t.ENV_ALL  # only CMD_CLOSE may address all envs
     assert check(tool, c) == (3, "BAD_HEADER")
-    c.header.env_id, c.cmd = 1, c.CMD_SNAPSHOT + 1
+    c.header.env_id, c.cmd = 1, c.CMD_FAILURE + 1
     assert check(tool, c) == (3, "BAD_ENUM")
 
     s = msgs.sim_state_t()
     s.header.env_id, s.ack_seq, s.ack_cmd = 1, 8, msgs.sim_control_t.CMD_SNAPSHOT
     s.state, s.meas_seq, s.dt_s, s.n_turbines = s.STATE_READY, 4, 5.0, 3
     assert check(tool, s) == (0, "OK")
-    s.ack_cmd = msgs.sim_control_t.CMD_SNAPSHOT + 1
+    s.ack_cmd = msgs.sim_control_t.CMD_FAILURE + 1
     assert check(tool, s) == (3, "BAD_ENUM")
 
 

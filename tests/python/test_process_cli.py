@@ -17,6 +17,10 @@ SIM_CASES = [
     (["--standalone", "--scenario", "bogus"], "bogus"), (["--standalone", "--scenario", "csv:/nonexistent"], "/nonexistent"),
     (["--standalone", "--yaw-step", "garbage"], "--yaw-step"), (["--standalone", "--yaw-step", "10:7:5"], "--yaw-step"),
     (["--standalone", "--yaw-step", "10:0:95"], "--yaw-step"),
+    (["--failure", "trip:5:100"], "--failure"), (["--failure", "bogus:0:100"], "bogus"),
+    (["--failure", "trip:0:-5"], "--failure"), (["--failure", "trip:0"], "--failure"),
+    (["--failure", "anemometer-noisy:1:100:0:-3"], "--failure"), (["--failure", "yaw-slow:0:100:0:1.5"], "--failure"),
+    (["--failure", "trip:x:100"], "--failure"), (["--failure"], "--failure"),
 ]
 
 CONTROLLER_CASES = [

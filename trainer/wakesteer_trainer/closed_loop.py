@@ -13,7 +13,10 @@ the same seeds) and by the demo. It needs an LCM URL with ttl=0 (a private names
 its own unless share_url (several experiments on one bus: the run ids keep them apart). attach=ID
 starts no process: it drives the simulator and controller of run ID already listening on `url`
 as given (any ttl: across hosts on purpose). lcm_log=FILE records the run (lcmlog.py, an LCM log)
-for tools/replay.py. Resets are repeated (a new episode each) until the controller answers the
+for tools/replay.py. failures=[{"kind": "yaw-stuck", "turbine": 1, "t_start_s": 600, ...}] injects
+them into every env (sim_control_t CMD_FAILURE, after the handshake); each case then reports when
+the controller's plausibility checks first flagged each fault (controller_status_t.turbine_fault)
+and when each fallback first acted. Resets are repeated (a new episode each) until the controller answers the
 t = 0 measurement, so a controller that subscribed late costs a reset, not the run.
 """
 from __future__ import annotations
@@ -25,6 +28,12 @@ from typing import Callable, Optional, Sequence
 from .simbus import RETRANSMIT_S, SimBus, binary, private_lcm_url
 
 DT_S = 5.0
+FAILURE_KINDS = ("anemometer-stuck", "anemometer-noisy", "anemometer-garbage", "vane-bias", "yaw-stuck",
+                 "yaw-slow", "trip", "silent")
+TURBINE_FAULTS = {1: "ws_stuck", 2: "ws_implausible", 4: "wd_bias", 8: "yaw_actuator", 16: "tripped",
+                  32: "silent", 64: "reported"}
+FALLBACKS = {1: "inflow_stale", 2: "meas_stale", 4: "solver", 8: "greedy", 16: "turbine_fault",
+             32: "yaw_clipped", 64: "rate_clipped"}
 HANDSHAKE_TRIES = 10  # resets (new episode each) until the controller answers the t = 0 measurement
 CONTROLLERS = ("greedy", "fixed", "mpc-ideal", "mpc-policy", "rl-policy")
 
@@ -34,7 +43,8 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
               model: str = "niayifar-jimenez", policy: Optional[str] = None, yaw: Optional[str] = None,
               traces: bool = False, timeout_s: float = 600.0, url: Optional[str] = None,
               share_url: bool = False, attach: Optional[int] = None, lcm_log: Optional[str] = None,
-              on_ready: Optional[Callable[[], None]] = None, tool: str = "wakesteer eval") -> dict:
+              on_ready: Optional[Callable[[], None]] = None, tool: str = "wakesteer eval",
+              failures: Sequence[dict] = (), controller_args: Sequence[str] = ()) -> dict:
     """Evaluate `controller` at each wind direction (one simulator env each, the same seed).
     on_ready is called once the simulator and the controller answer, before the first step (e.g.
     a barrier that makes experiments run at the same time).
@@ -45,6 +55,9 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
         raise SystemExit(f"{tool}: --controller fixed needs --yaw")
     if not (0 < ws_mps <= 50 and 0 <= ti <= 0.5 and burn_in_s >= 0 and duration_s > 0 and wds_deg):
         raise SystemExit(f"{tool}: ws in (0, 50], ti in [0, 0.5], burn-in >= 0, duration > 0, >= 1 wd")
+    for f in failures:
+        if f.get("kind") not in FAILURE_KINDS or not isinstance(f.get("turbine"), int):
+            raise SystemExit(f"{tool}: a failure needs a kind ({', '.join(FAILURE_KINDS)}) and a turbine index: {f}")
     if attach is not None:  # the caller chose the network (and started the processes)
         url = url if url is not None else os.environ.get("LCM_DEFAULT_URL", "")
         if not url.startswith("udpm://"):
@@ -65,6 +78,8 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
     truth = {i: {} for i in range(len(wds))}
     status = {i: [] for i in range(len(wds))}
     last_status = {}  # env -> the newest controller_status_t (its rejection counters)
+    fault_seen = {i: {} for i in range(len(wds))}     # env -> {(turbine, fault name): first t_s}
+    fallback_seen = {i: {} for i in range(len(wds))}  # env -> {fallback name: first t_s}
 
     def mine(h):
         return h.run_id == run_id and h.env_id in meas
@@ -82,16 +97,25 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
     def on_status(_c, d):
         m = controller_status_t.decode(d)
         if mine(m.header):
-            last_status[m.header.env_id] = m
+            e = m.header.env_id
+            last_status[e] = m
             if traces:
-                status[m.header.env_id].append(m)
+                status[e].append(m)
+            if m.header.episode == bus.episodes.get(e):
+                for bit, name in FALLBACKS.items():
+                    if m.fallback_flags & bit:
+                        fallback_seen[e].setdefault(name, m.header.t_s)
+                for i in range(m.n_turbines):
+                    for bit, name in TURBINE_FAULTS.items():
+                        if m.turbine_fault[i] & bit:
+                            fault_seen[e].setdefault((i, name), m.header.t_s)
 
     bus.subscribe(channels.MEAS, on_meas)
     bus.subscribe(channels.CTRL_STATUS, on_status)
     if traces:
         bus.subscribe(channels.TRUTH, on_truth)
     common = ["--envs", str(len(wds)), "--run-id", str(run_id)]
-    ctrl_args = ["--mode", controller, "--start-after", repr(float(burn_in_s)), "--model", model]
+    ctrl_args = ["--mode", controller, "--start-after", repr(float(burn_in_s)), "--model", model, *controller_args]
     if yaw:
         ctrl_args += ["--yaw", yaw]
     if policy:
@@ -127,6 +151,16 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
         for e in range(len(wds)):  # what came before the handshake's episode is not the run
             meas[e] = [m for m in meas[e] if m.header.episode == bus.episodes[e]]
             status[e] = [s for s in status[e] if s.header.episode == bus.episodes[e]]
+        if failures:
+            injected = [bus.control(e, sim_control_t.CMD_FAILURE, failure_turbine=int(f["turbine"]),
+                                    failure_kind=getattr(sim_control_t, "FAILURE_" + f["kind"].upper().replace("-", "_")),
+                                    failure_t_start_s=float(f.get("t_start_s", 0.0)),
+                                    failure_duration_s=float(f.get("duration_s", 0.0)),
+                                    failure_magnitude=float(f.get("magnitude", 0.0)))
+                        for e in range(len(wds)) for f in failures]
+            for r in bus.replies(injected):
+                if r.state == sim_state_t.STATE_ERROR:
+                    raise SystemExit(f"{tool}: the simulator refused a failure (error {r.error}; see its log)")
         if on_ready:
             on_ready()
         done = 0
@@ -160,6 +194,8 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
                 "mean_turbine_power_w": turbine, "v30_pct": 100.0 * sum(y > 30.0 for y in yaws) / len(yaws),
                 "yaw_deg_max_abs": max(yaws), "deadline_misses": int(lates[e]), "samples": len(ms),
                 # messages each process dropped (another run's, repeated, stale, failed checks)
+                "turbine_faults": {f"{i}:{name}": t for (i, name), t in sorted(fault_seen[e].items())},
+                "fallbacks": dict(sorted(fallback_seen[e].items())),
                 "rejected": {"sim_cmds": int(final[e].n_rejected_cmds),
                              "ctrl_meas": int(last_status[e].n_rejected_meas) if e in last_status else None,
                              "ctrl_truth": int(last_status[e].n_rejected_truth) if e in last_status else None}}

@@ -146,6 +146,15 @@ int sim_control(const M& m)
     case WAKESTEER_MSGS_SIM_CONTROL_T_CMD_SNAPSHOT: return WAKESTEER_CHECK_OK;  // reads header and cmd only
     case WAKESTEER_MSGS_SIM_CONTROL_T_CMD_STEP: return m.n_steps >= 1 ? WAKESTEER_CHECK_OK : WAKESTEER_CHECK_BAD_COUNT;
     case WAKESTEER_MSGS_SIM_CONTROL_T_CMD_RESET: break;
+    case WAKESTEER_MSGS_SIM_CONTROL_T_CMD_FAILURE:  // the simulator checks turbine and magnitude for its farm
+        if (m.failure_kind < WAKESTEER_MSGS_SIM_CONTROL_T_FAILURE_CLEAR ||
+            m.failure_kind > WAKESTEER_MSGS_SIM_CONTROL_T_FAILURE_SILENT)
+            return WAKESTEER_CHECK_BAD_ENUM;
+        if (m.failure_turbine < 0 || m.failure_turbine >= WAKESTEER_MSGS_SIM_CONTROL_T_MAX_TURBINES)
+            return WAKESTEER_CHECK_BAD_COUNT;
+        WAKESTEER_CHECK_RETURN(value(m.failure_t_start_s, 0.0, HUGE_VAL));
+        WAKESTEER_CHECK_RETURN(value(m.failure_duration_s, 0.0, HUGE_VAL));
+        return std::isfinite(m.failure_magnitude) ? WAKESTEER_CHECK_OK : WAKESTEER_CHECK_NOT_FINITE;
     default: return WAKESTEER_CHECK_BAD_ENUM;
     }
     if (m.scenario_id < 0) return WAKESTEER_CHECK_BAD_ENUM;
@@ -164,7 +173,7 @@ int sim_state(const M& m)
     WAKESTEER_CHECK_RETURN(header(m.header));
     if (m.ack_seq < -1 || m.meas_seq < -1 || m.step < 0 || m.n_late_cmds < 0 || m.n_rejected_cmds < 0)
         return WAKESTEER_CHECK_OUT_OF_RANGE;
-    if (m.ack_cmd < 0 || m.ack_cmd > WAKESTEER_MSGS_SIM_CONTROL_T_CMD_SNAPSHOT ||
+    if (m.ack_cmd < 0 || m.ack_cmd > WAKESTEER_MSGS_SIM_CONTROL_T_CMD_FAILURE ||
         m.state < WAKESTEER_MSGS_SIM_STATE_T_STATE_IDLE || m.state > WAKESTEER_MSGS_SIM_STATE_T_STATE_CLOSED ||
         m.error < WAKESTEER_MSGS_SIM_STATE_T_ERR_NONE || m.error > WAKESTEER_MSGS_SIM_STATE_T_ERR_TIMEOUT)
         return WAKESTEER_CHECK_BAD_ENUM;
@@ -191,6 +200,9 @@ int controller_status(const M& m)
     WAKESTEER_CHECK_RETURN(value(m.mpc_ws_mps, 0.0, 100.0));
     WAKESTEER_CHECK_RETURN(value(m.mpc_ti, 0.0, 1.0));
     WAKESTEER_CHECK_RETURN(direction(m.mpc_wd_deg));
+    WAKESTEER_CHECK_RETURN(count(m.n_turbines, 0, extent(m.turbine_fault)));
+    for (std::int32_t i = 0; i < m.n_turbines; ++i)
+        WAKESTEER_CHECK_RETURN(flags(m.turbine_fault[i], WAKESTEER_MSGS_CONTROLLER_STATUS_T_TFAULT_MASK));
     return value(m.max_solve_time_ms, 0.0, HUGE_VAL);
 }
 

@@ -163,6 +163,11 @@ const lw_turbine *lw_context_turbine(const lw_context *context);
 /* Set the layout (n <= max_turbines). Geometry depending on wd is cached per wind direction. */
 lw_status lw_set_layout(lw_context *context, int n_turbines, const double *x_m, const double *y_m);
 int lw_layout_size(const lw_context *context);
+/* Turbines out of service (tripped, stopped): they make no power, no thrust and no wake in every
+ * evaluation that follows. out_i: one flag per turbine of the layout (nonzero: out), or NULL: all
+ * in service. lw_set_layout() puts every turbine back in service. Set it before
+ * lw_delayed_save_prefix(), not between a save and its resumes. */
+lw_status lw_set_out_of_service(lw_context *context, const unsigned char *out_i);
 
 /* One flow case. yaw_deg_i may be NULL (all zero). */
 lw_status lw_evaluate(lw_context *context, const lw_inflow *inflow, const double *yaw_deg_i,
