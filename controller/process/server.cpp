@@ -52,6 +52,15 @@ struct EnvState {
   bool pending = false;
   std::vector<char> pending_bytes;
   std::chrono::steady_clock::time_point pending_since;
+  // The trainer's input did not come within --input-timeout: decisions go ahead without waiting
+  // until it speaks again (a dead trainer costs one timeout, not one a decision).
+  bool input_silent = false;
+  // Measurement watchdog (issue 7, faults): the newest valid measurement's header and wall time;
+  // `silent` once none came for --meas-timeout (a dead or stopped simulator), counted in n_meas_gaps.
+  bool have_meas = false, silent = false;
+  msg::header_t last_meas{};
+  std::chrono::steady_clock::time_point last_meas_wall;
+  int64_t n_meas_gaps = 0;
   std::vector<double> ws, wd, yaw;
   int64_t cmd_seq = -1, status_seq = -1;
   int64_t n_solves = 0, n_rejected_meas = 0, n_rejected_truth = 0, n_rejected_inflow = 0, n_rejected_action = 0;
@@ -89,8 +98,31 @@ class Controller {
         return 1;
       }
       expire_pending(false);
+      watch_measurements();
     }
     return 0;
+  }
+
+  // A simulator that stops sending (dead, stopped, cut off) is noticed --meas-timeout after its last
+  // measurement: logged, counted and reported with a MODE_HOLD status (FALLBACK_MEAS_STALE); the
+  // farm holds the last command meanwhile. A wait for the trainer's input is the trainer's silence,
+  // not the simulator's: --input-timeout covers it.
+  void watch_measurements() {
+    const auto now = std::chrono::steady_clock::now();
+    for (int id = 0; id < static_cast<int>(envs_.size()); ++id) {
+      EnvState &e = envs_[id];
+      if (!e.have_meas || e.silent || e.pending ||
+          std::chrono::duration<double>(now - e.last_meas_wall).count() <= o_.meas_timeout_s)
+        continue;
+      e.silent = true;
+      ++e.n_meas_gaps;
+      std::fprintf(stderr, "wakesteer-controller: env %d: no measurement for %.1f s after t = %.1f s (gap %lld): "
+                   "simulator dead or silent, holding\n", id, o_.meas_timeout_s, e.last_meas.t_s,
+                   static_cast<long long>(e.n_meas_gaps));
+      msg::farm_measurements_t m{};
+      m.header = e.last_meas;
+      publish_status(id, m, kCmdHold, kFallbackMeasStale);
+    }
   }
 
   // A decision that waited too long for its estimate or rates goes ahead without it (the
@@ -105,6 +137,7 @@ class Controller {
         std::fprintf(stderr, "wakesteer-controller: env %d: no %s for measurement in %.1f s, fallback\n", id,
                      is_rl(cc_.mode) ? "yaw rates" : "inflow estimate", o_.input_timeout_s);
         e.pending = false;
+        e.input_silent = true;
         msg::farm_measurements_t m{};
         if (m.decode(e.pending_bytes.data(), 0, static_cast<int>(e.pending_bytes.size())) >= 0) control(id, m, false);
       }
@@ -193,6 +226,7 @@ class Controller {
     }
     if (stale(*e, "inflow_estimate_t", est.header, e->estimate_seq, &EnvState::n_rejected_inflow)) return;
     e->estimate_seq = est.header.seq;
+    e->input_silent = false;
     e->input_meas_seq = est.meas_seq;
     e->estimate = {est.ws_mps, est.wd_deg, est.ti};
     resume(est.header.env_id, est.meas_seq);
@@ -212,6 +246,7 @@ class Controller {
     }
     if (stale(*e, "yaw_rate_action_t", a.header, e->action_seq, &EnvState::n_rejected_action)) return;
     e->action_seq = a.header.seq;
+    e->input_silent = false;
     e->input_meas_seq = a.meas_seq;
     for (int i = 0; i < a.n_turbines; ++i) e->rates[i] = a.yaw_rate_deg_per_s[i];
     resume(a.header.env_id, a.meas_seq);
@@ -322,6 +357,34 @@ class Controller {
     publish_status(id, m, out.mode, out.fallback_flags);
   }
 
+  // Measurements of the same episode after a silence (watch_measurements) or after a jump of the sim
+  // time (more than kMaxLostSteps steps ahead, or back: a restarted or rewound simulator) must not
+  // continue a plan made before: the core starts again from the turbines' present yaw, this one is
+  // answered with a hold, then greedy until a new solve. True when it answered.
+  bool resumed_after_gap(int id, EnvState &e, const msg::farm_measurements_t &m) {
+    constexpr int kMaxLostSteps = 3;  // LCM may lose a few measurements under load: not a gap
+    const bool same_episode = e.have_meas && m.header.episode == e.episode && m.header.episode == e.last_meas.episode;
+    const double dt_s = m.header.t_s - e.last_meas.t_s;
+    const bool jump = same_episode && (dt_s <= 0.0 || dt_s > (kMaxLostSteps + 1) * o_.dt_s + 1e-6);
+    const bool after_silence = same_episode && e.silent;
+    e.have_meas = true;
+    e.silent = false;
+    e.last_meas = m.header;
+    e.last_meas_wall = std::chrono::steady_clock::now();
+    if (!jump && !after_silence) return false;
+    std::fprintf(stderr, "wakesteer-controller: env %d: measurements resume at t = %.1f s after %s: plan dropped, "
+                 "hold, then greedy until a new solve\n", id, m.header.t_s,
+                 jump ? "a jump of the sim time" : "a silence");
+    take_measurement(e, m);
+    e.core->reset(e.yaw.data());
+    e.pending = false;
+    e.input_meas_seq = -1;
+    e.meas_seq = m.header.seq;
+    publish_command(id, m, kCmdHold, nullptr, false);
+    publish_status(id, m, kCmdHold, kFallbackMeasStale);
+    return true;
+  }
+
   void on_measurement(const lcm::ReceiveBuffer *rbuf, const std::string &) {
     msg::farm_measurements_t m{};
     if (m.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0)
@@ -354,10 +417,12 @@ class Controller {
       }
       return;
     }
+    if (resumed_after_gap(id, e, m)) return;
     if (m.header.episode > e.episode) {  // a new episode: start from what the turbines do now
       e.episode = m.header.episode;  // the truth stays: of this episode, it came just before
       e.last_inflow = Inflow{0.0, 0.0, 0.0};
       e.pending = false;
+      e.input_silent = false;  // a new episode has a driver: wait for its input again
       e.input_meas_seq = -1;
       take_measurement(e, m);
       e.core->reset(e.yaw.data());
@@ -366,9 +431,11 @@ class Controller {
     const bool waits = (cc_.mode == Mode::kMpcEstimate && e.core->solve_due(m.header.t_s)) ||
                        (cc_.mode == Mode::kRlDirect && e.core->rl_decision_due(m.header.t_s));
     e.meas_seq = m.header.seq;
-    if (waits && e.input_meas_seq != m.header.seq) {
+    if (waits && e.input_meas_seq != m.header.seq && !e.input_silent) {
+      // The wait counts from the first unanswered decision: a newer measurement replacing it (paced)
+      // must not restart the clock, or a dead trainer would never time out.
+      if (!e.pending) e.pending_since = std::chrono::steady_clock::now();
       e.pending = true;
-      e.pending_since = std::chrono::steady_clock::now();
       e.pending_bytes.assign(static_cast<const char *>(rbuf->data),
                              static_cast<const char *>(rbuf->data) + rbuf->data_size);
       return;
@@ -406,7 +473,10 @@ const char *controller_usage() {
          "  --start-after S   greedy until this time of an episode (burn-in; default 0)\n"
          "  --yaw-limit DEG   |yaw| limit of the MPC and the safety layer (default 33; rl-policy: the\n"
          "                    policy's own unless given)\n"
-         "  --input-timeout S wall time a decision waits for the trainer's estimate or rates (default 5)\n"
+         "  --input-timeout S wall time a decision waits for the trainer's estimate or rates (default 5);\n"
+         "                    after one timeout decisions do not wait until the trainer sends again\n"
+         "  --meas-timeout S  wall time without a measurement after which the simulator counts as dead or\n"
+         "                    silent (default 10): logged, a MODE_HOLD status; on resuming, hold then greedy\n"
          "  --solve-budget-ms MS  an MPC solve longer than this is a counted deadline miss (default 1000)\n";
 }
 
@@ -435,6 +505,8 @@ bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::
       if (!number(&o->solve_budget_ms, 0.01, 1e7)) return false;
     } else if (arg == "--input-timeout") {
       if (!number(&o->input_timeout_s, 0.01, 3600)) return false;
+    } else if (arg == "--meas-timeout") {
+      if (!number(&o->meas_timeout_s, 0.05, 3600)) return false;
     } else if (arg == "--yaw") {
       if (!value(&text) || !to_list(text, &o->fixed_yaw_deg)) {
         *error = "--yaw: a comma-separated list of numbers";

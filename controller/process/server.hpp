@@ -39,6 +39,7 @@ struct ControllerOptions {
   bool yaw_limit_given = false;
   double rl_period_s = 10.0;
   double input_timeout_s = 5.0;
+  double meas_timeout_s = 10.0;  // wall time without a measurement: the simulator is dead or silent
   double solve_budget_ms = 1000.0;
   std::string policy_path;
   bool help = false;

@@ -58,6 +58,11 @@ struct Env {
   std::vector<int8_t> cmd_valid;
   // Counters (per episode) and message sequence numbers (per run).
   int64_t n_late = 0, n_rejected = 0;
+  int64_t late_run = 0;        // consecutive steps without a fresh command (a dead controller): logged once
+  // The newest truth and measurement published: sent again when a lockstep wait times out, so that
+  // a restarted controller (which never saw them) can answer (issue 7, faults).
+  msg::inflow_truth_t last_truth{};
+  msg::farm_measurements_t last_meas{};
   int64_t meas_seq = -1, truth_seq = -1, state_seq = -1, flow_seq = -1;
   // The newest command taken (header.seq) and the reply sent to it: a client that lost the reply
   // sends the command again, and gets the reply again instead of a second execution.
@@ -199,6 +204,8 @@ class Server {
       meas.status[i] = status;
     }
     lcm_.publish(WAKESTEER_CHANNEL_MEAS, &meas);
+    e.last_truth = truth;
+    e.last_meas = meas;
   }
 
   // Hub-height flow on a 64 x 32 grid over the farm: 2 D upstream, 8 D downstream, 2.5 D aside.
@@ -269,6 +276,20 @@ class Server {
     }
   }
 
+  // Paced: a run of steps without a fresh command (a dead or late controller) is logged when it
+  // starts and when commands resume; the farm holds the last valid command meanwhile.
+  void note_late_run(int env_id, bool fresh) {
+    Env &e = envs_[env_id];
+    if (!fresh && e.late_run++ == 0)
+      std::fprintf(stderr, "wakesteer-sim: env %d: no yaw command for step %lld: holding the last valid one\n", env_id,
+                   static_cast<long long>(e.step));
+    if (fresh && e.late_run > 0) {
+      std::fprintf(stderr, "wakesteer-sim: env %d: yaw commands resume after %lld late steps\n", env_id,
+                   static_cast<long long>(e.late_run));
+      e.late_run = 0;
+    }
+  }
+
   void try_advance_lockstep(int env_id) {
     Env &e = envs_[env_id];
     while (!paced() && e.steps_remaining > 0 && e.cmd_meas_seq == e.meas_seq) advance(env_id, true);
@@ -284,6 +305,7 @@ class Server {
         while (e.steps_remaining > 0 && now >= e.next_deadline) {
           const bool fresh = e.cmd_meas_seq == e.meas_seq;
           if (!fresh) ++e.n_late;  // a deadline miss: the previous target stays
+          note_late_run(id, fresh);
           e.next_deadline += std::chrono::duration_cast<Clock::duration>(
               std::chrono::duration<double>(o_.farm.dt_s / o_.pace));
           advance(id, fresh);
@@ -291,9 +313,16 @@ class Server {
       } else if (std::chrono::duration<double>(now - e.wait_since).count() > o_.lockstep_timeout_s) {
         std::fprintf(stderr, "wakesteer-sim: env %d: no yaw command for measurement %lld within %.1f s\n", id,
                      static_cast<long long>(e.meas_seq), o_.lockstep_timeout_s);
+        // Lockstep never advances without the answer (a run must not depend on wall time): the farm
+        // holds its last valid command, the STEP is refused with ERR_TIMEOUT and the step counted
+        // late; the latest measurement goes out again for a restarted controller, so that a STEP
+        // sent again goes on once it answers.
+        ++e.n_late;
         e.steps_remaining = 0;
         reply(id, e.ctrl_seq, msg::sim_control_t::CMD_STEP, msg::sim_state_t::STATE_ERROR,
               msg::sim_state_t::ERR_TIMEOUT);
+        lcm_.publish(WAKESTEER_CHANNEL_TRUTH, &e.last_truth);
+        lcm_.publish(WAKESTEER_CHANNEL_MEAS, &e.last_meas);
       }
     }
   }
@@ -404,7 +433,7 @@ class Server {
     e.step = 0;
     e.duration_s = c.duration_s;
     e.steps_remaining = 0;
-    e.n_late = e.n_rejected = 0;
+    e.n_late = e.n_rejected = e.late_run = 0;
     e.cmd_meas_seq = -1;
     publish_state_of(env_id);
     reply(env_id, c.header.seq, c.cmd, msg::sim_state_t::STATE_READY, 0);
@@ -435,8 +464,12 @@ class Server {
     if (!e.ready || y.header.episode != e.episode) return reject("not of the current episode");
     if (y.n_turbines != e.farm->n_turbines()) return reject("wrong turbine count");
     if (y.meas_seq != e.meas_seq) return reject("stale: answers measurement " + std::to_string(y.meas_seq));
-    if (y.header.seq <= e.cmd_seq) return reject("repeated or stale seq " + std::to_string(y.header.seq));
     if (y.meas_seq == e.cmd_meas_seq) return reject("measurement " + std::to_string(y.meas_seq) + " answered already");
+    // A seq going back that answers the newest, unanswered measurement is a restarted controller
+    // numbering from 0 again: taken (the meas_seq rules above keep one answer a measurement).
+    if (y.header.seq <= e.cmd_seq)
+      std::fprintf(stderr, "wakesteer-sim: env %d: yaw_command_t seq back from %lld to %lld: a restarted controller\n",
+                   env_id, static_cast<long long>(e.cmd_seq), static_cast<long long>(y.header.seq));
     for (int i = 0; i < y.n_turbines; ++i)
       if (y.valid[i] && std::fabs(y.yaw_offset_deg[i]) > 90.0) return reject("offset beyond +/-90 deg");
     e.cmd_meas_seq = y.meas_seq;

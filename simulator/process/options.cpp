@@ -33,6 +33,8 @@ const char *sim_usage() {
          "LCM:\n"
          "  --envs N          farms served (default 1)   --run-id ID   run id of the messages (0)\n"
          "  --mode lockstep|paced   --pace K   paced: K simulated seconds per wall second\n"
+         "  --lockstep-timeout S   lockstep: wall time a step waits for its yaw command (10); then the\n"
+         "                    STEP is refused (ERR_TIMEOUT), the farm holds its last valid command\n"
          "The last line of a standalone run is one JSON object: mean_turbine_power_w, mean_farm_power_w,\n"
          "mean_turbine_ws_mps, sim_s, wall_s, ...\n";
 }
@@ -110,6 +112,8 @@ bool parse_sim_options(int argc, char **argv, SimOptions *o, std::string *error)
       }
     } else if (arg == "--pace") {
       if (!number(&o->pace, 0.01, 1e6)) return false;
+    } else if (arg == "--lockstep-timeout") {
+      if (!number(&o->lockstep_timeout_s, 0.05, 3600)) return false;
     } else {
       *error = "unknown argument '" + arg + "'";
       return false;

@@ -14,6 +14,7 @@ Defaults are CleanRL's except q_lr (3e-4, the paper's) — see config.SAC_DEFAUL
 from __future__ import annotations
 
 import json
+import os
 import random
 import time
 from typing import Any, Callable, Optional
@@ -430,13 +431,20 @@ def train(envs, agent: Agent, rb: ReplayBuffer, cfg: dict, total_steps: int,
 
 
 class JsonLogger:
-    """Appends one JSON object a line to `path` (flushed each line: a kill loses nothing written)."""
+    """Appends one JSON object a line to `path`, each line one unbuffered write (a kill loses
+    nothing written). A line cut by a kill (readers skip it) is ended first, so that the next
+    record starts a line of its own instead of being glued to the torn one and lost with it."""
 
     def __init__(self, path):
-        self.f = open(path, "a", buffering=1)
+        self.f = open(path, "ab", buffering=0)
+        if self.f.tell() > 0:
+            with open(path, "rb") as r:
+                r.seek(-1, os.SEEK_END)
+                if r.read(1) != b"\n":
+                    self.f.write(b"\n")
 
     def __call__(self, rec: dict) -> None:
-        self.f.write(json.dumps({"t": round(time.time(), 3), **rec}) + "\n")
+        self.f.write((json.dumps({"t": round(time.time(), 3), **rec}) + "\n").encode())
 
     def close(self) -> None:
         self.f.close()
