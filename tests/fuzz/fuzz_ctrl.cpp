@@ -315,8 +315,15 @@ class CtrlRig {
     if (const int rc = msg::check::controller_status(s))
       return r_.violation("controller_status_t fails its check: %s (t_s %g, episode %lld)", wakesteer_check_name(rc),
                           s.header.t_s, static_cast<long long>(s.header.episode));
-    if (s.header.env_id >= 0 && s.header.env_id < kEnvs)
-      plant_[s.header.env_id].mpc_solves = std::max(plant_[s.header.env_id].mpc_solves, s.n_solves);
+    if (s.header.env_id >= 0 && s.header.env_id < kEnvs) {
+      Plant &p = plant_[s.header.env_id];
+      p.mpc_solves = std::max(p.mpc_solves, s.n_solves);
+      // A hold for stale measurements (e.g. after a jump of the sim time): the controller starts
+      // again from the yaw it measured, so its next command is rate-limited from there, not from
+      // its last one (the check of |yaw| against the limit stays).
+      if (s.mode == msg::yaw_command_t::MODE_HOLD && (s.fallback_flags & msg::controller_status_t::FALLBACK_MEAS_STALE))
+        p.have_command = false;
+    }
   }
 };
 

@@ -78,7 +78,7 @@ def _meas(seq, run_id=77, ws=10.0, yaw=(0.0, 0.0, 0.0)):
     m.ws_mps = [ws] * 3 + [0.0] * 125
     m.wd_deg = [270.0] * 3 + [0.0] * 125
     m.yaw_offset_deg = list(yaw) + [0.0] * 125
-    m.nacelle_heading_deg = [270.0] * 3 + [0.0] * 125
+    m.nacelle_heading_deg = [(270.0 + y) % 360.0 for y in yaw] + [0.0] * 125  # the nacelles where the offsets say
     m.power_w = [5e6] * 3 + [0.0] * 125
     m.status = [0] * 128
     return m
@@ -157,10 +157,13 @@ def test_mpc_estimate_waits_for_the_trainer_then_falls_back(controller):
     # Between solves the plan streams without an estimate.
     lc.publish(channels.MEAS, _meas(1, yaw=tuple(got["cmd"][0].yaw_offset_deg[:3])).encode())
     assert pump(lambda: len(got["cmd"]) == 2)
+    for k in range(2, 12):  # the plan streams to the next decision point (a jump would restart it)
+        lc.publish(channels.MEAS, _meas(k, yaw=tuple(got["cmd"][-1].yaw_offset_deg[:3])).encode())
+        assert pump(lambda: len(got["cmd"]) == k + 1)
     # The next decision point without an estimate: after the input timeout it goes ahead, flagged.
     t0 = time.time()
-    lc.publish(channels.MEAS, _meas(12).encode())
-    assert pump(lambda: len(got["cmd"]) == 3, timeout=5)
+    lc.publish(channels.MEAS, _meas(12, yaw=tuple(got["cmd"][-1].yaw_offset_deg[:3])).encode())
+    assert pump(lambda: len(got["cmd"]) == 13, timeout=5)
     assert time.time() - t0 >= 0.4
     assert pump(lambda: got["status"][-1].fallback_flags & controller_status_t.FALLBACK_INFLOW_STALE)
     assert got["status"][-1].n_deadline_misses == 1
