@@ -154,6 +154,14 @@ class Bus:
         self.control(self.sim_control_t.CMD_CLOSE, 0, env=-1)
 
 
+def _die_with_parent():
+    """preexec_fn: a trial's processes end with it, also when the trial itself is killed
+    (PR_SET_PDEATHSIG; imported here in the parent, not after the fork)."""
+    _paths()
+    from wakesteer_trainer.simbus import die_with_parent
+    return die_with_parent
+
+
 class Procs:
     def __init__(self, work: pathlib.Path, url: str):
         self.work, self.url, self.all, self.n = work, url, [], 0
@@ -162,7 +170,7 @@ class Procs:
         self.n += 1
         log = open(self.work / f"{self.n:02d}-{name}.log", "wb")
         p = subprocess.Popen(argv, env=dict(os.environ, LCM_DEFAULT_URL=self.url), stdout=subprocess.DEVNULL,
-                             stderr=log)
+                             stderr=log, preexec_fn=_die_with_parent())
         p.log_path = log.name
         self.all.append(p)
         return p
@@ -231,6 +239,16 @@ def check_limits(bus: Bus) -> dict:
 
 
 # ------------------------------------------------------------------------------------------ trials
+def close_run(bus, procs, out: dict):
+    """The end of a trial that went well: the command limits checked, the run closed, every
+    process waited for (each exits on the close)."""
+    out.update(check_limits(bus))
+    bus.close_run()
+    for p in procs.all:
+        if p.poll() is None:
+            p.wait(timeout=10)
+
+
 def trial_sim(rng: random.Random, work: pathlib.Path, url: str, run_id: int) -> dict:
     variant = rng.choice(["kill", "stop"])
     procs, bus = Procs(work, url), Bus(url, run_id)
@@ -287,11 +305,7 @@ def trial_sim(rng: random.Random, work: pathlib.Path, url: str, run_id: int) -> 
                      lambda s: s.header.t_s > first.header.t_s and s.n_solves > solves_before, 5.0, t_cont)
             out["gap_s"] = round(gap_s, 3)
         time.sleep(0.3)
-        out.update(check_limits(bus))
-        bus.close_run()
-        for p in procs.all:
-            if p.poll() is None:
-                p.wait(timeout=10)
+        close_run(bus, procs, out)
     finally:
         procs.stop_all()
         bus.close()
@@ -371,11 +385,7 @@ def trial_controller(rng: random.Random, work: pathlib.Path, url: str, run_id: i
             need(n_timeouts >= 1, "the dead controller never made a STEP time out")
             out.update(timeouts=n_timeouts, detect_s=round(t_det, 3))
             need(t_det <= LOCKSTEP_TIMEOUT_S + 0.05 + SLACK_S, f"a STEP timed out after {t_det:.3f} s")
-        out.update(check_limits(bus))
-        bus.close_run()
-        for p in procs.all:
-            if p.poll() is None:
-                p.wait(timeout=10)
+        close_run(bus, procs, out)
         need(sim.returncode == 0, f"the simulator exited with {sim.returncode}")
     finally:
         procs.stop_all()
@@ -417,7 +427,7 @@ def trial_trainer(rng: random.Random, work: pathlib.Path, url: str, run_id: int)
         time.sleep(0.3)
         client = subprocess.Popen([*me, "--env-client", str(run_id), "--steps", "1000", "--trial-seed", "1"],
                                   env=client_env, stdout=subprocess.PIPE,
-                                  stderr=open(work / "client1.log", "wb"), text=True)
+                                  stderr=open(work / "client1.log", "wb"), text=True, preexec_fn=_die_with_parent())
         procs.all.append(client)
         n_before = rng.randint(1, 4)
         got = 0
@@ -441,11 +451,7 @@ def trial_trainer(rng: random.Random, work: pathlib.Path, url: str, run_id: int)
         need(again.returncode == 0 and again.stdout.strip().endswith("done"),
              f"the restarted trainer failed ({again.returncode}): {again.stderr[-400:]}")
         out["rejoined"] = True
-        out.update(check_limits(bus))
-        bus.close_run()
-        for p in procs.all:
-            if p.poll() is None:
-                p.wait(timeout=10)
+        close_run(bus, procs, out)
     finally:
         procs.stop_all()
         bus.close()
@@ -468,7 +474,8 @@ def trial_training(rng: random.Random, work: pathlib.Path) -> dict:
              "run.keep_checkpoints=1000", "run.total_steps=100000", f"run.runs_dir={runs}", "run.name=k"]
     argv = [sys.executable, "-m", "wakesteer_trainer.sac", "--no-progress", *[x for s in small for x in ("--set", s)]]
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=os.pathsep.join(sys.path))
-    proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=open(work / "train.log", "wb"))
+    proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=open(work / "train.log", "wb"),
+                            preexec_fn=_die_with_parent())
     folder, log_path = runs / "k" / "checkpoints", runs / "k" / "log.jsonl"
     try:
         t_end = time.monotonic() + 90
