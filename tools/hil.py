@@ -22,7 +22,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "trainer"))
 
 
 def one_run(pace: float, steps: int, controller: str, wd: float, url: str) -> dict:
-    from wakesteer_trainer.simbus import SimBus, binary
+    from wakesteer_trainer.simbus import SimBus
     from wakesteer_msgs import channels, farm_measurements_t, sim_control_t, sim_state_t, yaw_command_t
 
     run_id = int.from_bytes(os.urandom(4), "little")
@@ -41,11 +41,8 @@ def one_run(pace: float, steps: int, controller: str, wd: float, url: str) -> di
 
     bus.subscribe(channels.MEAS, on_meas)
     bus.subscribe(channels.YAW_CMD, on_cmd)
-    common = ["--run-id", str(run_id)]
     try:
-        bus.start(binary("simulator", "wakesteer-sim"), *common, "--mode", "paced", "--pace", str(pace))
-        bus.start(binary("controller", "wakesteer-controller"), *common, "--mode", controller)
-        bus.wait_idle(1)
+        bus.start_processes(1, sim_args=["--mode", "paced", "--pace", str(pace)], ctrl_args=["--mode", controller])
         time.sleep(0.3)  # the controller subscribes
         seq = bus.control(0, sim_control_t.CMD_RESET, seed=1, ws_mps=10.0, wd_deg=wd, ti=0.07)
         if bus.replies([seq])[0].state != sim_state_t.STATE_READY:

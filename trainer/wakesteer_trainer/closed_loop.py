@@ -22,7 +22,7 @@ import os
 import time
 from typing import Callable, Optional, Sequence
 
-from .simbus import RETRANSMIT_S, SimBus, binary, private_lcm_url
+from .simbus import RETRANSMIT_S, SimBus, private_lcm_url
 
 DT_S = 5.0
 HANDSHAKE_TRIES = 10  # resets (new episode each) until the controller answers the t = 0 measurement
@@ -104,9 +104,7 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
             recorder = Recorder(lcm_log, bus.url, tool)
             recorder.start({"run_id": run_id, "controller_args": [*common, *ctrl_args], "tool": tool})
         if attach is None:
-            bus.start(binary("simulator", "wakesteer-sim"), *common)
-            bus.start(binary("controller", "wakesteer-controller"), *common, *ctrl_args)
-            bus.wait_idle(len(wds))
+            bus.start_processes(len(wds), ctrl_args=ctrl_args)
         for attempt in range(HANDSHAKE_TRIES):  # reset until the controller is seen to answer
             for e in range(len(wds)):
                 bus.episodes[e] = attempt + 1

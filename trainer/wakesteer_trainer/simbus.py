@@ -53,9 +53,39 @@ def build_dir() -> pathlib.Path:
     return pathlib.Path(os.environ.get("WAKESTEER_BUILD_DIR", REPO / "build"))
 
 
-def binary(part: str, name: str) -> str:
+def binary(part: str, name: str, build: Optional[pathlib.Path] = None) -> str:
     """simulator/process/wakesteer-sim, controller/process/wakesteer-controller, ..."""
-    return str(build_dir() / part / "process" / name)
+    return str((build or build_dir()) / part / "process" / name)
+
+
+def worker_env_ids(n_envs: int, n_workers: int) -> list:
+    """The env ids of each simulator worker, (first, last): contiguous blocks whose sizes differ by
+    at most one (30 envs over 2 workers: (0, 14), (15, 29))."""
+    if not 1 <= n_workers <= n_envs:
+        raise ValueError(f"simulator workers must be in 1 .. {n_envs} (the envs), not {n_workers}")
+    size, extra = divmod(n_envs, n_workers)
+    blocks, first = [], 0
+    for w in range(n_workers):
+        last = first + size + (1 if w < extra else 0) - 1
+        blocks.append((first, last))
+        first = last + 1
+    return blocks
+
+
+def start_sim_and_controller(start, n_envs: int, run_id: int, sim_args=(), ctrl_args=(), sim_workers: int = 1,
+                             build: Optional[pathlib.Path] = None) -> None:
+    """Start the simulator (one process, or sim_workers processes serving disjoint blocks of env
+    ids, --env-ids) and the one controller of all n_envs envs of run `run_id`.
+    start(argv, name) launches one process ("sim", "sim1", ..., "controller")."""
+    common = ["--run-id", str(run_id)]
+    sim = binary("simulator", "wakesteer-sim", build)
+    if sim_workers == 1:
+        start([sim, "--envs", str(n_envs), *common, *sim_args], "sim")
+    else:
+        for w, (first, last) in enumerate(worker_env_ids(n_envs, sim_workers)):
+            start([sim, "--env-ids", f"{first}-{last}", *common, *sim_args], f"sim{w}")
+    start([binary("controller", "wakesteer-controller", build), "--envs", str(n_envs), *common, *ctrl_args],
+          "controller")
 
 
 class SimBus:
@@ -82,6 +112,13 @@ class SimBus:
                                 env=dict(os.environ, LCM_DEFAULT_URL=self.url))
         self.processes.append(proc)
         return proc
+
+    def start_processes(self, n_envs: int, sim_args=(), ctrl_args=(), sim_workers: int = 1) -> None:
+        """The simulator (or its workers) and the controller of this run; waits for every env's
+        announcement (STATE_IDLE)."""
+        start_sim_and_controller(lambda argv, _name: self.start(*argv), n_envs, self.run_id, sim_args, ctrl_args,
+                                 sim_workers)
+        self.wait_idle(n_envs)
 
     def pump(self, until) -> None:
         while time.time() < self.deadline:
