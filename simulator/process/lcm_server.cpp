@@ -79,7 +79,8 @@ class Server {
   }
 
   void announce() {
-    for (int e = 0; e < static_cast<int>(envs_.size()); ++e) reply(e, -1, 0, msg::sim_state_t::STATE_IDLE, 0);
+    for (int e = 0; e < static_cast<int>(envs_.size()); ++e)
+      reply(o_.env_offset + e, -1, 0, msg::sim_state_t::STATE_IDLE, 0);
   }
 
   int run() {
@@ -93,6 +94,9 @@ class Server {
       }
       service_clock();
     }
+    if (o_.worker)
+      std::fprintf(stderr, "wakesteer-sim: envs %d-%d: ignored %ld messages for other workers' envs\n", o_.env_offset,
+                   o_.env_offset + static_cast<int>(envs_.size()) - 1, n_others_);
     return 0;
   }
 
@@ -109,8 +113,15 @@ class Server {
   std::vector<Env> envs_;
   bool closing_ = false;
   long n_logged_ = 0;
+  long n_others_ = 0;  // messages for env ids another worker serves (--env-ids): not rejections
   LcmServer::AppliedFn applied_fn_ = nullptr;
   void *applied_user_ = nullptr;
+
+  // Messages name global env ids; this process holds ids env_offset .. env_offset + n_envs - 1.
+  bool owns(int env_id) const {
+    return env_id >= o_.env_offset && env_id < o_.env_offset + static_cast<int>(envs_.size());
+  }
+  Env &env(int env_id) { return envs_[static_cast<size_t>(env_id - o_.env_offset)]; }
 
   void log_reject(const std::string &what) {
     ++n_logged_;
@@ -122,7 +133,7 @@ class Server {
   // A message of another run names an env of its own experiment; counting it on ours shows in
   // sim_state_t that foreign traffic arrived and was ignored.
   void count_foreign(int env_id) {
-    if (env_id >= 0 && env_id < static_cast<int>(envs_.size())) ++envs_[env_id].n_rejected;
+    if (owns(env_id)) ++env(env_id).n_rejected;
   }
 
   bool paced() const { return o_.mode == "paced"; }
@@ -141,7 +152,7 @@ class Server {
 
   void reply(int env_id, int64_t ack_seq, int8_t ack_cmd, int8_t state, int32_t error) {
     msg::sim_state_t s{};
-    Env *e = env_id >= 0 && env_id < static_cast<int>(envs_.size()) ? &envs_[env_id] : nullptr;
+    Env *e = owns(env_id) ? &env(env_id) : nullptr;
     s.header.run_id = o_.run_id;
     s.header.env_id = env_id;
     s.header.episode = e ? std::max<int64_t>(0, e->episode) : 0;
@@ -167,7 +178,7 @@ class Server {
   }
 
   void publish_state_of(int env_id) {
-    Env &e = envs_[env_id];
+    Env &e = env(env_id);
     const InflowState in = e.farm->truth();
     msg::inflow_truth_t truth{};
     truth.header = {o_.run_id, env_id, e.episode, ++e.truth_seq, e.farm->t_s()};
@@ -203,7 +214,7 @@ class Server {
 
   // Hub-height flow on a 64 x 32 grid over the farm: 2 D upstream, 8 D downstream, 2.5 D aside.
   void publish_snapshot(int env_id, int64_t ack_seq) {
-    Env &e = envs_[env_id];
+    Env &e = env(env_id);
     const FarmConfig &cfg = e.farm->config();
     const double d = cfg.turbine.diameter_m;
     double x_lo = 1e300, x_hi = -1e300, y_lo = 1e300, y_hi = -1e300;
@@ -238,7 +249,7 @@ class Server {
 
   // Apply the pending command if it answers the latest measurement, advance one step, publish.
   void advance(int env_id, bool command_fresh) {
-    Env &e = envs_[env_id];
+    Env &e = env(env_id);
     std::string error;
     if (command_fresh) {
       if (!e.farm->set_yaw_command(e.cmd_yaw.data(), e.cmd_valid.data(), &error)) {
@@ -270,15 +281,15 @@ class Server {
   }
 
   void try_advance_lockstep(int env_id) {
-    Env &e = envs_[env_id];
+    Env &e = env(env_id);
     while (!paced() && e.steps_remaining > 0 && e.cmd_meas_seq == e.meas_seq) advance(env_id, true);
   }
 
  public:
   void service_clock() {
     const auto now = Clock::now();
-    for (int id = 0; id < static_cast<int>(envs_.size()); ++id) {
-      Env &e = envs_[id];
+    for (int id = o_.env_offset; id < o_.env_offset + static_cast<int>(envs_.size()); ++id) {
+      Env &e = env(id);
       if (e.steps_remaining <= 0) continue;
       if (paced()) {
         while (e.steps_remaining > 0 && now >= e.next_deadline) {
@@ -312,13 +323,17 @@ class Server {
     }
     const int env_id = c.header.env_id;
     const bool close_all = c.cmd == msg::sim_control_t::CMD_CLOSE && env_id == msg::header_t::ENV_ALL;
-    if (!close_all && (env_id < 0 || env_id >= static_cast<int>(envs_.size()))) {
+    if (!close_all && o_.worker && !owns(env_id) && env_id >= 0 && env_id < msg::header_t::MAX_ENVS) {
+      ++n_others_;  // another worker's env on the shared bus: not answered, not an error
+      return;
+    }
+    if (!close_all && !owns(env_id)) {
       log_reject("sim_control_t for unknown env " + std::to_string(env_id));
       if (env_id >= 0 && env_id < msg::header_t::MAX_ENVS)
         reply(env_id, c.header.seq, c.cmd, msg::sim_state_t::STATE_ERROR, msg::sim_state_t::ERR_BAD_COMMAND);
       return;
     }
-    const int reply_env = close_all ? 0 : env_id;
+    const int reply_env = close_all ? o_.env_offset : env_id;
     if (const int rc = msg::check::sim_control(c)) {
       log_reject(std::string("sim_control_t: ") + wakesteer_check_name(rc));
       reply(reply_env, c.header.seq, c.cmd, msg::sim_state_t::STATE_ERROR, msg::sim_state_t::ERR_BAD_COMMAND);
@@ -329,7 +344,7 @@ class Server {
       closing_ = true;
       return;
     }
-    Env &e = envs_[env_id];
+    Env &e = env(env_id);
     if (c.header.seq <= e.last_cmd_seq && c.header.episode == e.episode) {
       // Seen before (a retransmission): the reply again if it was the newest command and is
       // answered; never a second execution.
@@ -379,7 +394,7 @@ class Server {
   }
 
   void reset(int env_id, const msg::sim_control_t &c) {
-    Env &e = envs_[env_id];
+    Env &e = env(env_id);
     const int n = e.farm->n_turbines();
     auto refuse = [&](const std::string &why, int32_t code) {
       log_reject("reset of env " + std::to_string(env_id) + ": " + why);
@@ -422,11 +437,15 @@ class Server {
       return;
     }
     const int env_id = y.header.env_id;
-    if (env_id < 0 || env_id >= static_cast<int>(envs_.size())) {
+    if (o_.worker && !owns(env_id) && env_id >= 0 && env_id < msg::header_t::MAX_ENVS) {
+      ++n_others_;
+      return;
+    }
+    if (!owns(env_id)) {
       log_reject("yaw_command_t for unknown env " + std::to_string(env_id));
       return;
     }
-    Env &e = envs_[env_id];
+    Env &e = env(env_id);
     auto reject = [&](const std::string &why) {
       ++e.n_rejected;
       log_reject("yaw_command_t for env " + std::to_string(env_id) + ": " + why);

@@ -32,6 +32,7 @@ const char *sim_usage() {
          "  --trace FILE      per-step CSV trace   --flow FILE  final hub-height flow field CSV\n"
          "LCM:\n"
          "  --envs N          farms served (default 1)   --run-id ID   run id of the messages (0)\n"
+         "  --env-ids A-B     serve only the env ids A..B (one worker of several; others' ids are ignored)\n"
          "  --mode lockstep|paced   --pace K   paced: K simulated seconds per wall second\n"
          "The last line of a standalone run is one JSON object: mean_turbine_power_w, mean_farm_power_w,\n"
          "mean_turbine_ws_mps, sim_s, wall_s, ...\n";
@@ -39,6 +40,7 @@ const char *sim_usage() {
 
 bool parse_sim_options(int argc, char **argv, SimOptions *o, std::string *error) {
   wakesteer::cli::ArgReader args(argc, argv, error);
+  int envs_given = 0;  // --envs N, applied after the loop: --env-ids sets the count too
   while (args.next()) {
     const std::string &arg = args.arg();
     auto value = [&](std::string *v) { return args.value(v); };
@@ -99,7 +101,19 @@ bool parse_sim_options(int argc, char **argv, SimOptions *o, std::string *error)
       if (!value(&o->flow_csv)) return false;
     } else if (arg == "--envs") {
       if (!args.integer(&whole, 1, 256)) return false;
-      o->n_envs = static_cast<int>(whole);
+      envs_given = static_cast<int>(whole);
+    } else if (arg == "--env-ids") {
+      if (!value(&text)) return false;
+      const size_t dash = text.find('-', 1);
+      double lo = -1, hi = -1;
+      if (dash == std::string::npos || !to_double(text.substr(0, dash), &lo) || !to_double(text.substr(dash + 1), &hi) ||
+          lo != std::floor(lo) || hi != std::floor(hi) || lo < 0 || hi < lo || hi > 255) {
+        *error = "--env-ids: '" + text + "' is not A-B with whole numbers 0 <= A <= B <= 255";
+        return false;
+      }
+      o->worker = true;
+      o->env_offset = static_cast<int>(lo);
+      o->n_envs = static_cast<int>(hi - lo) + 1;
     } else if (arg == "--run-id") {
       if (!args.integer(&o->run_id, -9000000000000000, 9000000000000000)) return false;
     } else if (arg == "--mode") {
@@ -115,6 +129,12 @@ bool parse_sim_options(int argc, char **argv, SimOptions *o, std::string *error)
       return false;
     }
   }
+  if (envs_given && o->worker && envs_given != o->n_envs) {
+    *error = "--envs " + std::to_string(envs_given) + " disagrees with --env-ids (" + std::to_string(o->n_envs) +
+             " envs)";
+    return false;
+  }
+  if (envs_given) o->n_envs = envs_given;
   if (!o->hold_yaw_deg.empty() && o->hold_yaw_deg.size() != o->farm.x_m.size()) {
     *error = "--hold-yaw has " + std::to_string(o->hold_yaw_deg.size()) + " values for " +
              std::to_string(o->farm.x_m.size()) + " turbines";

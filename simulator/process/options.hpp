@@ -25,6 +25,10 @@ struct SimOptions {
   std::string yaw_step;       // "T:TURBINE:DEG": change one turbine's hold yaw at time T
   // LCM mode.
   int n_envs = 1;
+  // --env-ids A-B: a worker that serves the global env ids A..B (n_envs = B - A + 1) of a vector
+  // spread over several simulator processes; ids outside the range are another worker's.
+  int env_offset = 0;
+  bool worker = false;
   int64_t run_id = 0;
   std::string mode = "lockstep";  // or "paced"
   double pace = 1.0;              // paced: simulated seconds per wall second

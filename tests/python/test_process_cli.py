@@ -17,6 +17,9 @@ SIM_CASES = [
     (["--standalone", "--scenario", "bogus"], "bogus"), (["--standalone", "--scenario", "csv:/nonexistent"], "/nonexistent"),
     (["--standalone", "--yaw-step", "garbage"], "--yaw-step"), (["--standalone", "--yaw-step", "10:7:5"], "--yaw-step"),
     (["--standalone", "--yaw-step", "10:0:95"], "--yaw-step"),
+    (["--env-ids", "3-1"], "--env-ids"), (["--env-ids", "0-256"], "--env-ids"), (["--env-ids", "1.5-3"], "--env-ids"),
+    (["--env-ids", "7"], "--env-ids"), (["--env-ids", "-1-3"], "--env-ids"), (["--env-ids"], "--env-ids"),
+    (["--envs", "2", "--env-ids", "0-2"], "--env-ids"),
 ]
 
 CONTROLLER_CASES = [

@@ -63,7 +63,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import obs as obsmod
-from .simbus import LCM_QUEUE_CAPACITY, RETRANSMIT_S, private_lcm_url  # noqa: F401  (private_lcm_url: part of the env's API)
+from .simbus import LCM_QUEUE_CAPACITY, RETRANSMIT_S, private_lcm_url, start_sim_and_controller, worker_env_ids  # noqa: F401  (private_lcm_url: part of the env's API)
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
 DT_S = 5.0
@@ -124,13 +124,15 @@ class WakeFarmVecEnv(VectorEnv):
                  input_timeout_s: float = 30.0, timeout_s: float = 120.0, lcm_url: Optional[str] = None,
                  build_dir: Optional[str] = None, autoreset: bool = True, extra_sim_args: tuple = (),
                  extra_controller_args: tuple = (), reset_options: Optional[dict] = None,
-                 attach_run_id: Optional[int] = None):
+                 attach_run_id: Optional[int] = None, sim_workers: int = 1):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {sorted(MODES)}")
         if scenario not in SCENARIOS:
             raise ValueError(f"scenario must be one of {sorted(SCENARIOS)}")
         if not 1 <= num_envs <= 256:
             raise ValueError("num_envs must be in 1 .. 256")
+        worker_env_ids(num_envs, sim_workers)  # ValueError unless 1 <= sim_workers <= num_envs
+        self.sim_workers = int(sim_workers)
         ctrl_mode, period_s = MODES[mode]
         self.mode, self.period_s = mode, period_s
         self.steps_per_action = int(round(period_s / DT_S))
@@ -198,14 +200,12 @@ class WakeFarmVecEnv(VectorEnv):
 
         self._logdir = tempfile.TemporaryDirectory(prefix="wakesteer-env-")
         penv = dict(os.environ, LCM_DEFAULT_URL=self.url)
-        common = ["--envs", str(self.num_envs), "--run-id", str(self.run_id)]
         if not self.attached:
-            self._start([str(self._bdir / "simulator" / "process" / "wakesteer-sim"), *common, *extra_sim_args],
-                        penv, "sim")
-            self._start([str(self._bdir / "controller" / "process" / "wakesteer-controller"), *common,
-                         "--mode", ctrl_mode, "--start-after", repr(self.burn_in_s), "--model", model,
-                         "--yaw-limit", repr(float(yaw_limit_deg)), "--input-timeout", repr(float(input_timeout_s)),
-                         *extra_controller_args], penv, "controller")
+            start_sim_and_controller(
+                lambda argv, name: self._start(argv, penv, name), self.num_envs, self.run_id, extra_sim_args,
+                ["--mode", ctrl_mode, "--start-after", repr(self.burn_in_s), "--model", model,
+                 "--yaw-limit", repr(float(yaw_limit_deg)), "--input-timeout", repr(float(input_timeout_s)),
+                 *extra_controller_args], sim_workers=self.sim_workers, build=self._bdir)
         try:
             if not self.attached:  # a running simulator announced its envs long ago: the handshake tells
                 self._pump(lambda: len(self._idle) >= self.num_envs, "the simulator's start")

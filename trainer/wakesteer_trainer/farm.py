@@ -42,6 +42,7 @@ FARM_DEFAULTS = {
         "burn_in_s": 300.0,         # greedy before the agent acts; no transitions
         "model": "niayifar-jimenez",
         "yaw_limit_deg": 33.0,
+        "sim_workers": 1,           # simulator processes the envs are split over (--env-ids blocks)
     },
     "eval": {
         "wds_deg": "265,270,275",
@@ -87,6 +88,9 @@ def load_config(path=None, overrides=()) -> dict:
             raise config_mod.ConfigError(f"config: eval.baselines: {b!r} (known: greedy, mpc-ideal)")
     if not 1 <= cfg["run"]["num_envs"] <= 256:
         raise config_mod.ConfigError("config: run.num_envs must be in 1 .. 256")
+    if not 1 <= f["sim_workers"] <= cfg["run"]["num_envs"]:
+        raise config_mod.ConfigError(f"config: farm.sim_workers = {f['sim_workers']}: 1 .. run.num_envs "
+                                     f"({cfg['run']['num_envs']})")
     return cfg
 
 
@@ -104,7 +108,7 @@ def make_vec_env(cfg: dict):
     return WakeFarmVecEnv(int(cfg["run"]["num_envs"]), cfg["run"]["env"], ws_mps=f["ws_mps"], ti=f["ti"],
                           wd_range_deg=(f["wd_min_deg"], f["wd_max_deg"]), scenario=f["scenario"],
                           episode_s=f["episode_s"], burn_in_s=f["burn_in_s"], model=f["model"],
-                          yaw_limit_deg=f["yaw_limit_deg"])
+                          yaw_limit_deg=f["yaw_limit_deg"], sim_workers=f["sim_workers"])
 
 
 def export_policy(actor, mode: str, outdir, label: str = "", yaw_limit_deg: float = 33.0,
