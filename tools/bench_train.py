@@ -11,6 +11,8 @@ Profile (where the time goes), per mode: wall seconds in the env's step (LCM rou
 the simulator and the controller work), in gradient updates, in action selection and in the
 evaluation; CPU seconds of the simulator, the controller and this (trainer) process.
 The simulator's pooled turbulence boxes (built once a process) are built before the timing starts.
+--sim-workers 1,2 compares simulator worker counts instead (farm.sim_workers: the envs split over
+that many wakesteer-sim processes), stepping with and without updates, no evaluation.
 Runs inside an LCM namespace (tools/wakesteer bench train makes one).
 """
 from __future__ import annotations
@@ -51,7 +53,7 @@ class TimedEnv:
         return out
 
 
-def bench_mode(mode: str, warm: int, learn: int, num_envs: int, total: int, overrides=()) -> dict:
+def bench_mode(mode: str, warm: int, learn: int, num_envs: int, total: int, overrides=(), evaluate: bool = True) -> dict:
     import torch
 
     from wakesteer_trainer import farm, sac
@@ -104,6 +106,14 @@ def bench_mode(mode: str, warm: int, learn: int, num_envs: int, total: int, over
         n_updates = agent.n_updates
     finally:
         env.close()
+    per_warm = t_warm / steps_warm
+    per_learn = t_learn / steps_learn
+    if not evaluate:  # stepping and updates only (the simulator-worker comparison)
+        return {"env_steps_per_s": steps_learn / t_learn, "env_steps_per_s_warmup": steps_warm / t_warm,
+                "updates_per_s": n_updates / t_upd[0] if t_upd[0] else None, "updates": n_updates,
+                "profile": {"steps_measured": steps_warm + steps_learn, "wall_s": t_warm + t_learn,
+                            "env_step_s": tenv.step_s, "env_step_s_warmup": step_s_warm, "update_s": t_upd[0],
+                            "act_s": t_act[0], "cpu_s": {**cpu, "trainer": me}}}
     # The evaluation (its own simulator and controller processes) and the baselines.
     with tempfile.TemporaryDirectory(prefix="wakesteer-bench-") as d:
         t2 = time.perf_counter()
@@ -113,8 +123,6 @@ def bench_mode(mode: str, warm: int, learn: int, num_envs: int, total: int, over
         t3 = time.perf_counter()
         farm.evaluate_policy(cfg, agent.actor, d, label="bench")
         t_eval = time.perf_counter() - t3
-    per_warm = t_warm / steps_warm
-    per_learn = t_learn / steps_learn
     n_evals = total // int(sc["eval_every"]) + 1
     projected = (min(warm, total) * per_warm + max(0, total - warm) * per_learn + n_evals * t_eval + t_base)
     return {
@@ -135,6 +143,33 @@ def bench_mode(mode: str, warm: int, learn: int, num_envs: int, total: int, over
     }
 
 
+def compare_workers(a, workers: list) -> dict:
+    """Each mode at each worker count, the counts alternating round by round (so that load from
+    elsewhere on the machine falls on all of them alike); medians and their ratios to workers[0]."""
+    import statistics
+    out = {"benchmark": "train-sim-workers", "num_envs": a.envs, "machine_cpus": os.cpu_count(),
+           "overrides": a.set, "sim_workers": workers, "rounds": a.repeat, "warmup": a.warmup, "learn": a.learn}
+    for mode in [m.strip() for m in a.modes.split(",")]:
+        runs = {w: [] for w in workers}
+        for _ in range(a.repeat):
+            for w in workers:
+                runs[w].append(bench_mode(mode, a.warmup, a.learn, a.envs, a.total,
+                                          [*a.set, f"farm.sim_workers={w}"], evaluate=False))
+        key = mode.replace("-", "_")
+        med = {w: {"env_steps_per_s_stepping": statistics.median(r["env_steps_per_s_warmup"] for r in rs),
+                   "env_steps_per_s_with_updates": statistics.median(r["env_steps_per_s"] for r in rs)}
+               for w, rs in runs.items()}
+        base = med[workers[0]]
+        out[key] = {
+            str(w): {**{k: round(v, 1) for k, v in m.items()},
+                     "speedup_stepping": round(m["env_steps_per_s_stepping"] / base["env_steps_per_s_stepping"], 3),
+                     "speedup_with_updates": round(m["env_steps_per_s_with_updates"] /
+                                                   base["env_steps_per_s_with_updates"], 3),
+                     "runs": runs[w]}
+            for w, m in med.items()}
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="wakesteer bench train", description=__doc__.split("\n\n")[0],
                                  epilog=__doc__.split("\n\n", 1)[1],
@@ -146,11 +181,26 @@ def main(argv=None) -> int:
     ap.add_argument("--total", type=int, default=500_000, help="the run to project (default 500 k)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="config override, e.g. sac.updates_per_step=1 (the paper's ratio)")
+    ap.add_argument("--sim-workers", metavar="N,M,...",
+                    help="compare simulator worker counts (e.g. 1,2; farm.sim_workers), stepping and updates "
+                         "only (no evaluation), alternating --repeat times; the speed-ups over the first")
+    ap.add_argument("--repeat", type=int, default=1, help="rounds of --sim-workers (default 1; medians)")
     a = ap.parse_args(argv)
     if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
         ap.error("no private LCM URL: run it as `tools/wakesteer bench train`")
     if a.warmup < a.envs or a.learn < a.envs:
         ap.error("--warmup and --learn must each be at least --envs transitions")
+    if not 1 <= a.repeat <= 20:
+        ap.error("--repeat must be in 1 .. 20")
+    if a.sim_workers is not None:
+        try:
+            workers = [int(w) for w in a.sim_workers.split(",")]
+        except ValueError:
+            ap.error(f"--sim-workers {a.sim_workers!r}: comma-separated whole numbers")
+        if not workers or not all(1 <= w <= a.envs for w in workers):
+            ap.error(f"--sim-workers {a.sim_workers!r}: each in 1 .. --envs ({a.envs})")
+        print(json.dumps(compare_workers(a, workers)))
+        return 0
     out = {"benchmark": "train", "num_envs": a.envs, "machine_cpus": os.cpu_count(), "overrides": a.set}
     for mode in a.modes.split(","):
         r = bench_mode(mode.strip(), a.warmup, a.learn, a.envs, a.total, a.set)
