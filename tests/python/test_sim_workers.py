@@ -143,3 +143,12 @@ def test_two_workers_on_their_own_hosts_give_the_one_host_result(build_dir, tmp_
     four_hosts = json.loads(out.read_text())
     assert [x["samples"] for x in four_hosts["cases"]] == [40, 40]
     assert _cases(four_hosts) == _cases(one_host)  # every trace sample and MPC inflow, bit for bit
+
+
+def test_sim_workers_config_key_is_checked():
+    from wakesteer_trainer import config, farm
+    cfg = farm.load_config(REPO_ROOT / "trainer" / "configs" / "sac-mpc.toml", ["farm.sim_workers=2"])
+    assert cfg["farm"]["sim_workers"] == 2
+    for bad in ("0", "31", "1.5"):
+        with pytest.raises(config.ConfigError, match="sim_workers"):
+            farm.load_config(REPO_ROOT / "trainer" / "configs" / "sac-mpc.toml", [f"farm.sim_workers={bad}"])

@@ -6,6 +6,9 @@ by ONE `wakesteer-sim --envs N` process and served by ONE `wakesteer-controller 
 itself and stops on close() (also a context manager) — or, with attach_run_id, joins a simulator and
 a controller already serving that run and leaves them running. Every action passes the controller's
 safety layer. `WakeFarmEnv` is the single-env `gymnasium.Env` (one farm, the same processes with N = 1).
+sim_workers=W splits the farms over W simulator processes (`wakesteer-sim --env-ids A-B`,
+contiguous blocks: 30 over 2 are 0-14 and 15-29), still one controller; commands and messages name
+global env ids, so nothing else changes and the results are those of one worker bit for bit.
 
 LCM isolation: the env refuses to run unless LCM_DEFAULT_URL is a udpm URL with ttl=0 (set inside
 the private namespace `tools/wakesteer test` / `netns` make) or `lcm_url` is given; it then uses
