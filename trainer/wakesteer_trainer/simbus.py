@@ -154,7 +154,10 @@ class SimBus:
         self._sent[c.header.seq] = (data, time.time())
         return c.header.seq
 
-    def replies(self, seqs: list) -> list:
+    def replies(self, seqs: list, retransmit_s: float = RETRANSMIT_S) -> list:
+        """The replies to the commands `seqs`, in their order. A command unanswered for retransmit_s
+        is sent again: a paced step of many steps is answered only at its end, so its caller
+        passes a retransmit_s beyond the step's duration (a repeat while it runs is refused)."""
         mine = lambda s, q: s.ack_seq == q and s.header.run_id == self.run_id  # noqa: E731
         got = {}
 
@@ -165,7 +168,7 @@ class SimBus:
                     if r is not None:
                         got[q] = r
                         self._sent.pop(q, None)
-                    elif q in self._sent and time.time() - self._sent[q][1] > RETRANSMIT_S:
+                    elif q in self._sent and time.time() - self._sent[q][1] > retransmit_s:
                         self.n_retransmits += 1
                         self.lc.publish(self._channels.SIM_CTRL, self._sent[q][0])
                         self._sent[q] = (self._sent[q][0], time.time())
