@@ -9,7 +9,7 @@ from conftest import REPO_ROOT
 
 LAUNCHER = str(REPO_ROOT / "tools" / "wakesteer")
 COMMANDS = ["setup", "build", "test", "fuzz", "demo", "wake-eval", "sim", "sim-figures", "mpc-cost", "controller", "eval",
-            "replay", "hil", "export", "bench", "netns"]
+            "replay", "hil", "soak", "export", "bench", "netns"]
 
 
 def run(*args, env=None, timeout=300):
