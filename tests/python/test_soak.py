@@ -24,7 +24,7 @@ def _need_private_url():
 
 @pytest.fixture(scope="module")
 def short_soak(build_dir):
-    """2000 cycles at 300x (33 s): a fifth of the pace that missed deadlines on the 2-core VM."""
+    """2000 cycles at 300x (33 s): under half of the highest zero-miss pace found on the 2-core VM (720x)."""
     _need_private_url()
     env = dict(os.environ, WAKESTEER_BUILD_DIR=str(build_dir))
     proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "soak.py"), "--pace", "300",
