@@ -21,6 +21,9 @@ SIM_CASES = [
     (["--failure", "trip:0:-5"], "--failure"), (["--failure", "trip:0"], "--failure"),
     (["--failure", "anemometer-noisy:1:100:0:-3"], "--failure"), (["--failure", "yaw-slow:0:100:0:1.5"], "--failure"),
     (["--failure", "trip:x:100"], "--failure"), (["--failure"], "--failure"),
+    (["--env-ids", "3-1"], "--env-ids"), (["--env-ids", "0-256"], "--env-ids"), (["--env-ids", "1.5-3"], "--env-ids"),
+    (["--env-ids", "7"], "--env-ids"), (["--env-ids", "-1-3"], "--env-ids"), (["--env-ids"], "--env-ids"),
+    (["--envs", "2", "--env-ids", "0-2"], "--env-ids"),
 ]
 
 CONTROLLER_CASES = [
