@@ -21,6 +21,7 @@ SIM_CASES = [
     (["--failure", "trip:0:-5"], "--failure"), (["--failure", "trip:0"], "--failure"),
     (["--failure", "anemometer-noisy:1:100:0:-3"], "--failure"), (["--failure", "yaw-slow:0:100:0:1.5"], "--failure"),
     (["--failure", "trip:x:100"], "--failure"), (["--failure"], "--failure"),
+    (["--lockstep-timeout", "0"], "--lockstep-timeout"), (["--lockstep-timeout", "nan"], "--lockstep-timeout"),
     (["--env-ids", "3-1"], "--env-ids"), (["--env-ids", "0-256"], "--env-ids"), (["--env-ids", "1.5-3"], "--env-ids"),
     (["--env-ids", "7"], "--env-ids"), (["--env-ids", "-1-3"], "--env-ids"), (["--env-ids"], "--env-ids"),
     (["--envs", "2", "--env-ids", "0-2"], "--env-ids"),
@@ -35,6 +36,7 @@ CONTROLLER_CASES = [
     (["--yaw-limit", "nan"], "--yaw-limit"), (["--model", "nope"], "--model"), (["--layout", "x"], "--layout"),
     (["--input-timeout", "-1"], "--input-timeout"), (["--solve-budget-ms", "0"], "--solve-budget-ms"),
     (["--start-after", "-5"], "--start-after"), (["--bogus"], "--bogus"),
+    (["--meas-timeout", "-1"], "--meas-timeout"), (["--meas-timeout", "abc"], "--meas-timeout"),
     (["--mode", "mpc-policy", "--policy", "/nonexistent"], "/nonexistent"), (["--mode", "rl-policy"], "--policy"),
 ]
 

@@ -5,6 +5,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdint>
 #include <cstdlib>
 #include <fstream>
@@ -97,12 +98,17 @@ class ArgReader {
     *out = argv_[++a_];
     return true;
   }
+  static std::string short_number(double v) {  // 0.05, 3600: not 0.050000, 3600.000000
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", v);
+    return buf;
+  }
   bool number(double *out, double low, double high) {
     std::string text;
     if (!value(&text)) return false;
     double v;
     if (!to_double(text, &v) || v < low || v > high) {
-      *error_ = arg_ + ": '" + text + "' is not a number in [" + std::to_string(low) + ", " + std::to_string(high) + "]";
+      *error_ = arg_ + ": '" + text + "' is not a number in [" + short_number(low) + ", " + short_number(high) + "]";
       return false;
     }
     *out = v;
