@@ -16,9 +16,10 @@ Kinds (trial i has kind KINDS[i % 3]; its variant and moments come from the seed
               lockstep: the STEP waiting for the dead controller is refused with ERR_TIMEOUT
               within --lockstep-timeout; after the restart a STEP sent again goes on.
   trainer     env-client: SIGKILL a trainer (WakeFarmVecEnv attached to the run, sac-mpc): the
-              controller decides without its estimate within --input-timeout (FALLBACK_INFLOW_STALE)
-              and a restarted client rejoins the run. training: SIGKILL a SAC training
-              (wakesteer_trainer.sac, as tests/python/test_trainer_sac.py does) after a checkpoint:
+              controller decides without its estimate within --input-timeout (FALLBACK_INFLOW_STALE),
+              or, killed between an estimate and its next STEP, reports the stopped lockstep farm
+              (a hold, FALLBACK_MEAS_STALE); a restarted client rejoins the run.
+              training: SIGKILL a SAC training (wakesteer_trainer.sac, as tests/python/test_trainer_sac.py does) after a checkpoint:
               every checkpoint written before the kill keeps its sha256 and loads, the log written
               before is a byte prefix of the log after, every line parses (a torn last line only
               where the kill cut it), and the run resumes from its newest checkpoint.
@@ -47,7 +48,7 @@ DT_S = 5.0
 RATE_STEP_DEG = 0.5 * DT_S      # the safety layer's 0.5 deg/s over one 5 s step
 PACE = 100.0                    # paced trials: 100 simulated s a wall second (a step every 50 ms)
 MEAS_TIMEOUT_S = 1.0            # the controller's --meas-timeout in these trials
-INPUT_TIMEOUT_S = 1.0           # its --input-timeout
+INPUT_TIMEOUT_S = 2.0           # its --input-timeout (a live trainer, on 2 loaded cores, must beat it)
 LOCKSTEP_TIMEOUT_S = 1.0        # the simulator's --lockstep-timeout
 SLACK_S = 0.5                   # scheduling on a loaded 2-core machine, added to every bound
 TRIAL_TIMEOUT_S = 150.0
@@ -440,10 +441,15 @@ def trial_trainer(rng: random.Random, work: pathlib.Path, url: str, run_id: int)
         t_kill = time.monotonic()
         client.kill()
         client.wait()
-        stale = lambda s: s.fallback_flags & 1 and s.mode != 4  # noqa: E731  decided without the estimate
-        t_det, _ = bus.wait("a decision without the dead trainer's estimate", bus.status, stale,
-                            INPUT_TIMEOUT_S + 5.0, t_kill)
+        # Killed with a decision waiting for its estimate: decided without it (FALLBACK_INFLOW_STALE).
+        # Killed between its estimate and its next STEP: nothing waits, the lockstep farm stops, and
+        # the controller reports the silent simulator (a hold, FALLBACK_MEAS_STALE).
+        stale = lambda s: s.fallback_flags & 1 and s.mode != 4  # noqa: E731
+        silent = lambda s: s.fallback_flags & 2 and s.mode == 4  # noqa: E731
+        t_det, s_det = bus.wait("decision without the dead trainer's estimate, or a hold for the stopped farm",
+                                bus.status, lambda s: stale(s) or silent(s), INPUT_TIMEOUT_S + 5.0, t_kill)
         out["detect_s"] = round(t_det - t_kill, 3)
+        out["reaction"] = "decided without the estimate" if stale(s_det) else "hold: the farm stopped"
         need(t_det - t_kill <= INPUT_TIMEOUT_S + 0.05 + SLACK_S, f"fallback {t_det - t_kill:.3f} s after the kill")
         # A restarted trainer rejoins the run: a reset of a newer episode and steps.
         again = subprocess.run([*me, "--env-client", str(run_id), "--steps", "2", "--trial-seed", "2"],
@@ -589,6 +595,8 @@ def summarise(results: list, wall_s: float) -> dict:
         },
         "bounds_s": {"meas_timeout": MEAS_TIMEOUT_S, "input_timeout": INPUT_TIMEOUT_S,
                      "lockstep_timeout": LOCKSTEP_TIMEOUT_S, "slack": SLACK_S},
+        "trainer_dead_reactions": {x: sum(r.get("reaction") == x for r in results)
+                                   for x in sorted({r["reaction"] for r in results if "reaction" in r})},
         "commands_checked": sum(r.get("commands", 0) for r in results),
         "max_abs_yaw_deg": most("max_abs_yaw_deg"), "yaw_limit_deg": YAW_LIMIT_DEG,
         "max_step_deg": most("max_step_deg"), "step_limit_deg": RATE_STEP_DEG,

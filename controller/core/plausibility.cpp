@@ -28,7 +28,7 @@ PlausibilityMonitor::PlausibilityMonitor(const PlausibilityConfig &config, const
   fault_t_s_.assign(n, std::nan(""));
   for (auto *v : {&prev_ws_, &prev_wd_, &prev_power_, &prev_heading_, &prev_yaw_, &wd_offset_avg_deg_, &scratch_, &yaw_follow_sum_})
     v->assign(n, 0.0);
-  for (auto *v : {&ws_repeats_, &silent_repeats_, &trip_steps_, &yaw_misses_}) v->assign(n, 0);
+  for (auto *v : {&ws_repeats_, &silent_repeats_, &trip_steps_, &yaw_misses_, &ws_changes_}) v->assign(n, 0);
   ws_miss_bits_.assign(n, 0);
   reset();
 }
@@ -37,7 +37,8 @@ void PlausibilityMonitor::reset() {
   steps_ = 0;
   std::fill(fault_.begin(), fault_.end(), 0u);
   std::fill(fault_t_s_.begin(), fault_t_s_.end(), std::nan(""));
-  for (auto *v : {&ws_repeats_, &silent_repeats_, &trip_steps_, &yaw_misses_}) std::fill(v->begin(), v->end(), 0);
+  for (auto *v : {&ws_repeats_, &silent_repeats_, &trip_steps_, &yaw_misses_, &ws_changes_})
+    std::fill(v->begin(), v->end(), 0);
   std::fill(ws_miss_bits_.begin(), ws_miss_bits_.end(), 0u);
   std::fill(wd_offset_avg_deg_.begin(), wd_offset_avg_deg_.end(), 0.0);
   std::fill(yaw_follow_sum_.begin(), yaw_follow_sum_.end(), 0.0);
@@ -95,6 +96,10 @@ uint32_t PlausibilityMonitor::update(const MeasurementFrame &f, const double *pr
                           std::fabs(f.ws_mps[j] - prev_ws_[j]) > cfg_.neighbour_change_mps;
       const bool same_ws = f.ws_mps[i] == prev_ws_[i];
       const bool same_all = same_ws && f.wd_deg[i] == prev_wd_[i] && f.power_w[i] == prev_power_[i];
+      // A repeat is evidence only from an anemometer that moved before: a turbine in a steady free
+      // stream (a simulation without turbulence) reads the same wind every step, yawing or not.
+      if (!same_ws && ws_changes_[i] < cfg_.ws_changes_needed) ++ws_changes_[i];
+      neighbour_moved = neighbour_moved && ws_changes_[i] >= cfg_.ws_changes_needed;
       silent_repeats_[i] = same_all && neighbour_moved ? silent_repeats_[i] + 1 : 0;
       if (silent_repeats_[i] >= cfg_.silent_repeat_steps) latch(i, kFaultSilent);
       if (fault_[i] & kFaultSilent) continue;  // its readings tell nothing more

@@ -30,11 +30,13 @@ struct PlausibilityConfig {
   double dt_s = 5.0;
   double yaw_rate_max_deg_s = 0.5;
   // Repeats: a reading equal to its previous one while some healthy neighbour's wind speed moved
-  // by more than neighbour_change_mps (in turbulence no reading repeats; in a steady flow without
-  // turbulence every one does, and nothing is flagged).
+  // by more than neighbour_change_mps, from a turbine whose own wind speed changed before (in
+  // turbulence no reading repeats; in a steady free stream without turbulence every one does, and
+  // nothing is flagged).
   int ws_repeat_steps = 4;            // ws alone: stuck after 4 repeats (20 s)
   int silent_repeat_steps = 3;        // ws, wd and power together: silent after 3 (15 s)
   double neighbour_change_mps = 0.01;
+  int ws_changes_needed = 3;          // and only once the turbine's own wind speed changed 3 times
   // Wind speed against power: in partial load the power curve gives the rotor wind speed back.
   double ws_residual_mps = 2.0;       // |ws - ws(power)| counts as a miss above this
   int ws_window_steps = 6;            // implausible after ws_misses_needed misses in the last 6 steps
@@ -102,6 +104,7 @@ class PlausibilityMonitor {
   std::vector<double> fault_t_s_;
   std::vector<double> prev_ws_, prev_wd_, prev_power_, prev_heading_, prev_yaw_;
   std::vector<int> ws_repeats_, silent_repeats_, trip_steps_, yaw_misses_;
+  std::vector<int> ws_changes_;  // steps its wind speed changed in the episode (capped)
   std::vector<uint32_t> ws_miss_bits_;  // the last ws_window_steps verdicts, one bit each
   std::vector<double> wd_offset_avg_deg_;
   std::vector<double> yaw_follow_sum_;  // sum of moved / allowed over the current run of misses

@@ -144,6 +144,9 @@ class Controller {
         e.input_silent = true;
         msg::farm_measurements_t m{};
         if (m.decode(e.pending_bytes.data(), 0, static_cast<int>(e.pending_bytes.size())) >= 0) control(id, m, false);
+        // The simulator's silence counts from this answer: in lockstep it waited for it (the wait
+        // for the trainer is not the simulator's silence).
+        e.last_meas_wall = std::chrono::steady_clock::now();
       }
     }
   }

@@ -105,6 +105,17 @@ void test_nominal_no_false_alarm() {
   for (int i = 0; i < kN; ++i) CHECK(r.fault[i] == 0 && std::isnan(r.first_t_s[i]));
 }
 
+// Turbine 0 in a steady free stream (no turbulence: the same wind, vane and power every step) while
+// the wakes behind it move: not stuck, not silent.
+void test_steady_free_stream_is_not_silent() {
+  const Result r = run(400, [](int, SyntheticRow &row) {
+    row.ws[0] = 10.0;
+    row.wd[0] = 270.0;
+    row.power[0] = 7.0e6;
+  });
+  for (int i = 0; i < kN; ++i) CHECK(r.fault[i] == 0);
+}
+
 void test_ws_power_inversion() {
   SyntheticRow row;
   ctrl::PlausibilityMonitor m(config(), row.turbine, kN);
@@ -240,6 +251,7 @@ void test_bad_config() {
 
 int main() {
   test_nominal_no_false_alarm();
+  test_steady_free_stream_is_not_silent();
   test_ws_power_inversion();
   test_sensor_failures();
   test_silent_and_trip();
