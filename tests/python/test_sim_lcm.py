@@ -279,8 +279,9 @@ def test_a_repeated_command_gets_its_reply_again_and_runs_once(peer):
 
 
 def test_repeated_second_stale_and_foreign_yaw_commands_are_dropped_and_counted(peer):
-    """Only the first command that answers a measurement acts: its repeat, a second answer,
-    another run's command for the same env and an older seq are dropped and counted."""
+    """Only the first command that answers a measurement acts: its repeat, a second answer and
+    another run's command for the same env are dropped and counted; an older seq that answers the
+    newest measurement first is a restarted controller's, and acts."""
     seq = peer.control(sim_control_t.CMD_RESET, seed=1)
     assert peer.reply_to(seq).state == sim_state_t.STATE_READY
     meas = peer.got["meas"][-1]
@@ -292,13 +293,16 @@ def test_repeated_second_stale_and_foreign_yaw_commands_are_dropped_and_counted(
     assert state.step == 1 and state.n_rejected_cmds == 3
     meas = peer.got["meas"][-1]
     assert meas.yaw_offset_deg[0] == pytest.approx(2.5, abs=1e-3)   # towards the first's +4 at 0.5 deg/s
-    peer.yaw(meas, [0.0, 0.0, 0.0], seq=first.header.seq)  # an old seq for the new measurement
+    # An old seq answering the new measurement is a restarted controller numbering from 0 again:
+    # its answer is the first and acts; the newer one after it answers a measurement answered already.
+    peer.yaw(meas, [0.0, 0.0, 0.0], seq=first.header.seq)
     peer.yaw(meas, [4.0, 0.0, 0.0])
     state = peer.reply_to(peer.control(sim_control_t.CMD_STEP, n_steps=1))
     assert state.step == 2 and state.n_rejected_cmds == 4
-    assert peer.got["meas"][-1].yaw_offset_deg[0] == pytest.approx(4.0, abs=1e-3)
+    assert peer.got["meas"][-1].yaw_offset_deg[0] == pytest.approx(0.0, abs=1e-3)   # back from 2.5 at 0.5 deg/s
     log = peer.proc.stderr
     peer.control(sim_control_t.CMD_CLOSE, env_id=-1)
     assert peer.proc.wait(timeout=10) == 0
     text = log.read()
-    assert "answered already" in text and "repeated or stale seq" in text and "of run" in text
+    # the repeat and the second answer: "answered already"; the other run's: "of run"
+    assert "answered already" in text and "of run" in text and "a restarted controller" in text
