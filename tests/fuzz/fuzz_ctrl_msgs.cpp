@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace fuzz {
 namespace ctrl_msgs {
@@ -30,7 +31,11 @@ msg::header_t header(const Plant &p, int env, int64_t seq, double t_s) { return 
 
 msg::farm_measurements_t measurement(Rng &rng, Plant *p, int env, double yaw_limit_deg) {
   const bool behind = p->episode < p->controller_episode;
-  if (p->seq < 0 || behind || (p->steps >= 80 && rng.chance(0.2))) {
+  // No seq left (a fuzzed measurement far ahead moved the plant to the top): a new episode numbers
+  // from 0 again (the controller orders by episode first).
+  const bool exhausted = p->seq == std::numeric_limits<int64_t>::max();
+  if (exhausted) p->seq = -1;
+  if (p->seq < 0 || behind || exhausted || (p->steps >= 80 && rng.chance(0.2))) {
     if (behind) p->episode = p->controller_episode;  // a fuzzed measurement moved the controller on
     else if (p->episode < kEpisodeCeiling) ++p->episode;
     p->t_s = 0.0;

@@ -45,6 +45,7 @@ struct EnvView {  // an env as the rig sees it from the simulator's messages
   bool have_heading = false;
   int64_t heading_episode = -1, heading_seq = -1;
   double heading_deg[kTurbines] = {};
+  int heading_repeats[kTurbines] = {};  // consecutive bit-identical headings
 };
 
 template <class M>
@@ -90,6 +91,7 @@ class SimRig {
   std::unique_ptr<lcm::LCM> lcm_;
   std::unique_ptr<sim::LcmServer> server_;
   EnvView env_[kEnvs];
+  bool maybe_silent_[kEnvs][kTurbines] = {};  // a silent failure was sent for it (see fuzz_control)
   int64_t seq_ = 0;       // of everything the rig sends
   int64_t episodes_ = 0;  // the highest episode asked for or seen
   Damage damage_;
@@ -244,6 +246,12 @@ class SimRig {
     const std::vector<uint8_t> bytes = maybe_damaged(rng_, c, damage_, &damaged);
     if (fields || damaged) ++r_.mutated;
     if (!fields && !damaged && c.cmd == msg::sim_control_t::CMD_STEP) e.stepping = true;
+    // A silent turbine repeats its last readings and, when the silence ends (or is cleared),
+    // reports where its nacelle went meanwhile: that turbine's heading rule allows the steps it
+    // was silent. Failures outlive resets: so does this mark.
+    if (c.cmd == msg::sim_control_t::CMD_FAILURE && c.failure_kind == msg::sim_control_t::FAILURE_SILENT &&
+        c.header.env_id >= 0 && c.header.env_id < kEnvs && c.failure_turbine >= 0 && c.failure_turbine < kTurbines)
+      maybe_silent_[c.header.env_id][c.failure_turbine] = true;
     publish(WAKESTEER_CHANNEL_SIM_CTRL, bytes);
   }
 
@@ -306,8 +314,10 @@ class SimRig {
     const bool consecutive = e.have_heading && e.heading_episode == m.header.episode && e.heading_seq + 1 == m.header.seq;
     for (int i = 0; i < kTurbines; ++i) {
       const double moved = std::fabs(std::remainder(m.nacelle_heading_deg[i] - e.heading_deg[i], 360.0));
-      if (consecutive && !(moved <= max_move_deg))
+      const int silent_steps = maybe_silent_[m.header.env_id][i] ? e.heading_repeats[i] : 0;
+      if (consecutive && !(moved <= max_move_deg * (1 + silent_steps)))
         r_.violation("env %d turbine %d: heading moved %.9g deg in one %.0f s step", m.header.env_id, i, moved, kDtS);
+      e.heading_repeats[i] = consecutive && moved == 0.0 ? e.heading_repeats[i] + 1 : 0;
       e.heading_deg[i] = m.nacelle_heading_deg[i];
     }
     e.have_heading = true;
