@@ -45,7 +45,7 @@ struct EnvView {  // an env as the rig sees it from the simulator's messages
   bool have_heading = false;
   int64_t heading_episode = -1, heading_seq = -1;
   double heading_deg[kTurbines] = {};
-  int heading_repeats[kTurbines] = {};  // consecutive bit-identical headings
+  int heading_repeats[kTurbines] = {};  // steps since the heading last changed
 };
 
 template <class M>
@@ -250,8 +250,10 @@ class SimRig {
     // reports where its nacelle went meanwhile: that turbine's heading rule allows the steps it
     // was silent. Failures outlive resets: so does this mark.
     if (c.cmd == msg::sim_control_t::CMD_FAILURE && c.failure_kind == msg::sim_control_t::FAILURE_SILENT &&
-        c.header.env_id >= 0 && c.header.env_id < kEnvs && c.failure_turbine >= 0 && c.failure_turbine < kTurbines)
-      maybe_silent_[c.header.env_id][c.failure_turbine] = true;
+        c.failure_turbine >= 0 && c.failure_turbine < kTurbines) {
+      for (int env = 0; env < kEnvs; ++env)  // ENV_ALL: every env
+        if (env == c.header.env_id || c.header.env_id == msg::header_t::ENV_ALL) maybe_silent_[env][c.failure_turbine] = true;
+    }
     publish(WAKESTEER_CHANNEL_SIM_CTRL, bytes);
   }
 
@@ -317,7 +319,12 @@ class SimRig {
       const int silent_steps = maybe_silent_[m.header.env_id][i] ? e.heading_repeats[i] : 0;
       if (consecutive && !(moved <= max_move_deg * (1 + silent_steps)))
         r_.violation("env %d turbine %d: heading moved %.9g deg in one %.0f s step", m.header.env_id, i, moved, kDtS);
-      e.heading_repeats[i] = consecutive && moved == 0.0 ? e.heading_repeats[i] + 1 : 0;
+      // Steps since the heading last changed (measurements the rig did not see count too).
+      const bool same_episode = e.have_heading && e.heading_episode == m.header.episode && m.header.seq > e.heading_seq;
+      // A first heading of a maybe-silent turbine may itself be a repeat (the reset's answer can
+      // come after the episode's first measurement and start this view afresh): one step more.
+      if (!same_episode) e.heading_repeats[i] = maybe_silent_[m.header.env_id][i] ? 1 : 0;
+      else e.heading_repeats[i] = moved == 0.0 ? e.heading_repeats[i] + static_cast<int>(std::min<int64_t>(m.header.seq - e.heading_seq, 1000)) : 0;
       e.heading_deg[i] = m.nacelle_heading_deg[i];
     }
     e.have_heading = true;
