@@ -13,10 +13,11 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import os
 import pathlib
 import sys
+
+from json_report import emit  # noqa: E402  (tools/)
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "trainer"))
@@ -110,10 +111,7 @@ def main(argv=None) -> int:
             out["measured_wd"].append({"wd_deg": wd, "farm_power_w": float(meas_power[k]),
                                        "mean_abs_wd_error_deg": float(np.mean(est_err[k])),
                                        "vs_unbiased_pct": None if ref is None else 100.0 * (meas_power[k] / ref - 1.0)})
-    text = json.dumps(out)
-    if a.json:
-        pathlib.Path(a.json).write_text(text + "\n")
-    print(text)
+    emit(out, a.json)
     return 0
 
 

@@ -16,9 +16,10 @@ The evaluation itself is wakesteer_trainer.closed_loop (also used by training an
 from __future__ import annotations
 
 import argparse
-import json
 import pathlib
 import sys
+
+from json_report import emit  # noqa: E402  (tools/)
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "trainer"))
@@ -66,10 +67,7 @@ def main(argv=None) -> int:
                                    burn_in_s=args.burn_in, duration_s=args.duration, model=args.model,
                                    policy=args.policy, yaw=args.yaw, traces=args.traces, timeout_s=args.timeout,
                                    share_url=args.share_url, attach=args.attach, lcm_log=args.lcm_log)
-    text = json.dumps(result)
-    if args.json:
-        pathlib.Path(args.json).write_text(text + "\n")
-    print(text)
+    emit(result, args.json)
     return 0
 
 

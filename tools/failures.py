@@ -13,9 +13,10 @@ Must run inside an LCM namespace (tools/wakesteer failures makes one) or with LC
 from __future__ import annotations
 
 import argparse
-import json
 import pathlib
 import sys
+
+from json_report import emit  # noqa: E402  (tools/)
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "trainer"))
@@ -113,10 +114,7 @@ def main(argv=None) -> int:
         print(f"| {f['kind']} | {f['turbine']} | {f['t_start_s']:g} | {', '.join(flags) or 'none'} ({after_txt}) | "
               f"{', '.join(react) or '–'} | {max(c['yaw_deg_max_abs'] for c in r['cases']):.1f} | "
               f"{r['power_vs_no_failure_pct']:+.2f} % | {r['power_vs_no_failure_unchecked_pct']:+.2f} % |", file=sys.stderr)
-    text = json.dumps(report)
-    if args.json:
-        pathlib.Path(args.json).write_text(text + "\n")
-    print(text)
+    emit(report, args.json)
     return 0
 
 

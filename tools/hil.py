@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import os
 import pathlib
 import statistics
 import sys
 import time
+
+from json_report import emit  # noqa: E402  (tools/)
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "trainer"))
 
@@ -121,10 +122,7 @@ def main(argv=None) -> int:
     run_at = lambda pace: one_run(pace, args.steps, args.controller, args.wd, url)  # noqa: E731
     runs = find_max(args.pace, run_at) if args.find_max else [run_at(args.pace)]
     report = {"runs": runs, "highest_pace_without_miss": highest_clean(runs)}
-    text = json.dumps(report)
-    if args.json:
-        pathlib.Path(args.json).write_text(text + "\n")
-    print(text)
+    emit(report, args.json)
     return 0
 
 

@@ -23,6 +23,8 @@ import sys
 import threading
 import time
 
+from json_report import emit  # noqa: E402  (tools/)
+
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "trainer"))
 WALL_CLOCK_FIELDS = ("last_solve_time_ms", "max_solve_time_ms")  # controller_status_t, diagnostic only
@@ -188,10 +190,7 @@ def main(argv=None) -> int:
     if solver:  # the one wall-clock input of these modes: a solve over --solve-budget-ms
         result["note"] = f"{len(solver)} recorded steps kept the old plan after a solve over its wall-clock budget"
     result["wall_s"] = round(time.time() - t_wall, 2)
-    text = json.dumps(result)
-    if args.json:
-        pathlib.Path(args.json).write_text(text + "\n")
-    print(text)
+    emit(result, args.json)
     ok = first is None and result["commands"] == result["commands_identical"] > 0 and \
         result["statuses"] == result["statuses_identical"]
     return 0 if ok else 1

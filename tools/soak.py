@@ -18,7 +18,6 @@ Must run inside an LCM namespace (tools/wakesteer soak makes one) or with LCM_DE
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import pathlib
@@ -31,6 +30,8 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "trainer"))
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
 import hil  # noqa: E402
+
+from json_report import emit  # noqa: E402  (tools/)
 
 DEFAULT_BOUNDS = {"max_rss_growth_kb": 1024.0, "max_latency_drift_ms": 1.0, "max_p99_drift_ms": 2.0,
                   "max_clock_drift_ms": 5.0}
@@ -199,10 +200,7 @@ def main(argv=None) -> int:
     report["checks"] = check(report, bounds)
     report["bounds"] = bounds
     report["ok"] = all(report["checks"].values())
-    text = json.dumps(report)
-    if a.json:
-        pathlib.Path(a.json).write_text(text + "\n")
-    print(text)
+    emit(report, a.json)
     return 0 if report["ok"] else 1
 
 
