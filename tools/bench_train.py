@@ -1,15 +1,18 @@
 #!/usr/bin/env python3
 """bench train: the trainer's speed with the real simulator and controller processes (one JSON line).
 
-For SAC-MPC and SAC-RL: a short training with the shipped configs (30 envs, batch 256, 2 x 256
-networks, one update per vector step) — a warm-up of random actions, then steps with gradient
-updates, then one evaluation (the paper's three 1000 s cases through the controller's C path) —
-and the projected wall time of the paper's 500 k-step run from the measured parts:
-    warm-up steps x t_warm + (500 k - warm-up) x t_learn + (500 k / eval_every + 1) x t_eval
-    + the baselines once.
-Profile (where the time goes), per mode: wall seconds in the env's step (LCM round trips while
-the simulator and the controller work), in gradient updates, in action selection and in the
-evaluation; CPU seconds of the simulator, the controller and this (trainer) process.
+For SAC-MPC and SAC-RL: a real stretch of training with the shipped configs (30 envs, batch 256,
+2 x 256 networks, their updates a vector step and update_lag) — a warm-up of random actions
+(stepping alone), then steps with gradient updates (overlapping the step when update_lag is 1),
+then one evaluation (the paper's three 1000 s cases through the controller's C path) — and the
+projected wall time of the paper's 500 k-step run from the measured rates:
+    learning_starts x t_stepping + (500 k - learning_starts) x t_with_updates
+    + (500 k / eval_every + 1) x t_eval + the baselines once.
+Keys per mode: env_steps_per_s_<mode> (with updates), env_steps_per_s_stepping_<mode>,
+updates_per_s_<mode> (the learner's own rate), cpu_ms_per_transition_<mode> (simulator,
+controller, trainer), peak_rss_mb_<mode> (each process), projected_500k_s_<mode>; the profile:
+wall seconds in the env's step, in the updates, in action selection, in the evaluation; CPU
+seconds of each process and the cores they kept busy.
 The simulator's pooled turbulence boxes (built once a process) are built before the timing starts.
 --sim-workers 1,2 compares simulator worker counts instead (farm.sim_workers: the envs split over
 that many wakesteer-sim processes), stepping with and without updates, no evaluation.
@@ -27,14 +30,6 @@ import time
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "trainer"))
-
-
-def _cpu_s(pid: int) -> float:
-    try:
-        f = pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-        return (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
-    except (OSError, IndexError, ValueError):
-        return float("nan")
 
 
 class TimedEnv:
@@ -56,9 +51,11 @@ class TimedEnv:
 def bench_mode(mode: str, warm: int, learn: int, num_envs: int, total: int, overrides=(), evaluate: bool = True) -> dict:
     import torch
 
-    from wakesteer_trainer import farm, sac
+    from wakesteer_trainer import farm, procstat, sac
+    _cpu_s = procstat.cpu_s
     cfg = farm.load_config(REPO / "trainer" / "configs" / f"{mode}.toml",
                            [f"run.num_envs={num_envs}", f"sac.learning_starts={warm}", *overrides])
+    cfg_shipped = farm.load_config(REPO / "trainer" / "configs" / f"{mode}.toml", list(overrides))
     sc = cfg["sac"]
     torch.set_num_threads(int(cfg["run"]["torch_threads"]))
     sac.seed_everything(int(sc["seed"]))
@@ -104,6 +101,7 @@ def bench_mode(mode: str, warm: int, learn: int, num_envs: int, total: int, over
         cpu = {k: _cpu_s(p) - cpu0[k] for k, p in pids.items()}
         me = time.process_time() - me0
         n_updates = agent.n_updates
+        memory = procstat.peak_rss_of_run(env)
     finally:
         env.close()
     per_warm = t_warm / steps_warm
@@ -124,21 +122,28 @@ def bench_mode(mode: str, warm: int, learn: int, num_envs: int, total: int, over
         farm.evaluate_policy(cfg, agent.actor, d, label="bench")
         t_eval = time.perf_counter() - t3
     n_evals = total // int(sc["eval_every"]) + 1
-    projected = (min(warm, total) * per_warm + max(0, total - warm) * per_learn + n_evals * t_eval + t_base)
+    # The shipped run: its own warm-up (learning_starts) at the random-action rate, the rest at the
+    # measured rate with updates, its evaluations and the baselines once.
+    warm_run = min(int(cfg_shipped["sac"]["learning_starts"]), total)
+    projected = warm_run * per_warm + (total - warm_run) * per_learn + n_evals * t_eval + t_base
+    transitions = steps_warm + steps_learn
+    cpu_all = {**cpu, "trainer": me}
     return {
         "env_steps_per_s": steps_learn / t_learn,           # with updates (the run's steady state)
-        "env_steps_per_s_warmup": steps_warm / t_warm,      # random actions, no updates
-        "updates_per_s": n_updates / t_upd[0] if t_upd[0] else None,  # gradient updates alone
+        "env_steps_per_s_stepping": steps_warm / t_warm,    # random actions, no updates
+        "updates_per_s": n_updates / t_upd[0] if t_upd[0] else None,  # the learner's own rate
         "updates": n_updates,
         "projected_500k_s": projected,
+        "cpu_ms_per_transition": {k: round(1e3 * v / transitions, 3) for k, v in cpu_all.items()},
+        **memory,
         "profile": {
-            "steps_measured": steps_warm + steps_learn,
+            "steps_measured": transitions, "steps_stepping": steps_warm, "steps_with_updates": steps_learn,
+            "update_lag": int(sc["update_lag"]), "updates_per_step": int(sc["updates_per_step"]),
             "wall_s": t_warm + t_learn,
             "env_step_s": tenv.step_s, "env_step_s_warmup": step_s_warm,
             "update_s": t_upd[0], "act_s": t_act[0],
-            "other_s": t_warm + t_learn - tenv.step_s - t_upd[0] - t_act[0],
             "eval_s_each": t_eval, "evals_in_500k": n_evals, "baselines_s": t_base,
-            "cpu_s": {**cpu, "trainer": me},
+            "cpu_s": cpu_all, "cores_busy": round(sum(cpu_all.values()) / (t_warm + t_learn), 2),
         },
     }
 
@@ -206,8 +211,11 @@ def main(argv=None) -> int:
         r = bench_mode(mode.strip(), a.warmup, a.learn, a.envs, a.total, a.set)
         key = mode.strip().replace("-", "_")
         out[f"env_steps_per_s_{key}"] = round(r["env_steps_per_s"], 1)
+        out[f"env_steps_per_s_stepping_{key}"] = round(r["env_steps_per_s_stepping"], 1)
         out[f"projected_500k_s_{key}"] = round(r["projected_500k_s"], 0)
         out[f"updates_per_s_{key}"] = round(r["updates_per_s"], 1) if r["updates_per_s"] else None
+        out[f"cpu_ms_per_transition_{key}"] = r["cpu_ms_per_transition"]
+        out[f"peak_rss_mb_{key}"] = r["peak_rss_mb"]
         out[f"detail_{key}"] = r
     ups = [out[k] for k in out if k.startswith("updates_per_s_") and out[k]]
     out["updates_per_s"] = round(min(ups), 1) if ups else None

@@ -64,6 +64,9 @@ struct EnvState {
   std::vector<double> ws, wd, yaw, heading, power;
   std::vector<int32_t> status;
   int64_t cmd_seq = -1, status_seq = -1;
+  int8_t status_mode = -1;        // the mode, flags and episode of the last status sent (--status events)
+  int32_t status_flags = 0;
+  int64_t status_episode = -1;
   int64_t n_solves = 0, n_rejected_meas = 0, n_rejected_truth = 0, n_rejected_inflow = 0, n_rejected_action = 0;
   int64_t n_deadline_misses = 0;
   int32_t last_evals = 0, last_reject = 0;
@@ -313,6 +316,9 @@ class Controller {
       s.n_turbines = n_turbines();
       for (int i = 0; i < s.n_turbines; ++i) s.turbine_fault[i] = static_cast<int32_t>(monitor->fault(i));
     }
+    e.status_mode = mode;
+    e.status_flags = flags;
+    e.status_episode = s.header.episode;
     lcm_.publish(WAKESTEER_CHANNEL_CTRL_STATUS, &s);
   }
 
@@ -374,7 +380,9 @@ class Controller {
       }
     }
     publish_command(id, m, out.mode, command, true);
-    publish_status(id, m, out.mode, out.fallback_flags);
+    const bool event = out.solved || out.fallback_flags != e.status_flags || out.mode != e.status_mode ||
+                       m.header.episode != e.status_episode;
+    if (o_.status_every_step || event) publish_status(id, m, out.mode, out.fallback_flags);
   }
 
   // Measurements of the same episode after a silence (watch_measurements) or after a jump of the sim
@@ -498,7 +506,11 @@ const char *controller_usage() {
          "                    after one timeout decisions do not wait until the trainer sends again\n"
          "  --meas-timeout S  wall time without a measurement after which the simulator counts as dead or\n"
          "                    silent (default 10): logged, a MODE_HOLD status; on resuming, hold then greedy\n"
-         "  --solve-budget-ms MS  an MPC solve longer than this is a counted deadline miss (default 1000)\n";
+         "  --solve-budget-ms MS  an MPC solve longer than this is a counted deadline miss (default 1000)\n"
+         "  --status every|events  controller_status_t for every measurement (default), or only for an\n"
+         "                    episode's first, a solve, a hold, a change of command mode or of fallback flags\n"
+         "                    (a trainer that reads none of the others; a quarter of a training step's\n"
+         "                    messages)\n";
 }
 
 bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::string *error) {
@@ -528,6 +540,13 @@ bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::
       if (!number(&o->input_timeout_s, 0.01, 3600)) return false;
     } else if (arg == "--meas-timeout") {
       if (!number(&o->meas_timeout_s, 0.05, 3600)) return false;
+    } else if (arg == "--status") {
+      if (!value(&text)) return false;
+      if (text != "every" && text != "events") {
+        *error = "--status: '" + text + "' is neither every nor events";
+        return false;
+      }
+      o->status_every_step = text == "every";
     } else if (arg == "--yaw") {
       if (!value(&text) || !to_list(text, &o->fixed_yaw_deg)) {
         *error = "--yaw: a comma-separated list of numbers";

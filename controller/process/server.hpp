@@ -42,6 +42,7 @@ struct ControllerOptions {
   double input_timeout_s = 5.0;
   double meas_timeout_s = 10.0;  // wall time without a measurement: the simulator is dead or silent
   double solve_budget_ms = 1000.0;
+  bool status_every_step = true;  // --status events: a status only when something happened
   std::string policy_path;
   bool help = false;
 };

@@ -62,6 +62,7 @@ struct Env {
   // The newest truth and measurement published: sent again when a lockstep wait times out, so that
   // a restarted controller (which never saw them) can answer (issue 7, faults).
   msg::inflow_truth_t last_truth{};
+  bool last_truth_sent = true;  // last_truth went out with last_meas (--truth replies leaves some out)
   msg::farm_measurements_t last_meas{};
   int64_t meas_seq = -1, truth_seq = -1, state_seq = -1, flow_seq = -1;
   // The newest command taken (header.seq) and the reply sent to it: a client that lost the reply
@@ -184,7 +185,8 @@ class Server {
     }
   }
 
-  void publish_state_of(int env_id) {
+  // The step's measurement, preceded by its truth unless --truth replies leaves it out (with_truth).
+  void publish_state_of(int env_id, bool with_truth = true) {
     Env &e = env(env_id);
     const InflowState in = e.farm->truth();
     msg::inflow_truth_t truth{};
@@ -192,7 +194,9 @@ class Server {
     truth.ws_mps = in.ws_mps;
     truth.wd_deg = in.wd_deg;
     truth.ti = in.ti;
-    lcm_.publish(WAKESTEER_CHANNEL_TRUTH, &truth);
+    with_truth = with_truth || o_.truth_every_step || paced();
+    if (with_truth) lcm_.publish(WAKESTEER_CHANNEL_TRUTH, &truth);
+    e.last_truth_sent = with_truth;
     const int n = e.farm->n_turbines();
     std::vector<TurbineMeasurement> m(n);
     e.farm->measurements(m.data());
@@ -277,9 +281,9 @@ class Server {
       return;
     }
     ++e.step;
-    publish_state_of(env_id);
-    --e.steps_remaining;
     const bool over = episode_over(e);
+    publish_state_of(env_id, e.steps_remaining <= 1 || over);  // the truth of the measurement a reply names
+    --e.steps_remaining;
     if (e.steps_remaining <= 0 || over) {
       e.steps_remaining = 0;
       reply(env_id, e.ctrl_seq, msg::sim_control_t::CMD_STEP,
@@ -334,7 +338,7 @@ class Server {
         e.steps_remaining = 0;
         reply(id, e.ctrl_seq, msg::sim_control_t::CMD_STEP, msg::sim_state_t::STATE_ERROR,
               msg::sim_state_t::ERR_TIMEOUT);
-        lcm_.publish(WAKESTEER_CHANNEL_TRUTH, &e.last_truth);
+        if (e.last_truth_sent) lcm_.publish(WAKESTEER_CHANNEL_TRUTH, &e.last_truth);
         lcm_.publish(WAKESTEER_CHANNEL_MEAS, &e.last_meas);
       }
     }

@@ -40,6 +40,9 @@ const char *sim_usage() {
          "  --mode lockstep|paced   --pace K   paced: K simulated seconds per wall second\n"
          "  --lockstep-timeout S   lockstep: wall time a step waits for its yaw command (10); then the\n"
          "                    STEP is refused (ERR_TIMEOUT), the farm holds its last valid command\n"
+         "  --truth every|replies   inflow_truth_t with every measurement (default), or lockstep only\n"
+         "                    with a reset's and each STEP's last one (a trainer that reads it at its\n"
+         "                    decisions; a third of the messages of a training step)\n"
          "The last line of a standalone run is one JSON object: mean_turbine_power_w, mean_farm_power_w,\n"
          "mean_turbine_ws_mps, sim_s, wall_s, ...\n";
 }
@@ -145,6 +148,13 @@ bool parse_sim_options(int argc, char **argv, SimOptions *o, std::string *error)
       if (!number(&o->pace, 0.01, 1e6)) return false;
     } else if (arg == "--lockstep-timeout") {
       if (!number(&o->lockstep_timeout_s, 0.05, 3600)) return false;
+    } else if (arg == "--truth") {
+      if (!value(&text)) return false;
+      if (text != "every" && text != "replies") {
+        *error = "--truth: '" + text + "' is neither every nor replies";
+        return false;
+      }
+      o->truth_every_step = text == "every";
     } else {
       *error = "unknown argument '" + arg + "'";
       return false;

@@ -34,6 +34,9 @@ struct SimOptions {
   std::string mode = "lockstep";  // or "paced"
   double pace = 1.0;              // paced: simulated seconds per wall second
   double lockstep_timeout_s = 10.0;
+  // --truth replies: lockstep publishes inflow_truth_t only with the measurement a reply names (a
+  // reset's, a STEP's last), not with every one; paced runs always send it with every measurement.
+  bool truth_every_step = true;
 };
 
 // Parse argv; false with a one-line message in *error on a wrong flag or value.

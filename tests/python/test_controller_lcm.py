@@ -210,3 +210,27 @@ def test_rl_direct_applies_the_trainers_rates(controller):
     status = got["status"][-1]
     assert status.n_rejected_action == 1 and status.fallback_flags & controller_status_t.FALLBACK_INFLOW_STALE
     assert list(got["cmd"][1].yaw_offset_deg[:3]) == pytest.approx([5.0, -5.0, 5.0])  # the old target
+
+
+@pytest.mark.parametrize("controller", [["--mode", "mpc-ideal", "--status", "events", "--period", "20"]], indirect=True)
+def test_status_events_only(controller):
+    """--status events: every measurement is answered with a command, but a status goes out only
+    for an episode's first measurement, a solve (every 20 s here), a hold or a change of the command
+    mode or of the fallback flags (this fake plant's nacelles never turn: a rate clip at 20 s, then
+    the yaw actuators flagged at 30 s; the same flags after that are not sent again)."""
+    lc, got, pump, proc = controller
+    for seq in range(1, 9):  # t = 5 .. 40 s; solves at 5 s (the first), 25 s
+        lc.publish(channels.TRUTH, _truth(seq).encode())
+        lc.publish(channels.MEAS, _meas(seq).encode())
+        assert pump(lambda: len(got["cmd"]) == seq)
+    pump(lambda: False, timeout=0.3)
+    assert [c.meas_seq for c in got["cmd"]] == list(range(1, 9))
+    assert [s.header.t_s for s in got["status"]] == [5.0, 20.0, 25.0, 30.0]
+    assert [s.n_solves for s in got["status"]] == [1, 1, 2, 2]
+    assert got["status"][1].fallback_flags != got["status"][0].fallback_flags
+    lc.publish(channels.MEAS, _meas(9).encode())  # 45 s: a solve is due, no truth for it: a fallback
+    lc.publish(channels.MEAS, _meas(10, ws=float("nan")).encode())  # a hold: always a status
+    assert pump(lambda: len(got["cmd"]) == 10 and len(got["status"]) == 6)
+    assert got["status"][4].header.t_s == 45.0
+    assert got["status"][4].fallback_flags & controller_status_t.FALLBACK_INFLOW_STALE
+    assert got["status"][5].mode == yaw_command_t.MODE_HOLD

@@ -25,6 +25,7 @@ SIM_CASES = [
     (["--env-ids", "3-1"], "--env-ids"), (["--env-ids", "0-256"], "--env-ids"), (["--env-ids", "1.5-3"], "--env-ids"),
     (["--env-ids", "7"], "--env-ids"), (["--env-ids", "-1-3"], "--env-ids"), (["--env-ids"], "--env-ids"),
     (["--envs", "2", "--env-ids", "0-2"], "--env-ids"),
+    (["--truth", "sometimes"], "--truth"), (["--truth"], "--truth"),
 ]
 
 CONTROLLER_CASES = [
@@ -38,6 +39,7 @@ CONTROLLER_CASES = [
     (["--start-after", "-5"], "--start-after"), (["--bogus"], "--bogus"),
     (["--meas-timeout", "-1"], "--meas-timeout"), (["--meas-timeout", "abc"], "--meas-timeout"),
     (["--mode", "mpc-policy", "--policy", "/nonexistent"], "/nonexistent"), (["--mode", "rl-policy"], "--policy"),
+    (["--status", "never"], "--status"), (["--status"], "--status"),
 ]
 
 

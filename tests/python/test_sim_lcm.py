@@ -306,3 +306,34 @@ def test_repeated_second_stale_and_foreign_yaw_commands_are_dropped_and_counted(
     text = log.read()
     # the repeat and the second answer: "answered already"; the other run's: "of run"
     assert "answered already" in text and "of run" in text and "a restarted controller" in text
+
+
+@pytest.mark.parametrize("peer", [["--truth", "replies"]], indirect=True)
+def test_truth_only_with_the_measurements_replies_name(peer):
+    """--truth replies: inflow_truth_t goes out with a reset's measurement and each STEP's last,
+    just before its measurement, and not with the others (issue 12: fewer messages a step)."""
+    seq = peer.control(sim_control_t.CMD_RESET, seed=5, duration_s=60.0)
+    peer.reply_to(seq)
+    assert [t.header.t_s for t in peer.got["truth"] if t.header.env_id == 0] == [0.0]
+    answered = set()
+
+    def step(n):
+        seq = peer.control(sim_control_t.CMD_STEP, n_steps=n)
+
+        def answer_new():
+            for m in list(peer.got["meas"]):
+                if m.header.env_id == 0 and m.header.seq not in answered:
+                    answered.add(m.header.seq)
+                    peer.yaw(m, [0.0, 0.0, 0.0])
+            return any(s.ack_seq == seq for s in peer.got["state"])
+        assert peer.pump(answer_new, 20)
+        return peer.reply_to(seq)
+
+    step(4)
+    step(3)
+    r = step(100)  # ends the episode at 60 s
+    assert r.state == sim_state_t.STATE_DONE
+    truth_t = [t.header.t_s for t in peer.got["truth"] if t.header.env_id == 0]
+    assert truth_t == [0.0, 20.0, 35.0, 60.0]
+    meas = [m for m in peer.got["meas"] if m.header.env_id == 0]
+    assert len(meas) == 13 and meas[-1].header.t_s == 60.0

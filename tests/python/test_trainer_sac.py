@@ -120,13 +120,13 @@ def test_agent_act_and_update():
     assert agent.target_entropy == -2.0
     batch = {"obs": torch.from_numpy(obs[:32]), "next_obs": torch.from_numpy(obs[32:64]),
              "actions": torch.zeros(32, 2), "rewards": torch.ones(32, 1), "dones": torch.zeros(32, 1)}
-    q_before = agent.qf1_target.fc3.weight.clone()
+    q_before = agent.qf_target.weights[2].clone()
     l1 = agent.update(batch)
     assert "qf1_loss" in l1 and "actor_loss" not in l1  # policy_frequency 2: actor on even updates
     l2 = agent.update(batch)
     assert {"qf1_loss", "qf2_loss", "actor_loss", "alpha_loss", "alpha"} <= set(l2)
     assert agent.alpha != 1.0 and agent.n_updates == 2
-    assert not torch.equal(q_before, agent.qf1_target.fc3.weight)  # soft target update
+    assert not torch.equal(q_before, agent.qf_target.weights[2])  # soft target update
 
 
 def test_train_loop_skips_autoreset_transitions(tmp_path):
@@ -150,7 +150,7 @@ def test_train_loop_skips_autoreset_transitions(tmp_path):
 def _all_tensors(agent, rb):
     sd = agent.state_dict()
     out = {}
-    for k in ("actor", "qf1", "qf2", "qf1_target", "qf2_target"):
+    for k in ("actor", "qf", "qf_target"):
         out.update({f"{k}.{n}": v for n, v in sd[k].items()})
     for k in ("q_optimizer", "actor_optimizer", "a_optimizer"):
         for pid, s in sd[k]["state"].items():
@@ -160,10 +160,12 @@ def _all_tensors(agent, rb):
     return out
 
 
-def test_resume_is_bit_identical(tmp_path):
+@pytest.mark.parametrize("lag", [0, 1])
+def test_resume_is_bit_identical(tmp_path, lag):
     """Train 300 transitions, checkpoint, continue 200 more; a fresh process-like start that
-    resumes from the checkpoint for the same 200 ends with the same bits everywhere."""
-    cfg = config.load_config(None, SMALL + ["sac.checkpoint_every=150"])
+    resumes from the checkpoint for the same 200 ends with the same bits everywhere (lockstep, and
+    with the updates overlapping the env step: the checkpoint carries the pending updates)."""
+    cfg = config.load_config(None, SMALL + ["sac.checkpoint_every=150", f"sac.update_lag={lag}"])
     folder = tmp_path / "ck"
     envs, agent, rb, st = _objects(cfg)
     saved = []
@@ -174,7 +176,8 @@ def test_resume_is_bit_identical(tmp_path):
     st = sac.train(envs, agent, rb, cfg["sac"], 500, st, checkpoint=save)
     path, ck = checkpoint.load_latest(folder)
     assert path == saved[0] and ck["train"]["env_steps"] == 300
-    assert ck["agent"]["n_updates"] == 100
+    assert ck["agent"]["n_updates"] == 100 - lag  # lag 1: step 150's update still pending
+    assert ck["train"]["pending_updates"] == lag
 
     sac.seed_everything(12345)  # disturb every RNG: the checkpoint must restore them
     envs2 = sac.make_pendulum_vec_env(cfg)
@@ -192,6 +195,47 @@ def test_resume_is_bit_identical(tmp_path):
     assert np.array_equal(st.obs, st2.obs)
     envs.close()
     envs2.close()
+
+
+def _updates_seen_by_actor(lag: int, ups: int = 2):
+    """Train Pendulum (2 envs) and record, at every action the actor chooses, how many updates its
+    weights have had; also the final tensors."""
+    cfg = config.load_config(None, SMALL + [f"sac.update_lag={lag}", f"sac.updates_per_step={ups}"])
+    envs, agent, rb, st = _objects(cfg)
+    seen, act = [], agent.act
+    agent.act = lambda o, deterministic=False: (seen.append(agent.n_updates), act(o, deterministic))[1]
+    st = sac.train(envs, agent, rb, cfg["sac"], 300, st)
+    envs.close()
+    return seen, agent, rb, st
+
+
+def test_update_lag_schedule_and_determinism():
+    """update_lag 0: the actor at vector step k has the updates of steps < k; 1: of steps < k - 1
+    (one vector step behind), the same number of updates in all; each schedule is deterministic."""
+    ups, warm_steps = 2, 100 // 2  # learning_starts 100 transitions = 50 vector steps of 2 envs
+    seen0, a0, rb0, st0 = _updates_seen_by_actor(0, ups)
+    seen1, a1, rb1, st1 = _updates_seen_by_actor(1, ups)
+    # the actor's first action is at vector step 50 (the warm-up's 100 transitions are random);
+    # the updates start after that step's transitions
+    assert seen0 == [ups * k for k in range(len(seen0))]
+    assert seen1 == [0] + [ups * k for k in range(len(seen1) - 1)]
+    assert len(seen0) == len(seen1) == 150 - warm_steps
+    assert a0.n_updates == a1.n_updates == ups * (150 - warm_steps)  # lag 1 runs its last updates at the end
+    assert st0.pending_updates == st1.pending_updates == 0
+    _, a1b, rb1b, _ = _updates_seen_by_actor(1, ups)
+    x, y = _all_tensors(a1, rb1), _all_tensors(a1b, rb1b)
+    assert all(torch.equal(x[k], y[k]) for k in x)  # bit for bit from the seed
+    z = _all_tensors(a0, rb0)
+    assert not torch.equal(x["actor.fc1.weight"], z["actor.fc1.weight"])  # a different schedule
+
+
+def test_old_checkpoint_refused_clearly():
+    cfg = config.load_config(None, SMALL)
+    agent = sac.Agent(3, 1, -np.ones(1), np.ones(1), cfg["sac"])
+    sd = agent.state_dict()
+    old = {k: v for k, v in sd.items() if k not in ("qf", "qf_target")}
+    with pytest.raises(ValueError, match="before the twin critic network"):
+        agent.load_state_dict({**old, "qf1": {}, "qf2": {}})
 
 
 def test_checkpoint_rotation_and_fallback(tmp_path):
@@ -255,6 +299,43 @@ def test_kill9_then_resume(tmp_path):
     assert any(r["type"] == "resume" and r["exact_env_state"] for r in log)
     _, ck2 = checkpoint.load_latest(folder)
     assert ck2["train"]["env_steps"] == done + 60
+
+
+def test_kill9_resume_ends_identical_to_an_uninterrupted_run_with_overlap(tmp_path):
+    """update_lag 1 (the updates overlapping the env step): a training SIGKILLed after a checkpoint
+    and resumed from it ends with exactly the tensors of the same run never interrupted."""
+    import multiprocessing
+    torch.optim.Adam([torch.zeros(1, requires_grad=True)])
+    runs, total = tmp_path / "runs", 900
+    sets = [*SMALL, "sac.update_lag=1", "sac.checkpoint_every=20", "run.keep_checkpoints=2", f"run.runs_dir={runs}"]
+    args = ["--no-progress", "--set", "run.name=killed", "--set", f"run.total_steps={total}",
+            *[x for s in sets for x in ("--set", s)]]
+    proc = multiprocessing.get_context("fork").Process(target=_train_child, args=(args,))
+    proc.start()
+    folder = runs / "killed" / "checkpoints"
+    t_end = time.time() + 60
+    try:
+        while not [p for p in checkpoint.list_checkpoints(folder) if 200 < int(p.stem[5:]) < total]:
+            assert proc.exitcode is None, f"training exited with {proc.exitcode} before the kill"
+            assert time.time() < t_end, "no checkpoint written"
+            time.sleep(0.005)
+        os.kill(proc.pid, signal.SIGKILL)
+    finally:
+        proc.kill()
+        proc.join()
+    _, ck = checkpoint.load_latest(folder)
+    assert 200 < ck["train"]["env_steps"] < total
+    cfg = config.load_config(runs / "killed" / "config.toml")
+    resumed = sac.run_training(cfg, sac.make_pendulum_vec_env)
+    assert resumed["resumed_from"] and resumed["env_steps"] == total
+    whole = sac.run_training(config.load_config(None, [*sets, "run.name=whole", f"run.total_steps={total}"]),
+                             sac.make_pendulum_vec_env)
+    assert whole["resumed_from"] is None and whole["updates"] == resumed["updates"]
+    a = {k: v for k, v in whole["agent"].state_dict().items() if k in ("actor", "qf", "qf_target")}
+    b = {k: v for k, v in resumed["agent"].state_dict().items() if k in ("actor", "qf", "qf_target")}
+    for k in a:
+        for name in a[k]:
+            assert torch.equal(a[k][name], b[k][name]), f"{k}.{name} differs after kill -9 and resume"
 
 
 def test_train_loop_same_step_autoreset():

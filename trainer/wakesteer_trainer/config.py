@@ -49,6 +49,8 @@ SAC_DEFAULTS = {
     "alpha_init": 1.0,              # autotune's starting alpha (CleanRL, SB3: 1; SB3's "auto_0.1": 0.1)
     "autotune": True,               # target entropy -|A|
     "updates_per_step": 1,          # gradient updates per vector step (CleanRL: 1)
+    "update_lag": 0,                # 0: act after the previous step's updates (CleanRL); 1: those updates
+                                    # run while the envs step, the actor acting one vector step behind
     "log_every": 1000,              # vector steps
     "checkpoint_every": 5000,       # vector steps; 0: none
     "eval_every": 5000,             # transitions; 0: none

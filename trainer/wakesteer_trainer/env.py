@@ -53,6 +53,7 @@ from __future__ import annotations
 import itertools
 import os
 import pathlib
+import struct
 import subprocess
 import sys
 import tempfile
@@ -93,14 +94,38 @@ def _meas_dtype():
                      ("status", ">i4", 128)])
 
 
-class _Meas:
-    """A decoded farm_measurements_t (numpy views; the fields the env reads)."""
-    __slots__ = ("env_id", "episode", "seq", "t_s", "ws_mps", "wd_deg", "yaw_offset_deg", "power_w", "status")
+# The fixed head of both messages the env reads per 5 s sample: the fingerprint and header_t
+# (run_id, env_id, episode, seq, t_s), then farm_measurements_t's n_turbines or inflow_truth_t's
+# (ws, wd, ti). Read with one struct call a message: the generated Python decoders cost about
+# 20 us a message, and 30 farms send 24 of them an agent step each (issue 12).
+_MEAS_HEAD = struct.Struct(">Qqiqqdi")
+_TRUTH = struct.Struct(">Qqiqqdddd")
 
-    def __init__(self, rec):
-        self.env_id, self.episode, self.seq, self.t_s = int(rec["env_id"]), int(rec["episode"]), int(rec["seq"]), float(rec["t_s"])
-        self.ws_mps, self.wd_deg, self.yaw_offset_deg = rec["ws_mps"], rec["wd_deg"], rec["yaw_offset_deg"]
-        self.power_w, self.status = rec["power_w"], rec["status"]
+
+class _Meas:
+    """A farm_measurements_t's header, its per-turbine arrays read from the bytes when used."""
+    __slots__ = ("env_id", "episode", "seq", "t_s", "_data")
+    _OFFSETS = {k: _meas_dtype().fields[k][1] for k in ("ws_mps", "wd_deg", "yaw_offset_deg", "power_w")}
+
+    def __init__(self, data: bytes, head):
+        _, _, self.env_id, self.episode, self.seq, self.t_s, _ = head
+        self._data = data
+
+    def _array(self, name: str) -> np.ndarray:
+        return np.frombuffer(self._data, ">f8", count=128, offset=self._OFFSETS[name])
+
+    ws_mps = property(lambda self: self._array("ws_mps"))
+    wd_deg = property(lambda self: self._array("wd_deg"))
+    yaw_offset_deg = property(lambda self: self._array("yaw_offset_deg"))
+    power_w = property(lambda self: self._array("power_w"))
+
+
+class _Truth:
+    """An inflow_truth_t's values (ws_mps, wd_deg, ti) and header fields."""
+    __slots__ = ("run_id", "env_id", "episode", "ws_mps", "wd_deg", "ti")
+
+    def __init__(self, fields):
+        _, self.run_id, self.env_id, self.episode, _, _, self.ws_mps, self.wd_deg, self.ti = fields
 
 
 class _EnvSlot:
@@ -195,6 +220,7 @@ class WakeFarmVecEnv(VectorEnv):
                 slot.episode = int(time.time() * 1000.0)
         self._meas_dt = _meas_dtype()
         self._meas_fp = int.from_bytes(farm_measurements_t._get_packed_fingerprint(), "big")
+        self._truth_fp = int.from_bytes(inflow_truth_t._get_packed_fingerprint(), "big")
         for ch, fn in ((channels.SIM_STATE, self._on_state), (channels.MEAS, self._on_meas),
                        (channels.TRUTH, self._on_truth)):
             self._lc.subscribe(ch, fn).set_queue_capacity(LCM_QUEUE_CAPACITY)
@@ -204,9 +230,12 @@ class WakeFarmVecEnv(VectorEnv):
         self._logdir = tempfile.TemporaryDirectory(prefix="wakesteer-env-")
         penv = dict(os.environ, LCM_DEFAULT_URL=self.url)
         if not self.attached:
+            # The env reads the truth at its decisions only and the controller's status only in
+            # the handshake: the processes leave the other 5 s samples' out (issue 12).
             start_sim_and_controller(
-                lambda argv, name: self._start(argv, penv, name), self.num_envs, self.run_id, extra_sim_args,
-                ["--mode", ctrl_mode, "--start-after", repr(self.burn_in_s), "--model", model,
+                lambda argv, name: self._start(argv, penv, name), self.num_envs, self.run_id,
+                ["--truth", "replies", *extra_sim_args],
+                ["--mode", ctrl_mode, "--status", "events", "--start-after", repr(self.burn_in_s), "--model", model,
                  "--yaw-limit", repr(float(yaw_limit_deg)), "--input-timeout", repr(float(input_timeout_s)),
                  *extra_controller_args], sim_workers=self.sim_workers, build=self._bdir)
         try:
@@ -258,18 +287,23 @@ class WakeFarmVecEnv(VectorEnv):
     def _on_meas(self, _c, data):
         if len(data) != self._meas_dt.itemsize:
             return
-        rec = np.frombuffer(data, dtype=self._meas_dt)[0]
-        if int(rec["fp"]) != self._meas_fp or int(rec["run_id"]) != self.run_id:
+        head = _MEAS_HEAD.unpack_from(data)
+        if head[0] != self._meas_fp or head[1] != self.run_id:
             return
-        m = _Meas(rec)
+        m = _Meas(data, head)
         e = m.env_id
         if 0 <= e < self.num_envs and m.episode == self._slots[e].episode:
             self._slots[e].meas.append((m, self._slots[e].truth))
 
     def _on_truth(self, _c, data):
-        t = self._m["inflow_truth_t"].decode(data)
-        e = t.header.env_id
-        if t.header.run_id == self.run_id and 0 <= e < self.num_envs and t.header.episode == self._slots[e].episode:
+        if len(data) != _TRUTH.size:
+            return
+        fields = _TRUTH.unpack_from(data)
+        if fields[0] != self._truth_fp:
+            return
+        t = _Truth(fields)
+        e = t.env_id
+        if t.run_id == self.run_id and 0 <= e < self.num_envs and t.episode == self._slots[e].episode:
             self._slots[e].truth = t
 
     def _on_status(self, _c, data):

@@ -30,6 +30,7 @@ import numpy as np
 from . import closed_loop
 from . import config as config_mod
 from . import obs as obsmod
+from . import procstat
 
 FARM_DEFAULTS = {
     "farm": {
@@ -265,7 +266,7 @@ def main(argv=None) -> int:
     try:
         s = run_training(cfg, make_vec_env, progress=not a.no_progress, resume=not a.no_resume,
                          make_evaluate=make_evaluate, step_hook=RollingV30(cfg["run"]["v30_window"]),
-                         postfix="gain%")
+                         postfix="gain%", wall_hook=procstat.peak_rss_of_run)
     except SystemExit as e:  # a process died / a timeout in the evaluation: one line, exit 1
         print(str(e), file=sys.stderr)
         return 1

@@ -1,13 +1,14 @@
 """Soft Actor-Critic (continuous actions), after CleanRL's sac_continuous_action.py.
 
-Three parts, each usable alone:
-  * `Actor`, `SoftQNetwork`: CleanRL's networks (2 x 256 ReLU; tanh-squashed Gaussian actor).
+Parts, each usable alone:
+  * `Actor`, `TwinSoftQNetwork`: CleanRL's networks (2 x 256 ReLU; tanh-squashed Gaussian actor;
+    the twin critics as one network of stacked weights).
   * `ReplayBuffer`: preallocated numpy arrays; `nbytes` is its whole memory (allocated up front).
   * `Agent`: actor, twin critics + targets, optimisers, automatic entropy tuning;
     `act(obs, deterministic)` and `update(batch) -> losses`, no environment inside.
   * `train(...)`: a generic loop over any Gymnasium vector env (NEXT_STEP or SAME_STEP autoreset),
-    with random warm-up, one gradient update per vector step (``updates_per_step``), JSON-line logs
-    and checkpoints (see checkpoint.py).
+    with random warm-up, ``updates_per_step`` gradient updates per vector step, optionally run while
+    the envs step (``update_lag`` 1), JSON-line logs and checkpoints (see checkpoint.py).
 
 Defaults are CleanRL's except q_lr (3e-4, the paper's) — see config.SAC_DEFAULTS.
 """
@@ -34,18 +35,39 @@ def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
-class SoftQNetwork(nn.Module):
+class TwinSoftQNetwork(nn.Module):
+    """SAC's twin critics Q1, Q2 as one network: each is CleanRL's SoftQNetwork ((obs, a) -> 256 ->
+    256 -> 1, ReLU), their weights stacked on a leading axis of 2 so that a layer of both is one
+    batched matmul (torch.baddbmm). The arithmetic is that of two networks; what it saves is half
+    the operator calls, the Python between them and their intermediate tensors (issue 12).
+    Each critic starts from nn.Linear's own initialisation, drawn in the order two SoftQNetworks
+    would draw it. forward(obs, a) -> (2, B, 1): Q1 and Q2."""
+
+    N_CRITICS = 2
+
     def __init__(self, obs_dim: int, act_dim: int, hidden: int = 256):
         super().__init__()
-        self.fc1 = nn.Linear(obs_dim + act_dim, hidden)
-        self.fc2 = nn.Linear(hidden, hidden)
-        self.fc3 = nn.Linear(hidden, 1)
+        sizes = [obs_dim + act_dim, hidden, hidden, 1]
+        nets = [[nn.Linear(i, o) for i, o in zip(sizes[:-1], sizes[1:])] for _ in range(self.N_CRITICS)]
+        self.weights = nn.ParameterList()  # layer l: (2, in, out), i.e. each critic's weight transposed
+        self.biases = nn.ParameterList()   # layer l: (2, 1, out)
+        for layer in range(len(sizes) - 1):
+            self.weights.append(nn.Parameter(torch.stack([n[layer].weight.detach().t() for n in nets]).contiguous()))
+            self.biases.append(nn.Parameter(torch.stack([n[layer].bias.detach()[None] for n in nets]).contiguous()))
 
     def forward(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
-        x = torch.cat([x, a], 1)
-        x = F.relu(self.fc1(x))
-        x = F.relu(self.fc2(x))
-        return self.fc3(x)
+        h = torch.cat([x, a], 1).unsqueeze(0).expand(self.N_CRITICS, -1, -1)
+        last = len(self.weights) - 1
+        for layer, (w, b) in enumerate(zip(self.weights, self.biases)):
+            h = torch.baddbmm(b, h, w)
+            if layer < last:
+                h = F.relu(h)
+        return h
+
+    def q_min(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        """min(Q1, Q2), (B, 1): the clipped double-Q value."""
+        q = self(x, a)
+        return torch.min(q[0], q[1])
 
 
 class Actor(nn.Module):
@@ -154,6 +176,15 @@ class ReplayBuffer:
         self.rng.bit_generator.state = s["rng"]
 
 
+def _adam(params, lr: float) -> torch.optim.Optimizer:
+    """Adam, fused (one kernel for all parameters) where this torch has it on the CPU."""
+    params = list(params)
+    try:
+        return torch.optim.Adam(params, lr=lr, fused=True)
+    except (RuntimeError, TypeError, ValueError):
+        return torch.optim.Adam(params, lr=lr)
+
+
 class Agent:
     """SAC's learner. `cfg` is the [sac] section (config.SAC_DEFAULTS)."""
 
@@ -164,15 +195,12 @@ class Agent:
         self.obs_dim, self.act_dim = int(obs_dim), int(act_dim)
         h = int(cfg["hidden"])
         self.actor = Actor(obs_dim, act_dim, action_low, action_high, h).to(self.device)
-        self.qf1 = SoftQNetwork(obs_dim, act_dim, h).to(self.device)
-        self.qf2 = SoftQNetwork(obs_dim, act_dim, h).to(self.device)
-        self.qf1_target = SoftQNetwork(obs_dim, act_dim, h).to(self.device)
-        self.qf2_target = SoftQNetwork(obs_dim, act_dim, h).to(self.device)
-        self.qf1_target.load_state_dict(self.qf1.state_dict())
-        self.qf2_target.load_state_dict(self.qf2.state_dict())
-        self.q_optimizer = torch.optim.Adam(
-            list(self.qf1.parameters()) + list(self.qf2.parameters()), lr=cfg["q_lr"])
-        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=cfg["policy_lr"])
+        self.qf = TwinSoftQNetwork(obs_dim, act_dim, h).to(self.device)
+        self.qf_target = TwinSoftQNetwork(obs_dim, act_dim, h).to(self.device)
+        self.qf_target.load_state_dict(self.qf.state_dict())
+        self.qf_target.requires_grad_(False)
+        self.q_optimizer = _adam(self.qf.parameters(), cfg["q_lr"])
+        self.actor_optimizer = _adam(self.actor.parameters(), cfg["policy_lr"])
         self.autotune = bool(cfg["autotune"])
         self.target_entropy = -float(act_dim)
         self.log_alpha = torch.zeros(1, requires_grad=True, device=self.device)
@@ -184,7 +212,7 @@ class Agent:
             self.alpha = float(cfg["alpha"])
             with torch.no_grad():
                 self.log_alpha.fill_(float(np.log(self.alpha)))
-        self.a_optimizer = torch.optim.Adam([self.log_alpha], lr=cfg["q_lr"])
+        self.a_optimizer = _adam([self.log_alpha], cfg["q_lr"])
         self.n_updates = 0  # gradient steps of the critics so far
 
     @torch.no_grad()
@@ -211,54 +239,57 @@ class Agent:
         rewards, next_obs, dones = batch["rewards"].view(-1), batch["next_obs"], batch["dones"].view(-1)
         with torch.no_grad():
             next_a, next_logp, _ = self.actor.get_action(next_obs)
-            q1_next = self.qf1_target(next_obs, next_a)
-            q2_next = self.qf2_target(next_obs, next_a)
-            min_q_next = torch.min(q1_next, q2_next) - self.alpha * next_logp
+            min_q_next = self.qf_target.q_min(next_obs, next_a) - self.alpha * next_logp
             next_q = rewards + (1 - dones) * gamma * min_q_next.view(-1)
-        q1 = self.qf1(obs, actions).view(-1)
-        q2 = self.qf2(obs, actions).view(-1)
-        qf1_loss = F.mse_loss(q1, next_q)
-        qf2_loss = F.mse_loss(q2, next_q)
+        q = self.qf(obs, actions).view(TwinSoftQNetwork.N_CRITICS, -1)
+        qf1_loss = F.mse_loss(q[0], next_q)
+        qf2_loss = F.mse_loss(q[1], next_q)
         qf_loss = qf1_loss + qf2_loss
         self.q_optimizer.zero_grad()
         qf_loss.backward()
         self.q_optimizer.step()
         self.n_updates += 1
-        out = {"qf1_loss": qf1_loss.item(), "qf2_loss": qf2_loss.item(),
-               "qf1_values": q1.mean().item(), "qf2_values": q2.mean().item(), "alpha": self.alpha}
+        q_mean = q.detach().mean(dim=1)
+        stats = [qf1_loss.detach(), qf2_loss.detach(), q_mean[0], q_mean[1]]
 
         pf = int(cfg["policy_frequency"])
+        actor_stats = []
         if self.n_updates % pf == 0:
-            for _ in range(pf):
-                pi, logp, _ = self.actor.get_action(obs)
-                min_q_pi = torch.min(self.qf1(obs, pi), self.qf2(obs, pi))
-                actor_loss = ((self.alpha * logp) - min_q_pi).mean()
-                self.actor_optimizer.zero_grad()
-                actor_loss.backward()
-                self.actor_optimizer.step()
-                out["actor_loss"] = actor_loss.item()
-                if self.autotune:
-                    with torch.no_grad():
-                        _, logp, _ = self.actor.get_action(obs)
-                    alpha_loss = (-self.log_alpha.exp() * (logp + self.target_entropy)).mean()
-                    self.a_optimizer.zero_grad()
-                    alpha_loss.backward()
-                    self.a_optimizer.step()
-                    self.alpha = float(self.log_alpha.exp().item())
-                    out["alpha_loss"] = alpha_loss.item()
-                    out["alpha"] = self.alpha
+            # The actor's loss needs dQ/da, not dQ/dtheta_Q: the critics' weights are left out of
+            # its backward pass (the same actor gradient, a third less work through the critics).
+            self.qf.requires_grad_(False)
+            try:
+                for _ in range(pf):
+                    pi, logp, _ = self.actor.get_action(obs)
+                    actor_loss = ((self.alpha * logp) - self.qf.q_min(obs, pi)).mean()
+                    self.actor_optimizer.zero_grad()
+                    actor_loss.backward()
+                    self.actor_optimizer.step()
+                    actor_stats = [actor_loss.detach()]
+                    if self.autotune:
+                        with torch.no_grad():
+                            _, logp, _ = self.actor.get_action(obs)
+                        alpha_loss = (-self.log_alpha.exp() * (logp + self.target_entropy)).mean()
+                        self.a_optimizer.zero_grad()
+                        alpha_loss.backward()
+                        self.a_optimizer.step()
+                        self.alpha = float(self.log_alpha.exp().item())
+                        actor_stats.append(alpha_loss.detach())
+            finally:
+                self.qf.requires_grad_(True)
         if self.n_updates % int(cfg["target_network_frequency"]) == 0:
             with torch.no_grad():
-                for net, tgt in ((self.qf1, self.qf1_target), (self.qf2, self.qf2_target)):
-                    for p, tp in zip(net.parameters(), tgt.parameters()):
-                        tp.data.copy_(tau * p.data + (1 - tau) * tp.data)
+                for p, tp in zip(self.qf.parameters(), self.qf_target.parameters()):
+                    tp.copy_(tau * p + (1 - tau) * tp)
+        values = torch.stack(stats + actor_stats).tolist()  # one conversion, not one .item() a value
+        out = dict(zip(("qf1_loss", "qf2_loss", "qf1_values", "qf2_values", "actor_loss", "alpha_loss"), values))
+        out["alpha"] = self.alpha
         return out
 
     # ---- state for checkpoints ----
     def state_dict(self) -> dict:
-        return {"actor": self.actor.state_dict(), "qf1": self.qf1.state_dict(),
-                "qf2": self.qf2.state_dict(), "qf1_target": self.qf1_target.state_dict(),
-                "qf2_target": self.qf2_target.state_dict(),
+        return {"actor": self.actor.state_dict(), "qf": self.qf.state_dict(),
+                "qf_target": self.qf_target.state_dict(),
                 "q_optimizer": self.q_optimizer.state_dict(),
                 "actor_optimizer": self.actor_optimizer.state_dict(),
                 "log_alpha": self.log_alpha.detach().clone(),
@@ -267,7 +298,10 @@ class Agent:
                 "dims": [self.obs_dim, self.act_dim], "cfg": self.cfg}
 
     def load_state_dict(self, s: dict) -> None:
-        for k in ("actor", "qf1", "qf2", "qf1_target", "qf2_target"):
+        if "qf" not in s:
+            raise ValueError("checkpoint: its critics are two networks (qf1, qf2), from before the twin "
+                             "critic network (issue 12); this trainer cannot resume it: start the run anew")
+        for k in ("actor", "qf", "qf_target"):
             getattr(self, k).load_state_dict(s[k])
         self.q_optimizer.load_state_dict(s["q_optimizer"])
         self.actor_optimizer.load_state_dict(s["actor_optimizer"])
@@ -318,18 +352,27 @@ class TrainState:
         self.episodes = 0
         self.last_eval: Optional[float] = None
         self.rng = np.random.Generator(np.random.PCG64(seed + 7919))  # warm-up actions
+        self.pending_updates = 0    # update_lag 1: the last step's updates, run during the next step
+        self.wall_s = 0.0           # training wall time so far, over resumes (evaluations included)
+        self.wall_mark_steps = 0    # env_steps of the last "wall" log line
 
     def state_dict(self) -> dict:
         return {"global_step": self.global_step, "env_steps": self.env_steps, "obs": self.obs,
                 "autoreset": self.autoreset, "ep_return": self.ep_return,
                 "ep_length": self.ep_length, "episodes": self.episodes,
-                "last_eval": self.last_eval, "rng": self.rng.bit_generator.state}
+                "last_eval": self.last_eval, "rng": self.rng.bit_generator.state,
+                "pending_updates": self.pending_updates, "wall_s": self.wall_s,
+                "wall_mark_steps": self.wall_mark_steps}
 
     def load_state_dict(self, s: dict) -> None:
         for k in ("global_step", "env_steps", "obs", "autoreset", "ep_return", "ep_length",
                   "episodes", "last_eval"):
             setattr(self, k, s[k])
         self.rng.bit_generator.state = s["rng"]
+        # Checkpoints before issue 12 have none of these: lockstep, no wall time recorded.
+        self.pending_updates = int(s.get("pending_updates", 0))
+        self.wall_s = float(s.get("wall_s", 0.0))
+        self.wall_mark_steps = int(s.get("wall_mark_steps", s["env_steps"]))
 
 
 def env_get_state(envs) -> Any:
@@ -338,12 +381,103 @@ def env_get_state(envs) -> Any:
     return f() if callable(f) else None
 
 
+WALL_EVERY_STEPS = 25_000  # a "wall" log line every this many transitions: the run's wall time
+
+
+UPDATE_THREAD_NICE = 5  # the learner's thread yields the CPU to the farms' processes (issue 12)
+
+
+def _lower_priority() -> None:
+    """The calling thread's nice value raised by UPDATE_THREAD_NICE (Linux: per thread)."""
+    try:
+        import threading
+        tid = threading.get_native_id()
+        os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + UPDATE_THREAD_NICE)
+    except (AttributeError, OSError):
+        pass
+
+
+class _Stepper:
+    """envs.step(actions) with the learner's updates before it (update_lag 0) or during it (1).
+
+    With the overlap the updates run in one worker thread while this thread steps the envs: the
+    farms step in their own processes and the env mostly waits for their LCM replies. The farms are
+    the critical path (their CPU per transition is about twice the learner's), so the worker runs at
+    a lower priority: it fills the cores' idle time instead of delaying the next reply. What the
+    updates read and write (the agent, the replay buffer's samples) is not touched by the step,
+    and the step reads only `actions`, so a run is the same whatever the two threads' timing."""
+
+    def __init__(self, envs, lag: int):
+        if lag not in (0, 1):
+            raise ValueError(f"sac.update_lag = {lag}: 0 (lockstep) or 1 (updates overlap the env step)")
+        self.envs, self.lag = envs, lag
+        self.pool = None
+        if lag:
+            from concurrent.futures import ThreadPoolExecutor
+            self.pool = ThreadPoolExecutor(1, thread_name_prefix="wakesteer-learner", initializer=_lower_priority)
+
+    def step(self, actions, overlap: Callable[[], None]):
+        """The step's results; `overlap()` runs during the step (lag 1) or before it (lag 0)."""
+        if self.pool is None:
+            overlap()
+            return self.envs.step(actions)
+        fut = self.pool.submit(overlap)
+        try:
+            out = self.envs.step(actions)
+        finally:
+            fut.result()  # the updates always end (or raise) before anything goes on
+        return out
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(wait=True)
+
+
+def _run_updates(agent: "Agent", rb: "ReplayBuffer", n: int, batch_size: int, losses: dict) -> None:
+    for _ in range(n):
+        losses.update(agent.update(rb.sample(batch_size, agent.device)))
+
+
+def _store_step(state: "TrainState", rb: "ReplayBuffer", actions, step_out, same_step: bool, log) -> int:
+    """The step's transitions into the buffer, episode bookkeeping; returns the transitions counted."""
+    next_obs, rewards, terms, truncs, infos = step_out
+    n = len(rewards)
+    valid = ~state.autoreset  # NEXT_STEP: a step after a done only resets that env
+    real_next = next_obs.copy()
+    done = np.logical_or(terms, truncs)
+    if same_step and "final_obs" in infos:
+        for i in np.nonzero(done)[0]:
+            real_next[i] = infos["final_obs"][i]
+    if valid.any():
+        rb.add(state.obs[valid], real_next[valid], actions[valid], rewards[valid], terms[valid])
+    state.ep_return[valid] += rewards[valid]
+    state.ep_length[valid] += 1
+    for i in np.nonzero(done & valid)[0]:
+        state.episodes += 1
+        if log:
+            log({"type": "episode", "env_steps": state.env_steps, "env": int(i),
+                 "return": float(state.ep_return[i]), "length": int(state.ep_length[i])})
+        state.ep_return[i] = 0.0
+        state.ep_length[i] = 0
+    state.autoreset = done.copy() if not same_step else np.zeros(n, bool)
+    state.obs = next_obs
+    state.global_step += 1
+    return int(valid.sum()) if not same_step else n
+
+
+def _progress_bar(total_steps: int, state: "TrainState"):
+    from tqdm import tqdm
+    # unit_scale: "1.23k transitions/s"; the remaining time is tqdm's ETA at the current rate.
+    return tqdm(total=total_steps, initial=state.env_steps, unit=" transitions", unit_scale=True,
+                dynamic_ncols=True, smoothing=0.05)
+
+
 def train(envs, agent: Agent, rb: ReplayBuffer, cfg: dict, total_steps: int,
           state: Optional[TrainState] = None, log: Optional[Callable[[dict], None]] = None,
           checkpoint: Optional[Callable[[TrainState], None]] = None,
           evaluate_fn: Optional[Callable[[Agent, "TrainState"], float]] = None,
           progress: bool = False, step_hook: Optional[Callable[[dict], dict]] = None,
-          postfix: str = "eval") -> TrainState:
+          postfix: str = "eval", wall_hook: Optional[Callable[[], dict]] = None) -> TrainState:
     """Run until `state.env_steps >= total_steps` transitions (summed over envs).
 
     envs: a Gymnasium vector env with Box spaces. When `state.obs` is None the envs are reset
@@ -353,7 +487,15 @@ def train(envs, agent: Agent, rb: ReplayBuffer, cfg: dict, total_steps: int,
     state every cfg["checkpoint_every"] vector steps (after the step's update). evaluate_fn:
     called (agent, state) every cfg["eval_every"] transitions, its value logged as "eval_return"
     and shown in the progress bar as `postfix`. step_hook: called with every step's infos; the
-    dict it returns is added to the "train" log lines (e.g. the farm's rolling V30)."""
+    dict it returns is added to the "train" log lines (e.g. the farm's rolling V30). Every
+    WALL_EVERY_STEPS transitions a "wall" line records the run's wall time so far (over resumes,
+    evaluations included) and what wall_hook() returns (e.g. the processes' peak memory).
+
+    Schedule (cfg["update_lag"]): with 0, vector step k acts with the weights after the updates
+    of step k-1, then steps, then runs its own updates (CleanRL). With 1, step k acts with the
+    weights after the updates of step k-2 and runs step k-1's updates while the envs step; the
+    pending updates are part of the TrainState, so a resumed run continues exactly. The last
+    step's updates run before train() returns."""
     state = state or TrainState(int(cfg["seed"]))
     n = envs.num_envs
     mode = envs.metadata.get("autoreset_mode", None)
@@ -366,67 +508,62 @@ def train(envs, agent: Agent, rb: ReplayBuffer, cfg: dict, total_steps: int,
         state.ep_return = np.zeros(n)
         state.ep_length = np.zeros(n, np.int64)
     learning_starts = int(cfg["learning_starts"])
-    ups = int(cfg["updates_per_step"])
-    bs = int(cfg["batch_size"])
-    log_every = int(cfg["log_every"])
-    ck_every = int(cfg["checkpoint_every"])
-    eval_every = int(cfg["eval_every"])
+    ups, bs = int(cfg["updates_per_step"]), int(cfg["batch_size"])
+    log_every, ck_every, eval_every = int(cfg["log_every"]), int(cfg["checkpoint_every"]), int(cfg["eval_every"])
+    stepper = _Stepper(envs, int(cfg.get("update_lag", 0)))
     t0, steps0, upd0 = time.perf_counter(), state.env_steps, agent.n_updates
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=total_steps, initial=state.env_steps, unit="step", dynamic_ncols=True)
+    t_wall = t0
+    bar = _progress_bar(total_steps, state) if progress else None
     losses: dict = {}
-    while state.env_steps < total_steps:
-        if state.env_steps < learning_starts:
-            actions = state.rng.uniform(low, high, size=(n,) + low.shape).astype(np.float32)
-        else:
-            actions = agent.act(state.obs).astype(np.float32)
-        next_obs, rewards, terms, truncs, infos = envs.step(actions)
-        extra = step_hook(infos) if step_hook else {}
-        valid = ~state.autoreset  # NEXT_STEP: a step after a done only resets that env
-        real_next = next_obs.copy()
-        done = np.logical_or(terms, truncs)
-        if same_step and "final_obs" in infos:
-            for i in np.nonzero(done)[0]:
-                real_next[i] = infos["final_obs"][i]
-        if valid.any():
-            rb.add(state.obs[valid], real_next[valid], actions[valid], rewards[valid], terms[valid])
-        state.ep_return[valid] += rewards[valid]
-        state.ep_length[valid] += 1
-        for i in np.nonzero(done & valid)[0]:
-            state.episodes += 1
-            if log:
-                log({"type": "episode", "env_steps": state.env_steps, "env": int(i),
-                     "return": float(state.ep_return[i]), "length": int(state.ep_length[i])})
-            state.ep_return[i] = 0.0
-            state.ep_length[i] = 0
-        state.autoreset = done.copy() if not same_step else np.zeros(n, bool)
-        state.obs = next_obs
-        state.global_step += 1
-        prev_steps = state.env_steps
-        state.env_steps += int(valid.sum()) if not same_step else n
-        if state.env_steps > learning_starts:
-            for _ in range(ups):
-                losses = agent.update(rb.sample(bs, agent.device))
-        if log and log_every > 0 and state.global_step % log_every == 0:
-            dt = time.perf_counter() - t0
-            log({"type": "train", "env_steps": state.env_steps, "global_step": state.global_step,
-                 "updates": agent.n_updates, "steps_per_s": (state.env_steps - steps0) / max(dt, 1e-9),
-                 "updates_per_s": (agent.n_updates - upd0) / max(dt, 1e-9), **losses, **extra})
-        if evaluate_fn and eval_every > 0 and state.env_steps // eval_every > prev_steps // eval_every:
-            state.last_eval = float(evaluate_fn(agent, state))
-            if log:
-                log({"type": "eval", "env_steps": state.env_steps, "eval_return": state.last_eval})
+
+    def pending_updates():
+        _run_updates(agent, rb, state.pending_updates, bs, losses)
+        state.pending_updates = 0
+
+    try:
+        while state.env_steps < total_steps:
+            if state.env_steps < learning_starts:
+                actions = state.rng.uniform(low, high, size=(n,) + low.shape).astype(np.float32)
+            else:
+                actions = agent.act(state.obs).astype(np.float32)
+            step_out = stepper.step(actions, pending_updates)
+            extra = step_hook(step_out[4]) if step_hook else {}
+            prev_steps = state.env_steps
+            state.env_steps += _store_step(state, rb, actions, step_out, same_step, log)
+            state.pending_updates = ups if state.env_steps > learning_starts else 0
+            if stepper.lag == 0:
+                pending_updates()
+            now = time.perf_counter()
+            state.wall_s += now - t_wall
+            t_wall = now
+            if log and log_every > 0 and state.global_step % log_every == 0:
+                dt = now - t0
+                log({"type": "train", "env_steps": state.env_steps, "global_step": state.global_step,
+                     "updates": agent.n_updates, "steps_per_s": (state.env_steps - steps0) / max(dt, 1e-9),
+                     "updates_per_s": (agent.n_updates - upd0) / max(dt, 1e-9), **losses, **extra})
+            if evaluate_fn and eval_every > 0 and state.env_steps // eval_every > prev_steps // eval_every:
+                state.last_eval = float(evaluate_fn(agent, state))
+                if log:
+                    log({"type": "eval", "env_steps": state.env_steps, "eval_return": state.last_eval})
+            now = time.perf_counter()
+            state.wall_s += now - t_wall  # the evaluation counts: it is part of the run's time
+            t_wall = now
+            if log and state.env_steps // WALL_EVERY_STEPS > state.wall_mark_steps // WALL_EVERY_STEPS:
+                log({"type": "wall", "env_steps": state.env_steps, "wall_s_total": round(state.wall_s, 3),
+                     **(wall_hook() if wall_hook else {})})
+                state.wall_mark_steps = state.env_steps
+            if bar is not None:
+                bar.update(state.env_steps - prev_steps)
+                if state.global_step % 10 == 0 or state.env_steps >= total_steps:
+                    bar.set_postfix({postfix: None if state.last_eval is None else round(state.last_eval, 2),
+                                     "alpha": round(agent.alpha, 4)}, refresh=False)
+            if checkpoint and ck_every > 0 and state.global_step % ck_every == 0:
+                checkpoint(state)
+        pending_updates()  # the last step's updates (update_lag 1): the returned agent has them all
+    finally:
+        stepper.close()
         if bar is not None:
-            bar.update(state.env_steps - prev_steps)
-            if state.global_step % 10 == 0 or state.env_steps >= total_steps:
-                bar.set_postfix({postfix: None if state.last_eval is None else round(state.last_eval, 2),
-                                 "alpha": round(agent.alpha, 4)}, refresh=False)
-        if checkpoint and ck_every > 0 and state.global_step % ck_every == 0:
-            checkpoint(state)
-    if bar is not None:
-        bar.close()
+            bar.close()
     return state
 
 
@@ -475,7 +612,8 @@ def pendulum_env_fn(seed_offset: int = 0):
 
 def run_training(cfg: dict, make_vec_env: Callable[[dict], Any], make_eval_env: Callable | None = None,
                  progress: bool = False, resume: bool = True, make_evaluate: Callable | None = None,
-                 step_hook: Optional[Callable[[dict], dict]] = None, postfix: str = "eval") -> dict:
+                 step_hook: Optional[Callable[[dict], dict]] = None, postfix: str = "eval",
+                 wall_hook: Optional[Callable[[Any], dict]] = None) -> dict:
     """A whole run in its folder (config.run_dir): resumes from the folder's newest checkpoint
     when there is one (and `resume`), logs to log.jsonl, checkpoints to checkpoints/, evaluates
     with `make_eval_env` (a single env: mean return) or with the function
@@ -522,7 +660,8 @@ def run_training(cfg: dict, make_vec_env: Callable[[dict], Any], make_eval_env: 
         t0 = time.perf_counter()
         steps0, upd0 = state.env_steps, agent.n_updates
         state = train(envs, agent, rb, sc, int(run["total_steps"]), state, logger, save,
-                      evaluate_fn, progress, step_hook, postfix)
+                      evaluate_fn, progress, step_hook, postfix,
+                      wall_hook=(lambda: wall_hook(envs)) if wall_hook else None)
     except BaseException:
         envs.close()
         logger.close()
@@ -531,7 +670,8 @@ def run_training(cfg: dict, make_vec_env: Callable[[dict], Any], make_eval_env: 
     if int(sc["checkpoint_every"]) > 0:
         save(state)
     summary = {"type": "end", "env_steps": state.env_steps, "updates": agent.n_updates,
-               "wall_s": wall, "steps_per_s": (state.env_steps - steps0) / max(wall, 1e-9),
+               "wall_s": wall, "wall_s_total": round(state.wall_s, 3),
+               **(wall_hook(envs) if wall_hook else {}), "steps_per_s": (state.env_steps - steps0) / max(wall, 1e-9),
                "updates_per_s": (agent.n_updates - upd0) / max(wall, 1e-9),
                "last_eval": state.last_eval, "run_dir": str(d), "resumed_from": resumed_from}
     logger(summary)
