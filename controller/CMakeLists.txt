@@ -1,5 +1,5 @@
 # The supervisory controller: pure cores (MPC, policy, safety) and the process around them.
-add_library(wakesteer_ctrl_core STATIC core/mpc.cpp core/safety.cpp core/control.cpp core/plausibility.cpp)
+add_library(wakesteer_ctrl_core STATIC core/mpc.cpp core/safety.cpp core/control.cpp core/plausibility.cpp core/observation.cpp)
 target_include_directories(wakesteer_ctrl_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core)
 target_link_libraries(wakesteer_ctrl_core PUBLIC libwake NLopt::nlopt wakesteer_policy)
 wakesteer_strict(wakesteer_ctrl_core)

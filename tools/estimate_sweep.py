@@ -4,9 +4,12 @@
 The MPC (controller mode mpc-estimate, the SAC-MPC path) is fed a constant estimate
 (true wd + dwd, true ws + dws, TI) instead of the agent's, at each wind direction, and the farm
 power over the evaluation is compared with the unbiased estimate (which is the idealised MPC) and
-with greedy. A grid of biases runs as one vector env (one farm per case), so the whole sweep takes
-one simulator and one controller process. The paper's stack showed that a constant wind-speed bias
-already gains a little over the idealised MPC, and wind-direction-dependent biases more.
+with greedy. A grid of biases runs as vector envs of at most 240 farms (one farm per case), each one simulator
+and one controller process. The default grid (dwd -4 .. 4 deg, dws -2 .. +4 m/s, TI 0.03 .. 0.14:
+525 cases, a few minutes) is wide enough to find the room: at 270 deg a wind-speed bias of
++1.5 .. +3 m/s gains over the unbiased estimate, which a grid of +/-1 m/s and TI 7 % missed. The
+sweep's estimates are not limited by SAC-MPC's action ranges (obs.INFLOW_RANGES): it feeds them
+through ranges of its own (SWEEP_RANGES). The paper's stack showed the same pattern.
 Prints one JSON line; runs inside an LCM namespace (tools/wakesteer estimate-sweep makes one).
 """
 from __future__ import annotations
@@ -23,6 +26,10 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "trainer"))
 
 
+SWEEP_RANGES = {"wd_deg": (240.0, 300.0), "ws_mps": (2.0, 20.0), "ti": (0.01, 0.30)}
+MAX_FARMS = 240  # farms a vector env (a process pair) of the sweep
+
+
 def floats(s: str) -> list:
     return [float(v) for v in s.split(",") if v.strip()]
 
@@ -32,9 +39,9 @@ def main(argv=None) -> int:
                                  epilog=__doc__.split("\n\n", 1)[1],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--wd", default="265,270,275", help="true wind directions [deg]")
-    ap.add_argument("--dwd", default="-2,0,2", help="wind-direction biases of the estimate [deg]")
-    ap.add_argument("--dws", default="-1,-0.5,0,0.5,1", help="wind-speed biases [m/s]")
-    ap.add_argument("--ti", default="0.07", help="TI values of the estimate (the truth is 0.07)")
+    ap.add_argument("--dwd", default="-4,-2,0,2,4", help="wind-direction biases of the estimate [deg]")
+    ap.add_argument("--dws", default="-2,-1,0,1,1.5,2,3,4", help="wind-speed biases [m/s]")
+    ap.add_argument("--ti", default="0.03,0.05,0.07,0.10,0.14", help="TI values of the estimate (the truth is 0.07)")
     ap.add_argument("--duration", type=float, default=1020.0, help="agent-control seconds (multiple of 60)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--measured", action="store_true",
@@ -50,9 +57,11 @@ def main(argv=None) -> int:
     from wakesteer_trainer.env import WakeFarmVecEnv
     wds, dwds, dwss, tis = floats(a.wd), floats(a.dwd), floats(a.dws), floats(a.ti)
     cases = [(wd, dwd, dws, ti) for wd in wds for dwd, dws, ti in itertools.product(dwds, dwss, tis)]
-    if not 1 <= len(cases) <= 256:
-        ap.error(f"{len(cases)} cases: 1 .. 256 (one farm each)")
-    r = obsmod.INFLOW_RANGES
+    if not 1 <= len(cases) <= 4096:
+        ap.error(f"{len(cases)} cases: 1 .. 4096")
+    if not all(SWEEP_RANGES["ti"][0] <= t <= SWEEP_RANGES["ti"][1] for t in tis):
+        ap.error(f"--ti within {SWEEP_RANGES['ti']}")
+    r = SWEEP_RANGES
 
     def normalised(v, lohi):
         lo, hi = lohi
@@ -61,26 +70,33 @@ def main(argv=None) -> int:
                         for wd, dwd, dws, ti in cases], np.float32)
     steps = int(round(a.duration / 60.0))
     n_meas = len(wds) if a.measured else 0
-    env = WakeFarmVecEnv(len(cases) + n_meas, "sac-mpc", episode_s=60.0 * steps, autoreset=False)
+    # The measured-wd estimates first (their own farms), then the grid, in chunks of MAX_FARMS farms.
+    farm_wds = wds[:n_meas] + [c[0] for c in cases]
+    farm_act = [None] * n_meas + list(actions)
+    power = np.zeros(len(farm_wds))
+    est_err = [[] for _ in range(n_meas)]
     lo, hi = obsmod.OBS_RANGES["wd_deg"]
-    try:
-        obs, _ = env.reset(seed=0, options={"wd_deg": [c[0] for c in cases] + wds[:n_meas], "sim_seed": a.seed})
-        power = np.zeros(len(cases) + n_meas)
-        est_err = [[] for _ in range(n_meas)]
-        for _ in range(steps):
-            act = np.zeros((len(cases) + n_meas, 3), np.float32)
-            act[:len(cases)] = actions
-            for k in range(n_meas):  # the observation's wd inputs (index 1 of each turbine) back to degrees
-                wd_meas = float(np.mean(obs[len(cases) + k, 1::3])) * (hi - lo) / 2.0 + (hi + lo) / 2.0
-                est_err[k].append(abs(wd_meas - wds[k]))
-                act[len(cases) + k] = [normalised(wd_meas, r["wd_deg"]), normalised(10.0, r["ws_mps"]),
-                                       normalised(0.07, r["ti"])]
-            obs, _, _, _, info = env.step(act)
-            power += info["farm_power_w"] / steps
-    finally:
-        env.close()
-    meas_power = power[len(cases):]
-    power = power[:len(cases)]
+    for first in range(0, len(farm_wds), MAX_FARMS):
+        ids = list(range(first, min(first + MAX_FARMS, len(farm_wds))))
+        env = WakeFarmVecEnv(len(ids), "sac-mpc", episode_s=60.0 * steps, autoreset=False, inflow_ranges=r)
+        try:
+            obs, _ = env.reset(seed=0, options={"wd_deg": [farm_wds[i] for i in ids], "sim_seed": a.seed})
+            for _ in range(steps):
+                act = np.zeros((len(ids), 3), np.float32)
+                for j, i in enumerate(ids):
+                    if i >= n_meas:
+                        act[j] = farm_act[i]
+                        continue
+                    # the observation's wd inputs (the turbines' 60 s means) back to degrees
+                    wd_meas = float(np.mean(obs[j, 1:3 * env.n_turbines:3])) * (hi - lo) / 2.0 + (hi + lo) / 2.0
+                    est_err[i].append(abs(wd_meas - wds[i]))
+                    act[j] = [normalised(wd_meas, r["wd_deg"]), normalised(10.0, r["ws_mps"]), normalised(0.07, r["ti"])]
+                obs, _, _, _, info = env.step(act)
+                power[ids] += info["farm_power_w"] / steps
+        finally:
+            env.close()
+    meas_power = power[:n_meas]
+    power = power[n_meas:]
     out = {"benchmark": "estimate-sweep", "seed": a.seed, "duration_s": 60.0 * steps, "cases": []}
     for (wd, dwd, dws, ti), p in zip(cases, power):
         ref = next(pp for (w2, d2, s2, t2), pp in zip(cases, power) if w2 == wd and d2 == 0 and s2 == 0 and abs(t2 - 0.07) < 1e-9) \

@@ -98,8 +98,9 @@ def final_eval(algo: str, seed: int, root: pathlib.Path, overrides: list) -> dic
     with torch.no_grad():
         pass
     rev = json.loads((run_dir / "run.json").read_text()).get("git_revision", "unknown")
+    n = farm.closed_loop_turbines(actor, cfg)
     info = farm.export_policy(actor, algo, out / "policy", label=f"{name} {rev[:10]} step {steps}",
-                              yaw_limit_deg=cfg["farm"]["yaw_limit_deg"])
+                              yaw_limit_deg=cfg["farm"]["yaw_limit_deg"], n_turbines=n, layout=farm.obs_layout(cfg, n))
     e = cfg["eval"]
     ctrl = farm.POLICY_CONTROLLER[algo]
     paper = closed_loop.run_cases(ctrl, farm.eval_wds(cfg), ws_mps=e["ws_mps"], ti=e["ti"], seed=e["seed"],
@@ -150,7 +151,86 @@ def curves(run_dir: pathlib.Path) -> dict:
             "farm_power_mw": [sum(r["farm_power_w"].values()) / len(r["farm_power_w"]) / 1e6 for r in ev],
             "gain_pct": [r["gain_mean_pct"] for r in ev],
             "v30_steps": [r["env_steps"] for r in tr], "v30_pct": [r["v30_rolling_pct"] for r in tr],
-            "wall_s": sum(r.get("wall_s", 0.0) for r in recs if r.get("type") == "end")}
+            "wall_s": run_wall_s(recs)}
+
+
+def run_wall_s(recs: list) -> float:
+    """A training's wall time over all its resumes: the largest wall_s_total of its log (the
+    trainer keeps it in its checkpoints, evaluations included); logs from before that field: the
+    sum of the "end" lines' wall_s."""
+    totals = [r["wall_s_total"] for r in recs if "wall_s_total" in r]
+    return max(totals) if totals else sum(r.get("wall_s", 0.0) for r in recs if r.get("type") == "end")
+
+
+def record_invocation(root: pathlib.Path, argv: list, wall_s: float) -> float:
+    """Appends this invocation to root/invocations.jsonl; returns the wall time of all of them."""
+    path = root / "invocations.jsonl"
+    with path.open("a") as f:
+        f.write(json.dumps({"t": round(time.time(), 1), "argv": argv, "wall_s": round(wall_s, 1)}) + "\n")
+    total = 0.0
+    for line in path.read_text().splitlines():
+        try:
+            total += float(json.loads(line)["wall_s"])
+        except (ValueError, KeyError):
+            pass
+    return total
+
+
+GENERATED_BEGIN = "<!-- reproduce: generated from results.json, do not edit -->"
+GENERATED_END = "<!-- reproduce: end -->"
+
+
+def results_markdown(summary: dict) -> str:
+    """The wall times, the results table and the per-seed lines, computed from the summary."""
+    h = lambda s: s / 3600.0  # noqa: E731
+    lines = [GENERATED_BEGIN, "",
+             f"Command: `{summary['command']}` ({summary['steps']} transitions a run). Wall time: "
+             f"{h(summary['wall_s_all_invocations']):.1f} h for the whole reproduction over its "
+             f"{summary['invocations']} invocation(s), {h(summary['train_wall_s_total']):.1f} h of it training "
+             f"(evaluations during training included); machine: {summary['machine']['cpus']} cores."]
+    for algo, a in summary["algos"].items():
+        walls = ", ".join(f"seed {s}: {a['per_seed'][str(s)]['train_wall_s']:.0f} s" for s in a["seeds"])
+        lines.append(f"{algo.upper()} trainings: {walls}.")
+    bi = summary["baselines"]["mpc-ideal"]
+    wds = list(bi["gain_pct"])
+    lines += ["", "| controller | " + " | ".join(f"wd {w}" for w in wds) + " | mean | held-out mean | V30 early → late | paper |",
+              "|---|" + "---|" * (len(wds) + 4)]
+    held = [v["gain_mean_pct"] for k, v in bi.items() if k.startswith("held_out_seed")]
+    lines.append("| idealised MPC | " + " | ".join(f"{bi['gain_pct'][w]:+.1f} %" for w in wds) +
+                 f" | **{bi['gain_mean_pct']:+.1f} %** | {sum(held) / max(1, len(held)):+.1f} % | — | "
+                 f"{summary['paper']['mpc-ideal_gain_pct']:+.1f} % |")
+    for algo, a in summary["algos"].items():
+        g = a["gain_mean_pct"]
+        lines.append(f"| {algo.upper()} ({g['n']} seeds) | " +
+                     " | ".join(f"{a['gain_pct_per_wd'][w]['mean']:+.1f} ± {a['gain_pct_per_wd'][w]['std']:.1f} %" for w in wds) +
+                     f" | **{g['mean']:+.1f} ± {g['std']:.1f} %** | {a['held_out_gain_mean_pct']['mean']:+.1f} % | "
+                     f"{a['v30_early_pct']['mean']:.1f} → {a['v30_late_pct']['mean']:.1f} % | "
+                     f"{summary['paper'][algo + '_gain_pct']:+.1f} % |")
+    lines.append("")
+    for algo, a in summary["algos"].items():
+        for sd in a["seeds"]:
+            p = a["per_seed"][str(sd)]
+            pc = p["paper_cases"]
+            err = pc.get("estimate_abs_error") or {}
+            est = (f", mean |estimate − truth| wd {err['wd_deg']:.2f} deg, ws {err['ws_mps']:.2f} m/s, TI {err['ti']:.3f}"
+                   if err.get("wd_deg") is not None else "")
+            lines.append(f"- {algo.upper()} seed {sd}: {pc['gain_mean_pct']:+.2f} % (" +
+                         ", ".join(f"{w}: {v:+.1f}" for w, v in pc["gain_pct"].items()) +
+                         f"; vs idealised {pc['gain_mean_pct'] - bi['gain_mean_pct']:+.2f} pt), held-out " +
+                         ", ".join(f"{k} {v['gain_mean_pct']:+.1f} %" for k, v in p["held_out"].items()) +
+                         f", V30 {pc['v30_pct']:.1f} %{est}, training {p['train_wall_s']:.0f} s; curve " +
+                         ", ".join(f"{st // 1000}k {gg:+.1f}" for st, gg in zip(p["curve"]["steps"], p["curve"]["gain_pct"])))
+    return "\n".join(lines + ["", GENERATED_END])
+
+
+def splice_markdown(doc: pathlib.Path, block: str) -> bool:
+    """Replaces the generated block of `doc` (between the markers) with `block`; False if it has none."""
+    text = doc.read_text()
+    a, b = text.find(GENERATED_BEGIN), text.find(GENERATED_END)
+    if a < 0 or b < a:
+        return False
+    doc.write_text(text[:a] + block + text[b + len(GENERATED_END):])
+    return True
 
 
 def stats(values):
@@ -421,10 +501,16 @@ def main(argv=None) -> int:
     summary["figures"] = figures(root, summary, cfg0)
     if a.ship:
         summary["shipped"] = ship(root, summary, ["reproduce", *argv])
-    summary["wall_s"] = round(time.time() - t0, 1)
+    summary["wall_s"] = round(time.time() - t0, 1)  # this invocation
+    summary["wall_s_all_invocations"] = round(record_invocation(root, ["reproduce", *argv], summary["wall_s"]), 1)
+    summary["invocations"] = len((root / "invocations.jsonl").read_text().splitlines())
     summary["train_wall_s_total"] = round(sum(p["train_wall_s"] for al in summary["algos"].values()
                                               for p in al["per_seed"].values()), 1)
     (root / "results.json").write_text(json.dumps(summary, indent=1) + "\n")
+    block = results_markdown(summary)
+    (root / "results.md").write_text(block + "\n")
+    if a.ship and splice_markdown(REPO / "docs" / "results.md", block):
+        print("docs/results.md: its generated block is this reproduction's")
     print(f"{'':<14}{'mean gain':>12}{'± seeds':>9}" + "".join(f"{'wd ' + w:>10}" for w in
                                                              summary["baselines"]["mpc-ideal"]["gain_pct"]) + f"{'held-out':>10}{'V30 late':>10}")
     bi = summary["baselines"]["mpc-ideal"]

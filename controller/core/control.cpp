@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <cstring>
+#include <string>
 
 
 namespace ctrl {
@@ -45,14 +47,21 @@ ControlCore::ControlCore(const ControlConfig &config)
   if (n_ < 1 || config.y_m.size() != config.x_m.size()) throw std::invalid_argument("control: bad layout");
   if (cfg_.mode == Mode::kFixed && static_cast<int>(cfg_.fixed_yaw_deg.size()) != n_)
     throw std::invalid_argument("control: fixed mode needs one offset per turbine");
+  int obs_dim = 3 * n_;
   if (cfg_.mode == Mode::kMpcPolicy || cfg_.mode == Mode::kRlPolicy) {
     if (!cfg_.policy) throw std::invalid_argument("control: this mode needs a policy");
-    if (cfg_.policy->obs_input != POLICY_OBS_RAW || static_cast<int>(cfg_.policy->obs_dim) != 3 * n_)
-      throw std::invalid_argument("control: the policy must take the raw observation (ws, wd, yaw) x " +
-                                  std::to_string(n_) + " turbines");
+    std::string why;
+    const std::string tag(cfg_.policy->obs_tag, strnlen(cfg_.policy->obs_tag, POLICY_TAG_LEN));
+    if (!parse_obs_tag(tag, cfg_.dt_s, &obs_layout_, &why)) throw std::invalid_argument("control: the policy's " + why);
     const int act = static_cast<int>(cfg_.policy->act_dim);
     if ((cfg_.mode == Mode::kMpcPolicy && act != 3) || (cfg_.mode == Mode::kRlPolicy && act != n_))
       throw std::invalid_argument("control: the policy's action size does not fit the mode");
+    obs_dim = 3 * n_ + (obs_layout_.prev_action ? act : 0);
+    if (cfg_.policy->obs_input != POLICY_OBS_RAW || static_cast<int>(cfg_.policy->obs_dim) != obs_dim)
+      throw std::invalid_argument("control: the policy takes " + std::to_string(cfg_.policy->obs_dim) +
+                                  " inputs; its observation '" + tag + "' of " + std::to_string(n_) +
+                                  " turbines is " + std::to_string(obs_dim) + " raw values");
+    obs_window_ = std::make_unique<ObsWindow>(n_, obs_layout_.window_steps);
   }
   if (is_mpc(cfg_.mode)) {
     cfg_.mpc.dt_s = cfg_.dt_s;
@@ -74,8 +83,9 @@ ControlCore::ControlCore(const ControlConfig &config)
   command_.assign(n_, 0.0);
   rl_target_.assign(n_, 0.0);
   rates_.assign(n_, 0.0);
-  obs_.assign(3 * static_cast<size_t>(n_), 0.0f);
+  obs_.assign(static_cast<size_t>(obs_dim), 0.0f);
   action_.assign(static_cast<size_t>(std::max(3, n_)), 0.0f);
+  prev_action_.assign(action_.size(), 0.0f);
 }
 
 void ControlCore::reset(const double *yaw_deg) {
@@ -91,6 +101,8 @@ void ControlCore::reset(const double *yaw_deg) {
   have_command_ = false;
   have_plan_ = have_rl_target_ = false;
   episode_started_ = false;
+  if (obs_window_) obs_window_->clear();
+  std::fill(prev_action_.begin(), prev_action_.end(), 0.0f);
 }
 
 bool ControlCore::solve_due(double t_s) const {
@@ -200,11 +212,22 @@ const double *ControlCore::finish(ControlOutput *o, ControlOutput *out) {
 }
 
 void ControlCore::observation(const ControlInput &in, float *obs_out) const {
-  for (int i = 0; i < n_; ++i) {  // the paper's s_env: per turbine (u, phi, gamma)
-    obs_out[3 * i] = static_cast<float>(in.ws_mps[i]);
-    obs_out[3 * i + 1] = static_cast<float>(in.wd_deg[i]);
-    obs_out[3 * i + 2] = static_cast<float>(in.yaw_deg[i]);
+  if (obs_window_ && !obs_window_->empty()) {  // the policy's layout (observation.hpp)
+    obs_window_->mean(obs_out);
+  } else {
+    for (int i = 0; i < n_; ++i) {  // the paper's s_env: per turbine (u, phi, gamma)
+      obs_out[3 * i] = static_cast<float>(in.ws_mps[i]);
+      obs_out[3 * i + 1] = static_cast<float>(in.wd_deg[i]);
+      obs_out[3 * i + 2] = static_cast<float>(in.yaw_deg[i]);
+    }
   }
+  if (obs_layout_.prev_action && cfg_.policy)
+    for (uint32_t j = 0; j < cfg_.policy->act_dim; ++j) obs_out[3 * n_ + j] = prev_action_[j];
+}
+
+void ControlCore::remember_action() {
+  // The previous action as the trainer stores it: the policy's output clipped to [-1, 1].
+  for (size_t j = 0; j < prev_action_.size(); ++j) prev_action_[j] = std::clamp(action_[j], -1.0f, 1.0f);
 }
 
 const double *ControlCore::step(const ControlInput &raw, ControlOutput *out) {
@@ -220,6 +243,7 @@ const double *ControlCore::step(const ControlInput &raw, ControlOutput *out) {
   in.ws_mps = ws_clean_.data();
   in.wd_deg = wd_clean_.data();
   if (mpc_) mpc_->push_history(in.yaw_deg);  // what the turbines really did
+  if (obs_window_) obs_window_->push(in.ws_mps, in.wd_deg, in.yaw_deg);  // every measurement, burn-in too
   std::fill(proposed_.begin(), proposed_.end(), 0.0);
   const bool acting = in.t_s >= cfg_.start_after_s;
   if (acting && farm_greedy && cfg_.mode != Mode::kGreedy) {
@@ -238,6 +262,7 @@ const double *ControlCore::step(const ControlInput &raw, ControlOutput *out) {
         double wd, ws, ti;
         have_inflow = policy_act(cfg_.policy, obs_.data(), action_.data()) == POLICY_OK &&
                       policy_denormalise_inflow(cfg_.policy, action_.data(), &wd, &ws, &ti) == POLICY_OK;
+        if (have_inflow) remember_action();
         inflow = {ws, wd, ti};
       }
       if (have_inflow) {
@@ -267,6 +292,7 @@ const double *ControlCore::step(const ControlInput &raw, ControlOutput *out) {
       } else if (cfg_.mode == Mode::kRlPolicy) {
         observation(in, obs_.data());
         have_rates = policy_act(cfg_.policy, obs_.data(), action_.data()) == POLICY_OK;
+        if (have_rates) remember_action();
         for (int i = 0; i < n_ && have_rates; ++i) rates_[i] = action_[i] * cfg_.yaw_rate_max_deg_s;  // a r_max
       }
       if (have_rates) {

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "mpc.hpp"
+#include "observation.hpp"
 #include "plausibility.hpp"
 #include "policy.h"
 #include "safety.hpp"
@@ -112,8 +113,11 @@ class ControlCore {
   // previous plan (the new one then stands).
   const double *redo_with_previous_plan(const ControlInput &in, ControlOutput *out);
   // The observation the policies see: per turbine (ws, wd, yaw), raw (the policy normalises),
-  // with faulted sensors replaced (see the reactions above).
+  // with faulted sensors replaced (see the reactions above): rolling means over the policy's
+  // window of measurements (observation.hpp; `in` itself before any was stepped), then the
+  // previous action when its layout has one.
   void observation(const ControlInput &in, float *obs_out) const;
+  const ObsLayout &obs_layout() const { return obs_layout_; }
   const PlausibilityMonitor *monitor() const { return monitor_.get(); }
 
  private:
@@ -133,7 +137,10 @@ class ControlCore {
   // The monitor's step and the inputs cleaned of faulted readings; true: greedy for the farm.
   bool check_measurements(const ControlInput &in);
   void hold_faulted_turbines(const ControlInput &in);
-  std::vector<float> obs_, action_;
+  std::vector<float> obs_, action_, prev_action_;
+  ObsLayout obs_layout_;
+  std::unique_ptr<ObsWindow> obs_window_;  // the embedded policy's rolling means (policy modes)
+  void remember_action();
   void propose_from_plan(double t_s, ControlOutput *o);
   const double *finish(ControlOutput *o, ControlOutput *out);
 };

@@ -19,3 +19,8 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/policy.cmake)
   include(${CMAKE_CURRENT_SOURCE_DIR}/policy.cmake)
 endif()
+
+add_executable(test_ctrl_observation test_observation.cpp)
+target_link_libraries(test_ctrl_observation PRIVATE wakesteer_ctrl_core)
+wakesteer_strict(test_ctrl_observation)
+add_test(NAME ctrl_observation COMMAND test_ctrl_observation)

@@ -62,8 +62,8 @@ def test_observation_layout_and_ranges():
     off, sc = obsmod.obs_offset_scale(N_T)
     assert off.dtype == sc.dtype == np.float32 and off.shape == sc.shape == (9,)
     assert obsmod.denormalise_inflow([-1, -1, -1]) == (255.0, 6.0, 0.02)
-    assert obsmod.denormalise_inflow([1, 1, 1]) == (285.0, 14.0, 0.20)
-    assert obsmod.denormalise_inflow([0, 0, 0]) == (270.0, 10.0, pytest.approx(0.11))
+    assert obsmod.denormalise_inflow([1, 1, 1]) == (285.0, 14.0, 0.12)
+    assert obsmod.denormalise_inflow([0, 0, 0]) == (270.0, 10.0, pytest.approx(0.07))
     assert obsmod.denormalise_inflow([5, -5, 0])[:2] == (285.0, 6.0)
     np.testing.assert_array_equal(obsmod.denormalise_rates([1, -0.5, 3]), [0.5, -0.25, 0.5])
 
@@ -94,6 +94,43 @@ def test_observation_identical_to_c_policy(tmp_path):
     assert c_act.shape == py_act.shape
     np.testing.assert_array_equal(c_act, py_act)
     np.testing.assert_allclose(np.arctanh(c_act.astype(np.float64)), py, atol=2e-6)
+
+
+OBS_TOOL = BUILD_DIR / "tests" / "controller" / "test_ctrl_observation"
+
+
+@pytest.mark.parametrize("k", [1, 2, 12])
+def test_window_mean_identical_to_the_controllers(k):
+    """obs.window_mean (the trainer) and ObsWindow::mean (the controller's C++ core) over one
+    measurement stream: the same float32 observation bit for bit at every measurement, the
+    window filling up and sliding; with wind directions that straddle north too."""
+    if not OBS_TOOL.exists():
+        pytest.skip("test_ctrl_observation not built")
+    ws, wd, yaw = _measurement_stream(80, seed=k)
+    wd[40:] = (wd[40:] + 90.0) % 360.0  # 340 .. 20 deg: the wrap-around
+    text = "\n".join(" ".join(repr(float(v)) for v in np.concatenate([ws[j], wd[j], yaw[j]])) for j in range(len(ws)))
+    out = subprocess.run([str(OBS_TOOL), str(k)], input=text + "\n", capture_output=True, text=True, check=True).stdout
+    c = np.array([[float(v) for v in line.split()] for line in out.splitlines()], dtype=np.float32)
+    for j in range(len(ws)):
+        lo = max(0, j + 1 - k)
+        py = obsmod.window_mean(ws[lo:j + 1], wd[lo:j + 1], yaw[lo:j + 1])
+        np.testing.assert_array_equal(py, c[j], err_msg=f"measurement {j}")
+    one = obsmod.window_mean(ws[:1], wd[:1], yaw[:1])
+    np.testing.assert_array_equal(one, obsmod.raw_observation(ws[0], wd[0], yaw[0]))  # K = 1: the sample
+
+
+def test_obs_tags_and_windows():
+    assert obsmod.obs_tag(1, False) == "raw ws,wd,yaw per turbine"
+    assert obsmod.obs_tag(12, False) == "raw ws,wd,yaw per turbine mean 60s"
+    assert obsmod.obs_tag(2, True) == "raw ws,wd,yaw per turbine mean 10s +prev action"
+    assert obsmod.window_steps_of(60.0) == 12 and obsmod.window_steps_of(5.0) == 1
+    for bad in (0.0, -5.0, 7.0, 5.0 * 721):
+        with pytest.raises(ValueError, match="observation window"):
+            obsmod.window_steps_of(bad)
+    off, sc = obsmod.obs_offset_scale(3, 3)
+    assert off.shape == sc.shape == (12,) and off[9:].tolist() == [0, 0, 0] and sc[9:].tolist() == [1, 1, 1]
+    x = obsmod.normalise_raw(np.array([10, 270, 0] * 3 + [0.5, -2.0, 1.0], np.float32), prev_action_dim=3)
+    assert x.tolist() == [0, 0, 0] * 3 + [0.5, -1.0, 1.0]
 
 
 # ---------------------------------------------------------------- the envs with the real processes
@@ -155,7 +192,7 @@ def test_sac_rl_env_yaw_follows_rates():
     from gymnasium.utils.passive_env_checker import (check_action_space, check_observation_space,
                                                      env_reset_passive_checker, env_step_passive_checker)
     from wakesteer_trainer.env import WakeFarmEnv
-    with WakeFarmEnv("sac-rl", **FAST) as env:
+    with WakeFarmEnv("sac-rl", obs_window_s=5.0, **FAST) as env:  # the latest sample: the yaw now
         pids = [p.pid for _, p, _ in env._vec._procs]
         assert env.observation_space.shape == (9,) and env.action_space.shape == (3,)
         obs, info = env.reset(seed=1)
@@ -191,7 +228,7 @@ def test_check_env():
 def test_autoreset_same_step():
     _needs_lcm()
     from wakesteer_trainer.env import WakeFarmVecEnv
-    with WakeFarmVecEnv(2, "sac-rl", episode_s=20.0, burn_in_s=30.0, **FAST) as env:
+    with WakeFarmVecEnv(2, "sac-rl", episode_s=20.0, burn_in_s=30.0, obs_window_s=5.0, **FAST) as env:
         pids = [p.pid for _, p, _ in env._procs]
         obs, info = env.reset(seed=3)
         _, _, _, trunc, info = env.step(np.zeros((2, 3), np.float32))

@@ -112,6 +112,13 @@ def test_reproduce_in_miniature(tmp_path):
     # Again: everything is done, so nothing is retrained
     r2 = subprocess.run(args, capture_output=True, text=True, env=_env(7923), timeout=900)
     assert r2.returncode == 0 and r2.stdout.count("skipped") == 2, r2.stdout[-2000:]
+    # Wall times computed over both invocations and every training's resumes (issue 12)
+    res2 = json.loads((root / "results.json").read_text())
+    assert res2["invocations"] == 2 and res2["wall_s_all_invocations"] >= res["wall_s"] + res2["wall_s"] - 0.2
+    assert all(p["train_wall_s"] > 0 for a in res2["algos"].values() for p in a["per_seed"].values())
+    md = (root / "results.md").read_text()
+    assert f"{res2['wall_s_all_invocations'] / 3600:.1f} h for the whole reproduction over its 2 invocation(s)" in md
+    assert "| idealised MPC |" in md and "SAC-MPC seed 1:" in md
 
 
 @pytest.mark.parametrize("controller,model", [("mpc-policy", "sac-mpc"), ("rl-policy", "sac-rl")])

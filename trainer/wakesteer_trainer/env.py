@@ -50,6 +50,7 @@ est_wd_deg / est_ws_mps / est_ti (the estimate sent), for sac-rl yaw_rate_deg_s 
 """
 from __future__ import annotations
 
+import collections
 import itertools
 import os
 import pathlib
@@ -131,8 +132,10 @@ class _Truth:
 class _EnvSlot:
     """Per-env bookkeeping."""
 
-    def __init__(self):
+    def __init__(self, window_steps: int = 1):
         self.episode = 0
+        self.window = collections.deque(maxlen=window_steps)  # (ws, wd, yaw) of the last measurements
+        self.prev_action = np.zeros(0, np.float32)            # sized once the action's size is known
         self.meas: list = []          # (farm_measurements_t, truth at that time) of the current step
         self.truth = None             # latest inflow_truth_t of the episode
         self.decision = None          # (meas seq, t_s, measurement, truth): the decision measurement
@@ -152,7 +155,9 @@ class WakeFarmVecEnv(VectorEnv):
                  input_timeout_s: float = 30.0, timeout_s: float = 120.0, lcm_url: Optional[str] = None,
                  build_dir: Optional[str] = None, autoreset: bool = True, extra_sim_args: tuple = (),
                  extra_controller_args: tuple = (), reset_options: Optional[dict] = None,
-                 attach_run_id: Optional[int] = None, sim_workers: int = 1):
+                 attach_run_id: Optional[int] = None, sim_workers: int = 1,
+                 obs_window_s: Optional[float] = None, obs_prev_action: bool = False,
+                 inflow_ranges: Optional[dict] = None):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {sorted(MODES)}")
         if scenario not in SCENARIOS:
@@ -167,6 +172,11 @@ class WakeFarmVecEnv(VectorEnv):
         self.burn_in_steps = int(round(burn_in_s / DT_S))
         if self.burn_in_steps < 1 or abs(self.burn_in_steps * DT_S - burn_in_s) > 1e-9:
             raise ValueError("burn_in_s must be a positive multiple of 5 s")
+        # The observation: rolling means over obs_window_s (default: the decision period), obs.py.
+        self.obs_window_steps = obsmod.window_steps_of(period_s if obs_window_s is None else float(obs_window_s), DT_S)
+        self.obs_prev_action = bool(obs_prev_action)
+        # SAC-MPC: the action's denormalisation ranges (obs.INFLOW_RANGES, which the policy file records)
+        self.inflow_ranges = dict(inflow_ranges or obsmod.INFLOW_RANGES)
         self.actions_per_episode = int(round(episode_s / period_s))
         if self.actions_per_episode < 1 or abs(self.actions_per_episode * period_s - episode_s) > 1e-9:
             raise ValueError(f"episode_s must be a positive multiple of {period_s:g} s in {mode}")
@@ -214,7 +224,7 @@ class WakeFarmVecEnv(VectorEnv):
         self._status_seen: set = set()
         self._idle: set = set()
         self._n_turbines = 0
-        self._slots = [_EnvSlot() for _ in range(self.num_envs)]
+        self._slots = [_EnvSlot(self.obs_window_steps) for _ in range(self.num_envs)]
         if self.attached:
             for slot in self._slots:
                 slot.episode = int(time.time() * 1000.0)
@@ -247,12 +257,16 @@ class WakeFarmVecEnv(VectorEnv):
             self.close()
             raise
         n = self.n_turbines
-        self.single_observation_space = gym.spaces.Box(-1.0, 1.0, (3 * n,), np.float32)
         act_dim = 3 if mode == "sac-mpc" else n
+        self.prev_action_dim = act_dim if self.obs_prev_action else 0
+        self.obs_tag = obsmod.obs_tag(self.obs_window_steps, self.obs_prev_action, DT_S)
+        self.single_observation_space = gym.spaces.Box(-1.0, 1.0, (3 * n + self.prev_action_dim,), np.float32)
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, (act_dim,), np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._obs = np.zeros((self.num_envs, 3 * n), np.float32)
+        self._obs = np.zeros((self.num_envs, 3 * n + self.prev_action_dim), np.float32)
+        for slot in self._slots:
+            slot.prev_action = np.zeros(self.prev_action_dim, np.float32)
         self._needs_reset = np.ones(self.num_envs, bool)
 
     # ------------------------------------------------------------------ processes and LCM
@@ -407,6 +421,8 @@ class WakeFarmVecEnv(VectorEnv):
         s = self._slots[e]
         s.episode += 1
         s.meas, s.truth, s.decision = [], None, None
+        s.window.clear()
+        s.prev_action[:] = 0.0
         sc = self._m["sim_control_t"]
         return self._control(e, sc.CMD_RESET, seed=int(seed), scenario_id=int(scenario_id), ws_mps=self.ws_mps,
                              wd_deg=float(wd), ti=self.ti, duration_s=self.duration_s, n_turbines=0)
@@ -476,9 +492,7 @@ class WakeFarmVecEnv(VectorEnv):
             s.p_ref_w = self._wake.turbine_power_ct(self.ws_mps)[0]
             s.wd_episode, s.sim_seed = wd, sim_seed
             seqs[e] = self._reset_cmd(e, sim_seed, wd, SCENARIOS[scen])
-        self._await(seqs, "reset")
-        for e in envs:
-            self._slots[e].meas = []
+        self._await(seqs, "reset")  # the reset's t = 0 measurement stays: the controller steps it too
         sc = self._m["sim_control_t"]
         done = 0
         while done < self.burn_in_steps:  # in pieces of 12 steps: bounded bursts of LCM traffic
@@ -489,7 +503,7 @@ class WakeFarmVecEnv(VectorEnv):
         for e in envs:
             s = self._slots[e]
             self._take_decision(e, replies[e])
-            self._obs[e] = self._observe(s.decision[2])
+            self._obs[e] = self._observe(s)
             self._needs_reset[e] = False
             infos[e] = {"t_s": s.decision[1], "episode_wd_deg": s.wd_episode, "sim_seed": s.sim_seed}
         return infos
@@ -502,10 +516,20 @@ class WakeFarmVecEnv(VectorEnv):
         m, truth = got[-1] if got else (s.decision[2], s.decision[3])
         s.decision = (int(reply.meas_seq), float(reply.header.t_s), m, truth)
         s.meas = [x for x in s.meas if x[0].seq > reply.meas_seq]
-
-    def _observe(self, m) -> np.ndarray:
         n = self.n_turbines
-        return obsmod.build_observation(m.ws_mps[:n], m.wd_deg[:n], m.yaw_offset_deg[:n])
+        for x, _ in sorted(got, key=lambda g: g[0].seq):  # the observation's window, oldest first
+            s.window.append((x.ws_mps[:n], x.wd_deg[:n], x.yaw_offset_deg[:n]))
+
+    def _observe(self, s: "_EnvSlot") -> np.ndarray:
+        """The decision's observation: the window's means (the decision measurement alone if
+        the socket lost the window), then the previous action; normalised as the C policy does."""
+        if s.window:
+            rows = list(s.window)
+            raw = obsmod.window_mean([r[0] for r in rows], [r[1] for r in rows], [r[2] for r in rows])
+        else:
+            m, n = s.decision[2], self.n_turbines
+            raw = obsmod.raw_observation(m.ws_mps[:n], m.wd_deg[:n], m.yaw_offset_deg[:n])
+        return obsmod.normalise_raw(np.concatenate([raw, s.prev_action]), prev_action_dim=self.prev_action_dim)
 
     def reset(self, *, seed=None, options: Optional[dict] = None):
         super().reset(seed=seed)
@@ -532,7 +556,7 @@ class WakeFarmVecEnv(VectorEnv):
             s = self._slots[e]
             d_seq, d_t = s.decision[0], s.decision[1]
             if self.mode == "sac-mpc":
-                wd, ws, ti = obsmod.denormalise_inflow(actions[e])
+                wd, ws, ti = obsmod.denormalise_inflow(actions[e], self.inflow_ranges)
                 est = M["inflow_estimate_t"]()
                 est.header = self._header(e, d_t)
                 est.meas_seq, est.source = d_seq, est.SOURCE_TRAINER
@@ -564,8 +588,10 @@ class WakeFarmVecEnv(VectorEnv):
             p = np.array([m.power_w[:n] for m in samples], np.float64)          # [k][i]
             yaw = np.array([m.yaw_offset_deg[:n] for m in samples], np.float64)
             rewards[e] = float(np.mean(p.sum(axis=1) / (n * s.p_ref_w)))
+            if self.obs_prev_action:
+                s.prev_action[:] = np.clip(actions[e], -1.0, 1.0)
             self._take_decision(e, replies[e])
-            self._obs[e] = self._observe(s.decision[2])
+            self._obs[e] = self._observe(s)
             info = {"t_s": s.decision[1], "meas_lost": lost, "v30_count": int(np.sum(np.abs(yaw) > 30.0)),
                     "turbine_samples": int(yaw.size), "power_w": p.mean(axis=0), "farm_power_w": float(p.mean(axis=0).sum()),
                     "yaw_deg": yaw[-1].copy(),

@@ -44,6 +44,9 @@ FARM_DEFAULTS = {
         "model": "niayifar-jimenez",
         "yaw_limit_deg": 33.0,
         "sim_workers": 1,           # simulator processes the envs are split over (--env-ids blocks)
+        "obs_window_s": 0.0,        # observation: rolling means over this many seconds of 5 s
+                                    # measurements (obs.py; 5: the latest alone; 0: the decision period)
+        "obs_prev_action": False,   # the previous action after the means
     },
     "eval": {
         "wds_deg": "265,270,275",
@@ -109,18 +112,39 @@ def make_vec_env(cfg: dict):
     return WakeFarmVecEnv(int(cfg["run"]["num_envs"]), cfg["run"]["env"], ws_mps=f["ws_mps"], ti=f["ti"],
                           wd_range_deg=(f["wd_min_deg"], f["wd_max_deg"]), scenario=f["scenario"],
                           episode_s=f["episode_s"], burn_in_s=f["burn_in_s"], model=f["model"],
-                          yaw_limit_deg=f["yaw_limit_deg"], sim_workers=f["sim_workers"])
+                          yaw_limit_deg=f["yaw_limit_deg"], sim_workers=f["sim_workers"],
+                          obs_window_s=obs_window_s(cfg), obs_prev_action=f["obs_prev_action"])
+
+
+def obs_window_s(cfg: dict) -> float:
+    """farm.obs_window_s, 0 read as the mode's decision period (60 s SAC-MPC, 10 s SAC-RL)."""
+    from .env import MODES
+    w = float(cfg["farm"]["obs_window_s"])
+    return MODES[cfg["run"]["env"]][1] if w == 0 else w
+
+
+def obs_layout(cfg: dict, n_turbines: int) -> dict:
+    """The observation's layout for the policy file: window steps, previous action size, tag."""
+    from .env import DT_S
+    k = obsmod.window_steps_of(obs_window_s(cfg), DT_S)
+    prev = bool(cfg["farm"]["obs_prev_action"])
+    act_dim = 3 if cfg["run"]["env"] == "sac-mpc" else n_turbines
+    return {"window_steps": k, "prev_action_dim": act_dim if prev else 0, "tag": obsmod.obs_tag(k, prev, DT_S)}
 
 
 def export_policy(actor, mode: str, outdir, label: str = "", yaw_limit_deg: float = 33.0,
-                  c_source: bool = True, n_turbines=None) -> dict:
+                  c_source: bool = True, n_turbines=None, layout: dict | None = None) -> dict:
     """The actor as the controller runs it: raw-observation WSPOLICY (obs.py's normalisation in
-    the file), the SAC-MPC inflow ranges or the SAC-RL yaw limit; plus TorchScript and C source."""
+    the file, the observation's layout in its obs_tag: `layout` as obs_layout gives it, by default
+    the single sample), the SAC-MPC inflow ranges or the SAC-RL yaw limit; plus TorchScript and C
+    source."""
     from . import export
-    n = n_turbines or actor.fc1.in_features // obsmod.OBS_PER_TURBINE
-    off, scale = obsmod.obs_offset_scale(n)
+    layout = layout or {"window_steps": 1, "prev_action_dim": 0, "tag": obsmod.OBS_TAG}
+    prev = int(layout["prev_action_dim"])
+    n = n_turbines or (actor.fc1.in_features - prev) // obsmod.OBS_PER_TURBINE
+    off, scale = obsmod.obs_offset_scale(n, prev)
     r = obsmod.INFLOW_RANGES
-    kw = dict(obs_offset=off, obs_scale=scale, obs_input="raw", obs_tag=obsmod.OBS_TAG, label=label[:63],
+    kw = dict(obs_offset=off, obs_scale=scale, obs_input="raw", obs_tag=layout["tag"], label=label[:63],
               yaw_limit_deg=yaw_limit_deg, c_source=c_source)
     if mode == "sac-mpc":
         return export.export_actor(actor, outdir, action_tag=export.TAG_MPC_ESTIMATE, wd=r["wd_deg"],
@@ -180,11 +204,22 @@ def evaluate_policy(cfg: dict, actor, outdir, label: str = "") -> dict:
     """The deterministic policy through the controller's C path at the eval cases."""
     e = cfg["eval"]
     mode = cfg["run"]["env"]
-    info = export_policy(actor, mode, outdir, label=label, yaw_limit_deg=cfg["farm"]["yaw_limit_deg"], c_source=False)
+    n = closed_loop_turbines(actor, cfg)
+    info = export_policy(actor, mode, outdir, label=label, yaw_limit_deg=cfg["farm"]["yaw_limit_deg"], c_source=False,
+                         n_turbines=n, layout=obs_layout(cfg, n))
     return closed_loop.run_cases(POLICY_CONTROLLER[mode], eval_wds(cfg), ws_mps=e["ws_mps"], ti=e["ti"],
                                  seed=e["seed"], burn_in_s=e["burn_in_s"], duration_s=e["duration_s"],
                                  model=cfg["farm"]["model"], policy=info["policy_bin"], traces=bool(e["traces"]),
                                  tool="wakesteer train")
+
+
+def closed_loop_turbines(actor, cfg: dict) -> int:
+    """The farm's turbine count from the actor's input size and the configured layout."""
+    prev = bool(cfg["farm"]["obs_prev_action"])
+    d = actor.fc1.in_features
+    if cfg["run"]["env"] == "sac-mpc":
+        return (d - (3 if prev else 0)) // obsmod.OBS_PER_TURBINE
+    return d // (obsmod.OBS_PER_TURBINE + (1 if prev else 0))
 
 
 def make_evaluate(cfg: dict, run_dir, logger):

@@ -3,7 +3,11 @@
 Observation (the paper's s_env): per turbine i, in the farm layout's order,
     [u_1, phi_1, gamma_1, u_2, phi_2, gamma_2, ...]      (length 3 * N_T)
 with u the measured rotor wind speed [m/s], phi the measured wind direction [deg] and gamma the
-yaw offset [deg], each mapped linearly onto [-1, 1] from these documented ranges:
+yaw offset [deg] — each the rolling mean over the last K 5 s measurements (WindGym's convention:
+its Mes/TurbMes classes return the mean of a window of per-step samples; K = 1 is the latest
+sample alone; window_mean below, the controller's observation.hpp computes the same bits) —
+optionally followed by the previous action (clipped to [-1, 1]; zeros at an episode's first
+decision), then mapped linearly onto [-1, 1] from these documented ranges:
 
     ws_mps          [0, 20]     (offset 10,  scale 1/10)
     wd_deg          [250, 290]  (offset 270, scale 1/20)
@@ -21,7 +25,7 @@ non-finite raw value (a faulty sensor) becomes 0 after normalisation.
 Actions:
   SAC-MPC  a in [-1, 1]^3 -> (wd, ws, TI) by v = min + (a + 1)/2 (max - min), a clipped to [-1, 1]
            first, with
-               wd_deg [255, 285], ws_mps [6, 14], ti [0.02, 0.20]
+               wd_deg [255, 285], ws_mps [6, 14], ti [0.02, 0.12]
            the same formula and order of operations (float32 action widened to double) as
            policy_denormalise_inflow in policy.h; INFLOW_RANGES goes into the policy file.
   SAC-RL   a in [-1, 1]^N_T -> yaw rates a * R_MAX_DEG_S (0.5 deg/s), a clipped to [-1, 1]; the
@@ -38,14 +42,15 @@ OBS_RANGES = {
     "yaw_offset_deg": (-45.0, 45.0),
 }
 OBS_PER_TURBINE = 3
-OBS_TAG = "raw ws,wd,yaw per turbine"
+OBS_TAG = "raw ws,wd,yaw per turbine"  # the layout's base name in the policy file (obs_tag)
+MAX_WINDOW_STEPS = 720                 # controller/core/observation.hpp kMaxObsWindowSteps
 
 # SAC-MPC denormalisation ranges (policy file fields wd_deg_min/max, ws_mps_min/max, ti_min/max).
 INFLOW_RANGES = {
     "wd_deg": (255.0, 285.0),
     "ws_mps": (6.0, 14.0),
-    "ti": (0.02, 0.20),
-}
+    "ti": (0.02, 0.12),  # centred on the paper's 7 %: a fresh policy's middle estimate (issue 13; with
+}                        # 0.02-0.20 it was TI 0.11, -9.5 % of farm power at 270 deg)
 R_MAX_DEG_S = 0.5  # SAC-RL: the controller's yaw-rate limit r_max
 
 
@@ -57,12 +62,55 @@ def _per_input_offset_scale():
     return off, sc
 
 
-def obs_offset_scale(n_turbines: int):
-    """(obs_offset, obs_scale), float32 arrays of length 3 * n_turbines, for the policy file
-    (obs_input = POLICY_OBS_RAW): the C policy computes x0 = (obs - obs_offset) * obs_scale."""
+def obs_offset_scale(n_turbines: int, prev_action_dim: int = 0):
+    """(obs_offset, obs_scale), float32 arrays of length 3 * n_turbines (+ prev_action_dim: offset
+    0, scale 1, the action being in [-1, 1] already), for the policy file (obs_input =
+    POLICY_OBS_RAW): the C policy computes x0 = (obs - obs_offset) * obs_scale."""
     off, sc = _per_input_offset_scale()
-    return (np.tile(np.asarray(off, dtype=np.float32), n_turbines),
-            np.tile(np.asarray(sc, dtype=np.float32), n_turbines))
+    return (np.concatenate([np.tile(np.asarray(off, dtype=np.float32), n_turbines),
+                            np.zeros(prev_action_dim, np.float32)]),
+            np.concatenate([np.tile(np.asarray(sc, dtype=np.float32), n_turbines),
+                            np.ones(prev_action_dim, np.float32)]))
+
+
+def obs_tag(window_steps: int, prev_action: bool, dt_s: float = 5.0) -> str:
+    """The policy file's obs_tag for a layout: OBS_TAG, " mean <K dt>s" when K > 1,
+    " +prev action" (controller/core/observation.hpp parses it)."""
+    tag = OBS_TAG
+    if window_steps > 1:
+        tag += f" mean {int(round(window_steps * dt_s))}s"
+    return tag + (" +prev action" if prev_action else "")
+
+
+def window_steps_of(window_s: float, dt_s: float = 5.0) -> int:
+    """A window in seconds as a whole number of measurements (>= 1)."""
+    k = window_s / dt_s
+    if not (window_s > 0 and abs(k - round(k)) < 1e-9 and 1 <= round(k) <= MAX_WINDOW_STEPS):
+        raise ValueError(f"observation window {window_s!r} s: a positive multiple of {dt_s:g} s, "
+                         f"at most {MAX_WINDOW_STEPS} measurements")
+    return int(round(k))
+
+
+def _wrap180(d):
+    return d - 360.0 * np.floor((d + 180.0) / 360.0)
+
+
+def window_mean(ws_rows, wd_rows, yaw_rows) -> np.ndarray:
+    """The raw observation (float32, 3 N_T) of a window of measurements, rows oldest first
+    ([K][N_T] each): ws and yaw arithmetic means; wd the newest sample plus the mean of the
+    differences to it wrapped to [-180, 180), wrapped to [0, 360). The operations and their order
+    are ObsWindow::mean's (double sums oldest to newest, one division, one rounding to float), so
+    the two give the same bits; with K = 1 it is the sample itself."""
+    ws, wd, yaw = (np.asarray(v, dtype=np.float64) for v in (ws_rows, wd_rows, yaw_rows))
+    ref = wd[-1]
+    acc_ws, acc_wd, acc_yaw = np.zeros_like(ref), np.zeros_like(ref), np.zeros_like(ref)
+    for j in range(ws.shape[0]):  # sequential: numpy's pairwise sum would order them otherwise
+        acc_ws = acc_ws + ws[j]
+        acc_wd = acc_wd + _wrap180(wd[j] - ref)
+        acc_yaw = acc_yaw + yaw[j]
+    n = float(ws.shape[0])
+    x = ref + acc_wd / n
+    return raw_observation(acc_ws / n, x - 360.0 * np.floor(x / 360.0), acc_yaw / n)
 
 
 def raw_observation(ws_mps, wd_deg, yaw_offset_deg) -> np.ndarray:
@@ -75,11 +123,11 @@ def raw_observation(ws_mps, wd_deg, yaw_offset_deg) -> np.ndarray:
     return raw
 
 
-def normalise_raw(raw: np.ndarray, clip: bool = True) -> np.ndarray:
+def normalise_raw(raw: np.ndarray, clip: bool = True, prev_action_dim: int = 0) -> np.ndarray:
     """(raw - offset) * scale in float32 (the C policy's formula), then optionally clipped to
-    [-1, 1]; non-finite entries become 0."""
+    [-1, 1]; non-finite entries become 0. The last prev_action_dim entries are a previous action."""
     raw = np.asarray(raw, dtype=np.float32)
-    off, sc = obs_offset_scale(raw.shape[-1] // 3)
+    off, sc = obs_offset_scale((raw.shape[-1] - prev_action_dim) // 3, prev_action_dim)
     with np.errstate(invalid="ignore", over="ignore"):
         x = (raw - off) * sc  # float32 - float32, then float32 * float32: one rounding each
     x = np.where(np.isfinite(x), x, np.float32(0.0)).astype(np.float32)
@@ -92,7 +140,7 @@ def build_observation(ws_mps, wd_deg, yaw_offset_deg, clip: bool = True) -> np.n
     return normalise_raw(raw_observation(ws_mps, wd_deg, yaw_offset_deg), clip=clip)
 
 
-def denormalise_inflow(action):
+def denormalise_inflow(action, ranges: dict = INFLOW_RANGES):
     """SAC-MPC action (3,) -> (wd_deg, ws_mps, ti) as floats, policy_denormalise_inflow's formula:
     the action as float32, clipped to [-1, 1], widened to double, lo + (c + 1) * 0.5 * (hi - lo)."""
     a = np.asarray(action, dtype=np.float32).reshape(-1)
@@ -101,7 +149,7 @@ def denormalise_inflow(action):
     if not np.all(np.isfinite(a)):
         raise ValueError("SAC-MPC action is not finite")
     out = []
-    for v, (lo, hi) in zip(a, INFLOW_RANGES.values()):
+    for v, (lo, hi) in zip(a, (ranges["wd_deg"], ranges["ws_mps"], ranges["ti"])):
         c = -1.0 if v < -1.0 else (1.0 if v > 1.0 else float(v))
         out.append(lo + (c + 1.0) * 0.5 * (hi - lo))
     return tuple(out)
