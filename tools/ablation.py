@@ -6,7 +6,11 @@ makes them) holds its log.jsonl; a run's result is its last "eval_detail" line a
 --steps (default: the latest): the gain over greedy per wind direction and their mean, and the mean
 |estimate - truth| of the MPC's inflow per component (SAC-MPC). A variant's row is the mean and
 standard deviation over its seeds, beside the idealised MPC's gain (the runs' "baseline" line).
-Prints a markdown table and writes JSON with every number (--json).
+Prints a markdown table and writes JSON with every number (--json). With --sweep SWEEP.json (an
+`estimate-sweep --json` result) and --figure OUT.png: the estimates figure — per wind direction the
+mean bias of each run's estimate (estimate - truth over the MPC's solves of its last evaluation) in
+wd, ws and the TI it chose, against the sweep's best bias there (what a perfect estimator would
+learn: the room).
 """
 from __future__ import annotations
 
@@ -44,6 +48,51 @@ def run_result(run_dir: pathlib.Path, steps: int | None) -> dict | None:
             "curve": [(r["env_steps"], r["gain_mean_pct"]) for r in sorted(ev, key=lambda r: r["env_steps"])]}
 
 
+def estimate_bias(run_dir: pathlib.Path, env_steps: int) -> dict:
+    """wd -> mean (wd, ws) bias and mean TI of the MPC's inflow over the solves of an evaluation."""
+    path = run_dir / "eval" / f"eval_{env_steps:09d}.json"
+    if not path.is_file():
+        return {}
+    out = {}
+    for c in json.loads(path.read_text())["result"]["cases"]:
+        solves = [x for x in c.get("mpc_inflow", []) if x.get("true")]
+        if solves:
+            out[f"{c['wd_deg']:g}"] = {"dwd_deg": statistics.fmean(x["wd_deg"] - x["true"][1] for x in solves),
+                                       "dws_mps": statistics.fmean(x["ws_mps"] - x["true"][0] for x in solves),
+                                       "ti": statistics.fmean(x["ti"] for x in solves)}
+    return out
+
+
+def bias_figure(summary: dict, sweep: dict, out_png: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    best = sweep.get("best_per_wd", {})
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.4))
+    keys = (("dwd_deg", "wd bias [deg]"), ("dws_mps", "ws bias [m/s]"), ("ti", "TI of the estimate"))
+    for k, (key, label) in enumerate(keys):
+        ax = axes[k]
+        for i, (name, v) in enumerate(summary["variants"].items()):
+            for seed, r in v["per_seed"].items():
+                b = r.get("bias", {})
+                ws = sorted(b, key=float)
+                ax.plot([float(w) + 0.3 * (i - 1) for w in ws], [b[w][key] for w in ws], "o", ms=4, color=f"C{i}",
+                        label=name if seed == v["seeds"][0] else None)
+        ws = sorted(best, key=float)
+        ax.plot([float(w) for w in ws], [best[w][key] for w in ws],
+                "k*", ms=12, label="sweep's best")
+        if key == "ti":
+            ax.axhline(0.07, color="grey", ls=":", lw=1)
+        else:
+            ax.axhline(0.0, color="grey", ls=":", lw=1)
+        ax.set(xlabel="true wind direction [deg]", ylabel=label)
+    axes[0].legend(fontsize=7)
+    fig.suptitle("the agent's estimate bias against the estimate-sweep's best (the room)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out_png, dpi=120)
+    plt.close(fig)
+
+
 def mean_std(values: list) -> dict:
     v = [x for x in values if x is not None]
     if not v:
@@ -59,6 +108,7 @@ def summarise(runs_dir: pathlib.Path, steps: int | None) -> dict:
             continue
         r = run_result(d, steps)
         if r is not None:
+            r["bias"] = estimate_bias(d, r["env_steps"])
             variants.setdefault(m.group(1), {})[m.group(2)] = r
     out = {"runs_dir": str(runs_dir), "steps": steps, "variants": {}}
     for name, seeds in variants.items():
@@ -100,6 +150,8 @@ def main(argv=None) -> int:
     ap.add_argument("runs_dir", help="folder of run folders <variant>-s<seed>")
     ap.add_argument("--steps", type=int, help="take each run's evaluation at or before this many transitions")
     ap.add_argument("--json", help="also write the summary here")
+    ap.add_argument("--sweep", help="an estimate-sweep --json result, for --figure")
+    ap.add_argument("--figure", help="the estimates figure (PNG): each run's bias against the sweep's best")
     a = ap.parse_args(argv)
     d = pathlib.Path(a.runs_dir)
     if not d.is_dir():
@@ -108,6 +160,10 @@ def main(argv=None) -> int:
     print(markdown(s))
     if a.json:
         pathlib.Path(a.json).write_text(json.dumps(s, indent=1) + "\n")
+    if a.figure:
+        if not a.sweep:
+            ap.error("--figure needs --sweep")
+        bias_figure(s, json.loads(pathlib.Path(a.sweep).read_text()), a.figure)
     return 0
 
 

@@ -62,6 +62,8 @@ ControlCore::ControlCore(const ControlConfig &config)
                                   " inputs; its observation '" + tag + "' of " + std::to_string(n_) +
                                   " turbines is " + std::to_string(obs_dim) + " raw values");
     obs_window_ = std::make_unique<ObsWindow>(n_, obs_layout_.window_steps);
+    wd_relative_ = cfg_.mode == Mode::kMpcPolicy &&
+                   std::strncmp(cfg_.policy->action_tag, POLICY_TAG_MPC_ESTIMATE_DWD, POLICY_TAG_LEN) == 0;
   }
   if (is_mpc(cfg_.mode)) {
     cfg_.mpc.dt_s = cfg_.dt_s;
@@ -263,6 +265,7 @@ const double *ControlCore::step(const ControlInput &raw, ControlOutput *out) {
         have_inflow = policy_act(cfg_.policy, obs_.data(), action_.data()) == POLICY_OK &&
                       policy_denormalise_inflow(cfg_.policy, action_.data(), &wd, &ws, &ti) == POLICY_OK;
         if (have_inflow) remember_action();
+        if (have_inflow && wd_relative_) wd = wrap360_deg(farm_wd_reference(obs_.data(), n_) + wd);
         inflow = {ws, wd, ti};
       }
       if (have_inflow) {

@@ -140,6 +140,7 @@ class ControlCore {
   std::vector<float> obs_, action_, prev_action_;
   ObsLayout obs_layout_;
   std::unique_ptr<ObsWindow> obs_window_;  // the embedded policy's rolling means (policy modes)
+  bool wd_relative_ = false;               // mpc-policy: the wd action is relative to the measured wd
   void remember_action();
   void propose_from_plan(double t_s, ControlOutput *o);
   const double *finish(ControlOutput *o, ControlOutput *out);

@@ -46,6 +46,15 @@ bool parse_obs_tag(const std::string &tag, double dt_s, ObsLayout *out, std::str
   return true;
 }
 
+double wrap360_deg(double x) { return wrap360(x); }
+
+double farm_wd_reference(const float *obs, int n_turbines) {
+  const double w0 = static_cast<double>(obs[1]);
+  double d = 0.0;
+  for (int i = 0; i < n_turbines; ++i) d += wrap180(static_cast<double>(obs[3 * i + 1]) - w0);
+  return wrap360(w0 + d / static_cast<double>(n_turbines));
+}
+
 ObsWindow::ObsWindow(int n_turbines, int window_steps) : n_(n_turbines), k_(window_steps) {
   if (n_ < 1 || k_ < 1 || k_ > kMaxObsWindowSteps) throw std::invalid_argument("observation window: bad size");
   for (auto *v : {&ws_, &wd_, &yaw_}) v->assign(static_cast<size_t>(n_) * k_, 0.0);

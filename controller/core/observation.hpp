@@ -32,6 +32,13 @@ struct ObsLayout {
 // suffix). A tag outside the grammar (files of other tools) is read as one sample.
 bool parse_obs_tag(const std::string &tag, double dt_s, ObsLayout *out, std::string *why);
 
+// The farm's measured wind direction from a raw observation (3 per turbine, wd second): turbine
+// 0's plus the mean of the others' differences to it wrapped to [-180, 180), wrapped to [0, 360),
+// in double (obs.py farm_wd_reference: the same operations). The reference of a relative
+// wind-direction action (POLICY_TAG_MPC_ESTIMATE_DWD).
+double farm_wd_reference(const float *obs, int n_turbines);
+double wrap360_deg(double x);
+
 class ObsWindow {
  public:
   ObsWindow(int n_turbines, int window_steps);

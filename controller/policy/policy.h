@@ -131,6 +131,10 @@ extern "C" {
 #define POLICY_MAX_FILE_BYTES (POLICY_HEADER_BYTES + 4u * POLICY_MAX_PARAMS + 4u)
 
 #define POLICY_TAG_MPC_ESTIMATE "mpc-estimate wd,ws,ti"
+/* SAC-MPC with a relative wind direction (issue 13): the first component, denormalised onto
+ * [wd_deg_min, wd_deg_max] (e.g. -5 .. 5), is added to the farm's measured wind direction (the mean
+ * over the turbines of the observation's wd; ControlCore) */
+#define POLICY_TAG_MPC_ESTIMATE_DWD "mpc-estimate dwd,ws,ti"
 #define POLICY_TAG_RL_DIRECT "rl-direct yaw-rate"
 
 /* Status codes: 0 is success, every error is negative. */

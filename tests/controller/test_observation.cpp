@@ -2,8 +2,9 @@
 // wrap-around, and the core computing it from every stepped measurement.
 //   test_ctrl_observation            unit checks
 //   test_ctrl_observation K < lines  prints the window mean after each line "ws.. wd.. yaw.." of
-//                                    3 turbines (%.9g: every float exactly), for the Python test
-//                                    that compares obs.py's window_mean bit for bit
+//                                    3 turbines (%.9g: every float exactly) and the farm's wd
+//                                    reference of it (%.17g), for the Python test that compares
+//                                    obs.py's window_mean and farm_wd_reference bit for bit
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -57,6 +58,10 @@ static void test_window() {
   w.push(&ws[0], &wd[0], &yaw[0]);
   w.mean(o);
   CHECK(o[0] == 8.0f && o[1] == 358.0f && o[2] == 0.0f);  // one sample: itself
+  const float farm[9] = {10, 358, 0, 10, 4, 0, 10, 1, 0};  // wd 358, 4, 1: the mean is 1 (north + 1)
+  CHECK(std::fabs(ctrl::farm_wd_reference(farm, 3) - 1.0) < 1e-12);
+  const float row[9] = {10, 265, 0, 10, 266, 0, 10, 267, 0};
+  CHECK(std::fabs(ctrl::farm_wd_reference(row, 3) - 266.0) < 1e-12);
 }
 
 static int print_means(int k) {
@@ -71,7 +76,7 @@ static int print_means(int k) {
     w.push(v, v + 3, v + 6);
     w.mean(o);
     for (int i = 0; i < 9; ++i) std::printf(i ? " %.9g" : "%.9g", static_cast<double>(o[i]));
-    std::printf("\n");
+    std::printf(" %.17g\n", ctrl::farm_wd_reference(o, 3));
   }
   return 0;
 }

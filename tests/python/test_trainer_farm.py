@@ -134,3 +134,26 @@ def test_shipped_policies_reproduce_their_evaluation(controller, model):
     res = json.loads(r.stdout.strip().splitlines()[-1])
     assert res["policy"].endswith(f"models/{model}/policy.bin")
     assert res["cases"][0]["mean_farm_power_w"] == pytest.approx(doc["paper_cases"]["farm_power_w"]["270"], rel=1e-12)
+
+
+def test_relative_wd_action_trains_and_runs_in_the_controller(tmp_path):
+    """farm.wd_action relative (issue 13): the env sends the measured wd plus a correction of at
+    most wd_relative_deg, and the exported policy (POLICY_TAG_MPC_ESTIMATE_DWD) makes the
+    controller's C path do the same: every solve's wd lies within 2 deg + that of the truth (the
+    vanes' 60 s means are within about 1 deg of it), also for the untrained policy."""
+    _need_namespace()
+    cmd = [sys.executable, "-m", "wakesteer_trainer.farm", "--config", str(REPO_ROOT / "trainer" / "configs" / "sac-mpc.toml"),
+           "--no-progress", "--set", f"run.runs_dir={tmp_path}", "--set", "run.name=rel", "--set", "run.total_steps=60",
+           "--set", "sac.eval_every=60", "--set", "farm.wd_action=relative", "--set", "farm.wd_relative_deg=3",
+           *sum((["--set", s] for s in TINY), [])]
+    env = dict(_env(7926), PYTHONPATH=os.pathsep.join([str(REPO_ROOT / "trainer"), os.environ.get("PYTHONPATH", "")]))
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    for name in ("eval_000000000.json", "eval_000000060.json"):
+        ev = json.loads((tmp_path / "rel" / "eval" / name).read_text())
+        assert ev["result"]["policy"].endswith("policy.bin")
+        for case in ev["result"]["cases"]:
+            errs = [abs(s["wd_deg"] - s["true"][1]) for s in case["mpc_inflow"] if s["true"]]
+            assert errs and max(errs) <= 3.0 + 2.0, (name, case["wd_deg"], max(errs))
+    with pytest.raises(config_mod.ConfigError, match="wd_action"):
+        farm.load_config(None, ["farm.wd_action=sideways"])

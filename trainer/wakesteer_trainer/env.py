@@ -136,6 +136,7 @@ class _EnvSlot:
         self.episode = 0
         self.window = collections.deque(maxlen=window_steps)  # (ws, wd, yaw) of the last measurements
         self.prev_action = np.zeros(0, np.float32)            # sized once the action's size is known
+        self.raw_obs = None                                   # the decision's raw observation (float32)
         self.meas: list = []          # (farm_measurements_t, truth at that time) of the current step
         self.truth = None             # latest inflow_truth_t of the episode
         self.decision = None          # (meas seq, t_s, measurement, truth): the decision measurement
@@ -157,7 +158,7 @@ class WakeFarmVecEnv(VectorEnv):
                  extra_controller_args: tuple = (), reset_options: Optional[dict] = None,
                  attach_run_id: Optional[int] = None, sim_workers: int = 1,
                  obs_window_s: Optional[float] = None, obs_prev_action: bool = False,
-                 inflow_ranges: Optional[dict] = None):
+                 inflow_ranges: Optional[dict] = None, wd_action: str = "absolute", wd_relative_deg: float = 5.0):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {sorted(MODES)}")
         if scenario not in SCENARIOS:
@@ -177,6 +178,16 @@ class WakeFarmVecEnv(VectorEnv):
         self.obs_prev_action = bool(obs_prev_action)
         # SAC-MPC: the action's denormalisation ranges (obs.INFLOW_RANGES, which the policy file records)
         self.inflow_ranges = dict(inflow_ranges or obsmod.INFLOW_RANGES)
+        # "relative": the wd component is a correction in [-wd_relative_deg, +wd_relative_deg] to the
+        # farm's measured wd (obs.farm_wd_reference of the decision's observation), as mpc-policy does
+        # with a POLICY_TAG_MPC_ESTIMATE_DWD file; "absolute": the estimate itself (the paper's)
+        if wd_action not in ("absolute", "relative"):
+            raise ValueError("wd_action must be 'absolute' or 'relative'")
+        self.wd_relative = wd_action == "relative"
+        if self.wd_relative:
+            if not 0.0 < wd_relative_deg <= 45.0:
+                raise ValueError("wd_relative_deg must be in (0, 45]")
+            self.inflow_ranges["wd_deg"] = (-float(wd_relative_deg), float(wd_relative_deg))
         self.actions_per_episode = int(round(episode_s / period_s))
         if self.actions_per_episode < 1 or abs(self.actions_per_episode * period_s - episode_s) > 1e-9:
             raise ValueError(f"episode_s must be a positive multiple of {period_s:g} s in {mode}")
@@ -529,7 +540,8 @@ class WakeFarmVecEnv(VectorEnv):
         else:
             m, n = s.decision[2], self.n_turbines
             raw = obsmod.raw_observation(m.ws_mps[:n], m.wd_deg[:n], m.yaw_offset_deg[:n])
-        return obsmod.normalise_raw(np.concatenate([raw, s.prev_action]), prev_action_dim=self.prev_action_dim)
+        s.raw_obs = np.concatenate([raw, s.prev_action])  # float32: what the C policy is given
+        return obsmod.normalise_raw(s.raw_obs, prev_action_dim=self.prev_action_dim)
 
     def reset(self, *, seed=None, options: Optional[dict] = None):
         super().reset(seed=seed)
@@ -557,6 +569,8 @@ class WakeFarmVecEnv(VectorEnv):
             d_seq, d_t = s.decision[0], s.decision[1]
             if self.mode == "sac-mpc":
                 wd, ws, ti = obsmod.denormalise_inflow(actions[e], self.inflow_ranges)
+                if self.wd_relative:
+                    wd = obsmod.wrap360(obsmod.farm_wd_reference(s.raw_obs, n) + wd)
                 est = M["inflow_estimate_t"]()
                 est.header = self._header(e, d_t)
                 est.meas_seq, est.source = d_seq, est.SOURCE_TRAINER

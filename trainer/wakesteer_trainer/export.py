@@ -30,6 +30,7 @@ import torch.nn as nn
 from .config import REPO_ROOT
 
 TAG_MPC_ESTIMATE = "mpc-estimate wd,ws,ti"
+TAG_MPC_ESTIMATE_DWD = "mpc-estimate dwd,ws,ti"  # wd relative to the measured one (policy.h)
 TAG_RL_DIRECT = "rl-direct yaw-rate"
 OBS_NORMALISED, OBS_RAW = 0, 1
 HEADER_BYTES = 296

@@ -47,6 +47,8 @@ FARM_DEFAULTS = {
         "obs_window_s": 0.0,        # observation: rolling means over this many seconds of 5 s
                                     # measurements (obs.py; 5: the latest alone; 0: the decision period)
         "obs_prev_action": False,   # the previous action after the means
+        "wd_action": "absolute",    # SAC-MPC's wd: "absolute" (the paper's estimate) or "relative"
+        "wd_relative_deg": 5.0,     #   (a correction of up to this many degrees to the measured wd)
     },
     "eval": {
         "wds_deg": "265,270,275",
@@ -77,6 +79,10 @@ def load_config(path=None, overrides=()) -> dict:
     if env not in ("sac-mpc", "sac-rl"):
         raise config_mod.ConfigError(f"config: run.env = {env!r}: the farm trains 'sac-mpc' or 'sac-rl'")
     f, e = cfg["farm"], cfg["eval"]
+    if f["wd_action"] not in ("absolute", "relative"):
+        raise config_mod.ConfigError(f"config: farm.wd_action = {f['wd_action']!r}: 'absolute' or 'relative'")
+    if not 0.0 < f["wd_relative_deg"] <= 45.0:
+        raise config_mod.ConfigError("config: farm.wd_relative_deg must be in (0, 45]")
     if f["scenario"] not in ("constant", "wander"):
         raise config_mod.ConfigError(f"config: farm.scenario = {f['scenario']!r}: 'constant' or 'wander'")
     if not f["wd_min_deg"] <= f["wd_max_deg"]:
@@ -113,7 +119,8 @@ def make_vec_env(cfg: dict):
                           wd_range_deg=(f["wd_min_deg"], f["wd_max_deg"]), scenario=f["scenario"],
                           episode_s=f["episode_s"], burn_in_s=f["burn_in_s"], model=f["model"],
                           yaw_limit_deg=f["yaw_limit_deg"], sim_workers=f["sim_workers"],
-                          obs_window_s=obs_window_s(cfg), obs_prev_action=f["obs_prev_action"])
+                          obs_window_s=obs_window_s(cfg), obs_prev_action=f["obs_prev_action"],
+                          wd_action=f["wd_action"], wd_relative_deg=f["wd_relative_deg"])
 
 
 def obs_window_s(cfg: dict) -> float:
@@ -121,6 +128,12 @@ def obs_window_s(cfg: dict) -> float:
     from .env import MODES
     w = float(cfg["farm"]["obs_window_s"])
     return MODES[cfg["run"]["env"]][1] if w == 0 else w
+
+
+def wd_relative_deg(cfg: dict):
+    """The relative wd action's half range when farm.wd_action is "relative", else None."""
+    f = cfg["farm"]
+    return float(f["wd_relative_deg"]) if f["wd_action"] == "relative" else None
 
 
 def obs_layout(cfg: dict, n_turbines: int) -> dict:
@@ -133,7 +146,8 @@ def obs_layout(cfg: dict, n_turbines: int) -> dict:
 
 
 def export_policy(actor, mode: str, outdir, label: str = "", yaw_limit_deg: float = 33.0,
-                  c_source: bool = True, n_turbines=None, layout: dict | None = None) -> dict:
+                  c_source: bool = True, n_turbines=None, layout: dict | None = None,
+                  wd_relative_deg: float | None = None) -> dict:
     """The actor as the controller runs it: raw-observation WSPOLICY (obs.py's normalisation in
     the file, the observation's layout in its obs_tag: `layout` as obs_layout gives it, by default
     the single sample), the SAC-MPC inflow ranges or the SAC-RL yaw limit; plus TorchScript and C
@@ -147,8 +161,10 @@ def export_policy(actor, mode: str, outdir, label: str = "", yaw_limit_deg: floa
     kw = dict(obs_offset=off, obs_scale=scale, obs_input="raw", obs_tag=layout["tag"], label=label[:63],
               yaw_limit_deg=yaw_limit_deg, c_source=c_source)
     if mode == "sac-mpc":
-        return export.export_actor(actor, outdir, action_tag=export.TAG_MPC_ESTIMATE, wd=r["wd_deg"],
-                                   ws=r["ws_mps"], ti=r["ti"], **kw)
+        tag, wd = export.TAG_MPC_ESTIMATE, r["wd_deg"]
+        if wd_relative_deg:
+            tag, wd = export.TAG_MPC_ESTIMATE_DWD, (-float(wd_relative_deg), float(wd_relative_deg))
+        return export.export_actor(actor, outdir, action_tag=tag, wd=wd, ws=r["ws_mps"], ti=r["ti"], **kw)
     return export.export_actor(actor, outdir, action_tag=export.TAG_RL_DIRECT, **kw)
 
 
@@ -206,7 +222,7 @@ def evaluate_policy(cfg: dict, actor, outdir, label: str = "") -> dict:
     mode = cfg["run"]["env"]
     n = closed_loop_turbines(actor, cfg)
     info = export_policy(actor, mode, outdir, label=label, yaw_limit_deg=cfg["farm"]["yaw_limit_deg"], c_source=False,
-                         n_turbines=n, layout=obs_layout(cfg, n))
+                         n_turbines=n, layout=obs_layout(cfg, n), wd_relative_deg=wd_relative_deg(cfg))
     return closed_loop.run_cases(POLICY_CONTROLLER[mode], eval_wds(cfg), ws_mps=e["ws_mps"], ti=e["ti"],
                                  seed=e["seed"], burn_in_s=e["burn_in_s"], duration_s=e["duration_s"],
                                  model=cfg["farm"]["model"], policy=info["policy_bin"], traces=bool(e["traces"]),

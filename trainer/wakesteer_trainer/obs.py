@@ -140,6 +140,22 @@ def build_observation(ws_mps, wd_deg, yaw_offset_deg, clip: bool = True) -> np.n
     return normalise_raw(raw_observation(ws_mps, wd_deg, yaw_offset_deg), clip=clip)
 
 
+def farm_wd_reference(raw_obs, n_turbines: int) -> float:
+    """The farm's measured wind direction from a raw observation (float32, wd at 1, 4, 7, ...):
+    turbine 0's plus the mean of the others' differences to it wrapped to [-180, 180), wrapped to
+    [0, 360) — controller/core/observation.cpp farm_wd_reference, the same double operations.
+    A relative SAC-MPC wind-direction action (farm.wd_action "relative") is added to it."""
+    w = [float(v) for v in np.asarray(raw_obs, dtype=np.float32)[1:3 * n_turbines:3]]
+    d = 0.0
+    for x in w:
+        d += float(_wrap180(x - w[0]))
+    return wrap360(w[0] + d / float(n_turbines))
+
+
+def wrap360(x: float) -> float:
+    return float(x - 360.0 * np.floor(x / 360.0))
+
+
 def denormalise_inflow(action, ranges: dict = INFLOW_RANGES):
     """SAC-MPC action (3,) -> (wd_deg, ws_mps, ti) as floats, policy_denormalise_inflow's formula:
     the action as float32, clipped to [-1, 1], widened to double, lo + (c + 1) * 0.5 * (hi - lo)."""
