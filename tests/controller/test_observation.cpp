@@ -14,15 +14,7 @@
 
 #include "control.hpp"
 #include "observation.hpp"
-
-static int g_failures = 0;
-#define CHECK(c)                                                         \
-  do {                                                                   \
-    if (!(c)) {                                                          \
-      std::fprintf(stderr, "%s:%d: CHECK(%s) failed\n", __FILE__, __LINE__, #c); \
-      ++g_failures;                                                      \
-    }                                                                    \
-  } while (0)
+#include "test_check.h"
 
 static void test_tags() {
   ctrl::ObsLayout l;
@@ -85,7 +77,5 @@ int main(int argc, char **argv) {
   if (argc == 2) return print_means(std::atoi(argv[1]));
   test_tags();
   test_window();
-  if (g_failures) std::fprintf(stderr, "%d check(s) failed\n", g_failures);
-  else std::printf("test_ctrl_observation: all checks passed\n");
-  return g_failures ? 1 : 0;
+  return TEST_RESULT();
 }

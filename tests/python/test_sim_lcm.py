@@ -94,6 +94,21 @@ def peer(build_dir, request):
         def raw(self, channel, data):
             lc.publish(channel, data)
 
+        answered: set = set()
+
+        def step_answering(self, n, offsets=(0.0, 0.0, 0.0), timeout=20.0):
+            """STEP n of env 0 in lockstep, answering each new measurement with `offsets`; the reply."""
+            seq = self.control(sim_control_t.CMD_STEP, n_steps=n)
+
+            def answer_new():
+                for m in list(got["meas"]):
+                    if m.header.env_id == 0 and m.header.seq not in self.answered:
+                        self.answered.add(m.header.seq)
+                        self.yaw(m, list(offsets))
+                return any(s.ack_seq == seq for s in got["state"])
+            assert self.pump(answer_new, timeout)
+            return self.reply_to(seq)
+
     p = Peer()
     p.got, p.proc = got, proc
     assert p.pump(lambda: len({s.header.env_id for s in got["state"] if s.state == sim_state_t.STATE_IDLE}) == 2, 30), \
@@ -315,23 +330,9 @@ def test_truth_only_with_the_measurements_replies_name(peer):
     seq = peer.control(sim_control_t.CMD_RESET, seed=5, duration_s=60.0)
     peer.reply_to(seq)
     assert [t.header.t_s for t in peer.got["truth"] if t.header.env_id == 0] == [0.0]
-    answered = set()
-
-    def step(n):
-        seq = peer.control(sim_control_t.CMD_STEP, n_steps=n)
-
-        def answer_new():
-            for m in list(peer.got["meas"]):
-                if m.header.env_id == 0 and m.header.seq not in answered:
-                    answered.add(m.header.seq)
-                    peer.yaw(m, [0.0, 0.0, 0.0])
-            return any(s.ack_seq == seq for s in peer.got["state"])
-        assert peer.pump(answer_new, 20)
-        return peer.reply_to(seq)
-
-    step(4)
-    step(3)
-    r = step(100)  # ends the episode at 60 s
+    peer.step_answering(4)
+    peer.step_answering(3)
+    r = peer.step_answering(100)  # ends the episode at 60 s
     assert r.state == sim_state_t.STATE_DONE
     truth_t = [t.header.t_s for t in peer.got["truth"] if t.header.env_id == 0]
     assert truth_t == [0.0, 20.0, 35.0, 60.0]
