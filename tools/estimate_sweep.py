@@ -47,6 +47,8 @@ def main(argv=None) -> int:
     ap.add_argument("--measured", action="store_true",
                     help="also run estimates from the measurements: at each decision wd = the mean of the turbines' "
                          "measured wd (ws 10, TI 0.07) — a policy that passes the measured wind direction through")
+    ap.add_argument("--obs-window", type=float, default=60.0,
+                    help="--measured: the observation's rolling-mean window [s] the measured wd is read from (60)")
     ap.add_argument("--json", help="also write the result here")
     a = ap.parse_args(argv)
     if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
@@ -78,7 +80,8 @@ def main(argv=None) -> int:
     lo, hi = obsmod.OBS_RANGES["wd_deg"]
     for first in range(0, len(farm_wds), MAX_FARMS):
         ids = list(range(first, min(first + MAX_FARMS, len(farm_wds))))
-        env = WakeFarmVecEnv(len(ids), "sac-mpc", episode_s=60.0 * steps, autoreset=False, inflow_ranges=r)
+        env = WakeFarmVecEnv(len(ids), "sac-mpc", episode_s=60.0 * steps, autoreset=False, inflow_ranges=r,
+                             obs_window_s=a.obs_window, burn_in_s=max(300.0, a.obs_window))
         try:
             obs, _ = env.reset(seed=0, options={"wd_deg": [farm_wds[i] for i in ids], "sim_seed": a.seed})
             for _ in range(steps):
@@ -97,7 +100,8 @@ def main(argv=None) -> int:
             env.close()
     meas_power = power[:n_meas]
     power = power[n_meas:]
-    out = {"benchmark": "estimate-sweep", "seed": a.seed, "duration_s": 60.0 * steps, "cases": []}
+    out = {"benchmark": "estimate-sweep", "seed": a.seed, "duration_s": 60.0 * steps, "obs_window_s": a.obs_window,
+           "cases": []}
     for (wd, dwd, dws, ti), p in zip(cases, power):
         ref = next(pp for (w2, d2, s2, t2), pp in zip(cases, power) if w2 == wd and d2 == 0 and s2 == 0 and abs(t2 - 0.07) < 1e-9) \
             if any(c[0] == wd and c[1] == 0 and c[2] == 0 and abs(c[3] - 0.07) < 1e-9 for c in cases) else None
