@@ -21,7 +21,10 @@
  * Observation: `obs_input` says what the caller must pass: POLICY_OBS_NORMALISED (the observation
  * already in the trainer's normalised form, DESIGN.md "RL": per turbine (ws, wd, yaw) in [-1, 1];
  * offset 0 and scale 1 then) or POLICY_OBS_RAW (physical measurements; obs_offset/obs_scale do the
- * normalisation, e.g. offset = (low + high)/2, scale = 2/(high - low)). `obs_tag` names the layout.
+ * normalisation, e.g. offset = (low + high)/2, scale = 2/(high - low)). `obs_tag` names the layout;
+ * the controller computes the one it names (controller/core/observation.hpp: "raw ws,wd,yaw per
+ * turbine[ mean Ns][ +prev action]", rolling means over N s and the previous action) and refuses a
+ * layout of that grammar it cannot compute.
  *
  * Action: `action_tag` names its meaning, e.g. POLICY_TAG_MPC_ESTIMATE "mpc-estimate wd,ws,ti"
  * (SAC-MPC: three normalised components, denormalised linearly onto [wd_deg_min, wd_deg_max],

@@ -59,7 +59,6 @@ import subprocess
 import sys
 import tempfile
 import time
-import urllib.parse
 from typing import Optional
 
 import gymnasium as gym
