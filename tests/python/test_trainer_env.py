@@ -108,6 +108,7 @@ def test_window_mean_identical_to_the_controllers(k):
         pytest.skip("test_ctrl_observation not built")
     ws, wd, yaw = _measurement_stream(80, seed=k)
     wd[40:] = (wd[40:] + 90.0) % 360.0  # 340 .. 20 deg: the wrap-around
+    yaw[:k + 2, 1] = -0.0  # a signed zero: summed from +0.0 in both
     text = "\n".join(" ".join(repr(float(v)) for v in np.concatenate([ws[j], wd[j], yaw[j]])) for j in range(len(ws)))
     out = subprocess.run([str(OBS_TOOL), str(k)], input=text + "\n", capture_output=True, text=True, check=True).stdout
     rows = [line.split() for line in out.splitlines()]
@@ -115,7 +116,7 @@ def test_window_mean_identical_to_the_controllers(k):
     for j in range(len(ws)):
         lo = max(0, j + 1 - k)
         py = obsmod.window_mean(ws[lo:j + 1], wd[lo:j + 1], yaw[lo:j + 1])
-        np.testing.assert_array_equal(py, c[j], err_msg=f"measurement {j}")
+        assert py.tobytes() == c[j].tobytes(), f"measurement {j}: {py} != {c[j]}"  # bits, the zeros' signs too
         assert obsmod.farm_wd_reference(py, 3) == float(rows[j][9]), f"wd reference of measurement {j}"
     one = obsmod.window_mean(ws[:1], wd[:1], yaw[:1])
     np.testing.assert_array_equal(one, obsmod.raw_observation(ws[0], wd[0], yaw[0]))  # K = 1: the sample

@@ -103,11 +103,11 @@ def window_mean(ws_rows, wd_rows, yaw_rows) -> np.ndarray:
     the two give the same bits; with K = 1 it is the sample itself."""
     ws, wd, yaw = (np.asarray(v, dtype=np.float64) for v in (ws_rows, wd_rows, yaw_rows))
     ref = wd[-1]
-    acc_ws, acc_wd, acc_yaw = np.zeros_like(ref), np.zeros_like(ref), np.zeros_like(ref)
-    for j in range(ws.shape[0]):  # sequential: numpy's pairwise sum would order them otherwise
-        acc_ws = acc_ws + ws[j]
-        acc_wd = acc_wd + _wrap180(wd[j] - ref)
-        acc_yaw = acc_yaw + yaw[j]
+    # Sums in order, oldest first, from 0.0 (as the C++ loop: 0.0 + x is x, and -0.0 becomes +0.0):
+    # np.add.accumulate adds sequentially; np.sum's pairwise order would round differently.
+    rows = np.stack([ws, _wrap180(wd - ref), yaw])                      # [3][K][N]
+    rows = np.concatenate([np.zeros((3, 1) + rows.shape[2:]), rows], axis=1)
+    acc_ws, acc_wd, acc_yaw = np.add.accumulate(rows, axis=1)[:, -1]
     n = float(ws.shape[0])
     x = ref + acc_wd / n
     return raw_observation(acc_ws / n, x - 360.0 * np.floor(x / 360.0), acc_yaw / n)
