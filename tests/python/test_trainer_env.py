@@ -287,3 +287,16 @@ def test_attach_to_running_processes_and_rejoin():
         for p in procs:
             p.kill()
             p.wait()
+
+
+def test_reward_offset_shifts_every_reward():
+    """farm.reward_offset: the same episode (seed, actions) gives every reward less the offset."""
+    _needs_lcm()
+    from wakesteer_trainer.env import WakeFarmVecEnv
+    out = {}
+    for offset in (0.0, 0.6):
+        with WakeFarmVecEnv(1, "sac-mpc", episode_s=180.0, burn_in_s=60.0, reward_offset=offset, **FAST) as env:
+            env.reset(seed=5)
+            out[offset] = [float(env.step(np.zeros((1, 3), np.float32))[1][0]) for _ in range(3)]
+    assert all(0.3 < r < 1.2 for r in out[0.0])
+    np.testing.assert_allclose(out[0.6], np.array(out[0.0]) - 0.6, rtol=0, atol=1e-12)

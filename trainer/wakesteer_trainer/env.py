@@ -22,7 +22,8 @@ One agent step (all envs batched: every env's input and STEP command first, then
     meas_seq = its seq, then STEP 12 (60 s, the MPC period);
     sac-rl: publish yaw_rate_action_t (rates a * 0.5 deg/s, period 10 s), then STEP 2 (10 s);
   * wait for each env's sim_state_t (ack_seq) and the step's measurements (WAKESTEER_MEAS).
-Reward = mean over the step's 5 s samples of sum_i P_i / (N_T * P(u_bar)); P_i is the measured
+Reward = mean over the step's 5 s samples of sum_i P_i / (N_T * P(u_bar)) (minus reward_offset, 0 by
+default); P_i is the measured
 electrical power, P(u_bar) the DTU 10 MW power (libwake) at the episode's mean ambient wind speed,
 which is the scenario's nominal ws (10 m/s: constant and wd-wander scenarios keep the mean ws).
 
@@ -157,7 +158,8 @@ class WakeFarmVecEnv(VectorEnv):
                  extra_controller_args: tuple = (), reset_options: Optional[dict] = None,
                  attach_run_id: Optional[int] = None, sim_workers: int = 1,
                  obs_window_s: Optional[float] = None, obs_prev_action: bool = False,
-                 inflow_ranges: Optional[dict] = None, wd_action: str = "absolute", wd_relative_deg: float = 5.0):
+                 inflow_ranges: Optional[dict] = None, wd_action: str = "absolute", wd_relative_deg: float = 5.0,
+                 reward_offset: float = 0.0):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {sorted(MODES)}")
         if scenario not in SCENARIOS:
@@ -177,6 +179,10 @@ class WakeFarmVecEnv(VectorEnv):
         self.obs_prev_action = bool(obs_prev_action)
         # SAC-MPC: the action's denormalisation ranges (obs.INFLOW_RANGES, which the policy file records)
         self.inflow_ranges = dict(inflow_ranges or obsmod.INFLOW_RANGES)
+        # A constant taken off every reward (0: the paper's). With bootstrapping at truncations it
+        # changes every Q by the same offset / (1 - gamma): the same optimal policy, a critic whose
+        # targets are not dominated by the ~0.65 / (1 - gamma) of the absolute power.
+        self.reward_offset = float(reward_offset)
         # "relative": the wd component is a correction in [-wd_relative_deg, +wd_relative_deg] to the
         # farm's measured wd (obs.farm_wd_reference of the decision's observation), as mpc-policy does
         # with a POLICY_TAG_MPC_ESTIMATE_DWD file; "absolute": the estimate itself (the paper's)
@@ -600,7 +606,7 @@ class WakeFarmVecEnv(VectorEnv):
             samples = got or [s.decision[2]]
             p = np.array([m.power_w[:n] for m in samples], np.float64)          # [k][i]
             yaw = np.array([m.yaw_offset_deg[:n] for m in samples], np.float64)
-            rewards[e] = float(np.mean(p.sum(axis=1) / (n * s.p_ref_w)))
+            rewards[e] = float(np.mean(p.sum(axis=1) / (n * s.p_ref_w))) - self.reward_offset
             if self.obs_prev_action:
                 s.prev_action[:] = np.clip(actions[e], -1.0, 1.0)
             self._take_decision(e, replies[e])

@@ -49,6 +49,7 @@ FARM_DEFAULTS = {
         "obs_prev_action": False,   # the previous action after the means
         "wd_action": "absolute",    # SAC-MPC's wd: "absolute" (the paper's estimate) or "relative"
         "wd_relative_deg": 5.0,     #   (a correction of up to this many degrees to the measured wd)
+        "reward_offset": 0.0,       # taken off every reward (0: the paper's absolute power; env.py)
     },
     "eval": {
         "wds_deg": "265,270,275",
@@ -120,7 +121,8 @@ def make_vec_env(cfg: dict):
                           episode_s=f["episode_s"], burn_in_s=f["burn_in_s"], model=f["model"],
                           yaw_limit_deg=f["yaw_limit_deg"], sim_workers=f["sim_workers"],
                           obs_window_s=obs_window_s(cfg), obs_prev_action=f["obs_prev_action"],
-                          wd_action=f["wd_action"], wd_relative_deg=f["wd_relative_deg"])
+                          wd_action=f["wd_action"], wd_relative_deg=f["wd_relative_deg"],
+                          reward_offset=f["reward_offset"])
 
 
 def obs_window_s(cfg: dict) -> float:
