@@ -210,11 +210,26 @@ void test_no_allocation_in_the_loop() {
   rl.mode = ctrl::Mode::kRlDirect;
   ctrl::ControlConfig mpc;
   mpc.mode = ctrl::Mode::kMpcIdeal;
-  ctrl::ControlCore a(fixed), b(rl), m(mpc);
+  // The embedded policy with the rolling-mean observation and the previous action (issue 13).
+  static policy_storage_t storage;
+  const uint32_t hidden[2] = {16, 16};
+  char err[128];
+  CHECK(policy_init_random(&storage, 12, 2, hidden, 3, 11, err, sizeof err) == POLICY_OK);
+  storage.policy.obs_input = POLICY_OBS_RAW;
+  std::snprintf(storage.policy.obs_tag, sizeof storage.policy.obs_tag, "%s", "raw ws,wd,yaw per turbine mean 60s +prev action");
+  storage.policy.wd_deg_min = -2, storage.policy.wd_deg_max = 2;
+  std::snprintf(storage.policy.action_tag, sizeof storage.policy.action_tag, "%s", POLICY_TAG_MPC_ESTIMATE_DWD);
+  storage.policy.ws_mps_min = 8, storage.policy.ws_mps_max = 12, storage.policy.ti_min = 0.04, storage.policy.ti_max = 0.12;
+  ctrl::ControlConfig pol;
+  pol.mode = ctrl::Mode::kMpcPolicy;
+  pol.policy = &storage.policy;
+  ctrl::ControlCore a(fixed), b(rl), m(mpc), q(pol);
+  CHECK(q.obs_layout().window_steps == 12 && q.obs_layout().prev_action);
   Farm3 f;
   a.reset(f.yaw);
   b.reset(f.yaw);
   m.reset(f.yaw);
+  q.reset(f.yaw);
   const double rates[3] = {0.1, -0.1, 0.0};
   long loop_allocs = 0, solve_allocs = 0, solves = 0;
   ctrl::ControlOutput out;
@@ -230,6 +245,7 @@ void test_no_allocation_in_the_loop() {
     b.step(in, nullptr);
     const bool due = m.solve_due(in.t_s);
     m.step(in, &out);
+    q.step(in, &out);  // its solves fall on the same steps as m's
     g_counting = 0;
     if (due) {
       solve_allocs += g_allocations;
