@@ -21,16 +21,8 @@ import re
 import statistics
 import sys
 
+from reproduce import read_log, run_wall_s  # noqa: E402  (tools/: one reader of a run's log)
 
-
-def read_log(path: pathlib.Path) -> list:
-    out = []
-    for line in path.read_text().splitlines():
-        try:
-            out.append(json.loads(line))
-        except json.JSONDecodeError:
-            pass  # a line cut by a kill
-    return out
 
 
 def run_result(run_dir: pathlib.Path, steps: int | None) -> dict | None:
@@ -40,11 +32,10 @@ def run_result(run_dir: pathlib.Path, steps: int | None) -> dict | None:
         return None
     last = max(ev, key=lambda r: r["env_steps"])
     ideal = next((r for r in recs if r.get("type") == "baseline" and r.get("controller") == "mpc-ideal"), None)
-    wall = [r["wall_s_total"] for r in recs if "wall_s_total" in r]
     return {"env_steps": last["env_steps"], "gain_mean_pct": last["gain_mean_pct"], "gain_pct": last["gain_pct"],
             "estimate_abs_error": last.get("estimate_abs_error"), "v30_pct": last.get("v30_pct"),
             "ideal_gain_mean_pct": ideal["gain_mean_pct"] if ideal else None,
-            "ideal_gain_pct": ideal["gain_pct"] if ideal else None, "wall_s": max(wall) if wall else None,
+            "ideal_gain_pct": ideal["gain_pct"] if ideal else None, "wall_s": run_wall_s(recs) or None,
             "curve": [(r["env_steps"], r["gain_mean_pct"]) for r in sorted(ev, key=lambda r: r["env_steps"])]}
 
 

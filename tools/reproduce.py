@@ -98,10 +98,7 @@ def final_eval(algo: str, seed: int, root: pathlib.Path, overrides: list) -> dic
     with torch.no_grad():
         pass
     rev = json.loads((run_dir / "run.json").read_text()).get("git_revision", "unknown")
-    n = farm.closed_loop_turbines(actor, cfg)
-    info = farm.export_policy(actor, algo, out / "policy", label=f"{name} {rev[:10]} step {steps}",
-                              yaw_limit_deg=cfg["farm"]["yaw_limit_deg"], n_turbines=n, layout=farm.obs_layout(cfg, n),
-                              wd_relative_deg=farm.wd_relative_deg(cfg))
+    info = farm.export_trained(actor, cfg, out / "policy", label=f"{name} {rev[:10]} step {steps}")
     e = cfg["eval"]
     ctrl = farm.POLICY_CONTROLLER[algo]
     paper = closed_loop.run_cases(ctrl, farm.eval_wds(cfg), ws_mps=e["ws_mps"], ti=e["ti"], seed=e["seed"],

@@ -222,13 +222,20 @@ def evaluate_policy(cfg: dict, actor, outdir, label: str = "") -> dict:
     """The deterministic policy through the controller's C path at the eval cases."""
     e = cfg["eval"]
     mode = cfg["run"]["env"]
-    n = closed_loop_turbines(actor, cfg)
-    info = export_policy(actor, mode, outdir, label=label, yaw_limit_deg=cfg["farm"]["yaw_limit_deg"], c_source=False,
-                         n_turbines=n, layout=obs_layout(cfg, n), wd_relative_deg=wd_relative_deg(cfg))
+    info = export_trained(actor, cfg, outdir, label=label, c_source=False)
     return closed_loop.run_cases(POLICY_CONTROLLER[mode], eval_wds(cfg), ws_mps=e["ws_mps"], ti=e["ti"],
                                  seed=e["seed"], burn_in_s=e["burn_in_s"], duration_s=e["duration_s"],
                                  model=cfg["farm"]["model"], policy=info["policy_bin"], traces=bool(e["traces"]),
                                  tool="wakesteer train")
+
+
+def export_trained(actor, cfg: dict, outdir, label: str = "", c_source: bool = True) -> dict:
+    """export_policy with everything a training's config says: its mode, yaw limit, turbine
+    count, observation layout and wd action."""
+    n = closed_loop_turbines(actor, cfg)
+    return export_policy(actor, cfg["run"]["env"], outdir, label=label, yaw_limit_deg=cfg["farm"]["yaw_limit_deg"],
+                         c_source=c_source, n_turbines=n, layout=obs_layout(cfg, n),
+                         wd_relative_deg=wd_relative_deg(cfg))
 
 
 def closed_loop_turbines(actor, cfg: dict) -> int:
