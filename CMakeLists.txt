@@ -33,6 +33,10 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(NLopt 2.7 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm>=1.3)   # Debian ships no lcmConfig.cmake
+# lcm-gen of the same LCM as the C library: the PyPI lcm wheel brings an lcm-gen of its own
+# (site-packages/bin) whose C++ does not compile against Debian's liblcm 1.3 headers.
+pkg_get_variable(LCM_PREFIX lcm prefix)
+find_program(LCM_GEN lcm-gen HINTS ${LCM_PREFIX}/bin NO_DEFAULT_PATH)
 find_program(LCM_GEN lcm-gen REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)   # JSON lines of the tools (header-only)
 
@@ -50,6 +54,9 @@ foreach(part simulator controller)
   endif()
 endforeach()
 add_subdirectory(tools)
+if(SKBUILD)  # pip install . (scikit-build-core): the Python package's compiled parts
+  add_subdirectory(python)
+endif()
 if(WAKESTEER_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

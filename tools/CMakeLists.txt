@@ -1,25 +1,25 @@
-# Tools on top of the libraries: examples and benchmarks (they print; the launcher calls them).
-add_executable(wakesteer-steady-yaw steady_yaw_opt.cpp)
+# Tools on top of the libraries: the JSON-line tools (jsonl/) and the benchmarks (bench/); the launcher calls them.
+add_executable(wakesteer-steady-yaw jsonl/steady_yaw_opt.cpp)
 target_link_libraries(wakesteer-steady-yaw PRIVATE libwake NLopt::nlopt)
 wakesteer_strict(wakesteer-steady-yaw)
 
-add_executable(wakesteer-bench-wake bench_wake.cpp)
+add_executable(wakesteer-bench-wake bench/bench_wake.cpp)
 target_link_libraries(wakesteer-bench-wake PRIVATE libwake)
 wakesteer_strict(wakesteer-bench-wake)
 
 if(TARGET wakesteer_sim_core)
-  add_executable(wakesteer-bench-sim bench_sim.cpp)
+  add_executable(wakesteer-bench-sim bench/bench_sim.cpp)
   target_link_libraries(wakesteer-bench-sim PRIVATE wakesteer_sim_core)
   wakesteer_strict(wakesteer-bench-sim)
 endif()
 
 if(TARGET wakesteer_ctrl_core)
-  add_executable(wakesteer-mpc-cost mpc_cost.cpp)
+  add_executable(wakesteer-mpc-cost jsonl/mpc_cost.cpp)
   target_link_libraries(wakesteer-mpc-cost PRIVATE wakesteer_ctrl_core nlohmann_json::nlohmann_json)
   wakesteer_strict(wakesteer-mpc-cost)
 endif()
 if(TARGET wakesteer_ctrl_core AND NOT WAKESTEER_SANITIZE)
-  add_executable(wakesteer-bench-mpc bench_mpc.cpp)
+  add_executable(wakesteer-bench-mpc bench/bench_mpc.cpp)
   target_link_libraries(wakesteer-bench-mpc PRIVATE wakesteer_ctrl_core)
   wakesteer_strict(wakesteer-bench-mpc)
 endif()

@@ -1,21 +1,17 @@
-"""Shared pytest setup: where the build lives and how to import the project's Python parts.
+"""Shared pytest setup: where the build lives.
 
-The build directory is `build/` at the repository root unless WAKESTEER_BUILD_DIR says otherwise
-(tools/wakesteer sets it). Generated LCM Python types live in <build>/lcm_types/python.
+The project's Python parts are the installed package `wakesteer` (`tools/wakesteer setup` installs
+it editable into .venv). The build directory the tests drive is `build/` at the repository root
+unless WAKESTEER_BUILD_DIR says otherwise (tools/wakesteer sets it; wakesteer.paths reads it too).
 """
 import os
 import pathlib
-import sys
 
 import pytest
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
 BUILD_DIR = pathlib.Path(os.environ.get("WAKESTEER_BUILD_DIR", REPO_ROOT / "build")).resolve()
 TEST_DATA_DIR = REPO_ROOT / "tests" / "data"
-
-for path in (BUILD_DIR / "lcm_types" / "python", REPO_ROOT / "libwake" / "python", REPO_ROOT / "tools"):
-    if str(path) not in sys.path:
-        sys.path.insert(0, str(path))
 
 
 @pytest.fixture(scope="session")

@@ -1,4 +1,4 @@
-"""wakesteer-controller over LCM: closed loop with the simulator (tools/eval.py), and its answers
+"""wakesteer-controller over LCM: closed loop with the simulator (tools/experiments/eval.py), and its answers
 to a scripted peer that plays the simulator with good and bad measurements."""
 import json
 import os
@@ -23,7 +23,7 @@ def _need_namespace():
 
 def _eval(build_dir, port, *args):
     env = dict(os.environ, LCM_DEFAULT_URL=f"udpm://239.255.76.67:{port}?ttl=0", WAKESTEER_BUILD_DIR=str(build_dir))
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "eval.py"), *args], capture_output=True,
+    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "eval.py"), *args], capture_output=True,
                           text=True, env=env, timeout=300)
     assert proc.returncode == 0, proc.stderr
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -174,7 +174,7 @@ def test_hil_paced_run_has_no_deadline_miss(build_dir):
     controller answers every step in time, MPC solves included."""
     _need_namespace()
     env = dict(os.environ, LCM_DEFAULT_URL="udpm://239.255.76.67:7905?ttl=0", WAKESTEER_BUILD_DIR=str(build_dir))
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "hil.py"), "--pace", "10", "--steps", "24"],
+    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "reliability" / "hil.py"), "--pace", "10", "--steps", "24"],
                           capture_output=True, text=True, env=env, timeout=300)
     assert proc.returncode == 0, proc.stderr
     run = json.loads(proc.stdout.strip().splitlines()[-1])["runs"][0]

@@ -3,14 +3,14 @@ is in fact exact to round-off), on the shared fixtures and on random layouts of 
 
 Fixtures (tests/data, see each file's `meta`): pywake_row3.json and pywake_row3_niayifar_jimenez.json
 were made with PyWake 2.6.20 for the paper's 3-turbine row; pywake_extra.json by
-tools/gen_pywake_fixtures.py (random layouts, yaw, ws, wd, TI; flow maps; a 10 x 10 farm).
+tools/fixtures/gen_pywake_fixtures.py (random layouts, yaw, ws, wd, TI; flow maps; a 10 x 10 farm).
 """
 import json
 
 import numpy as np
 import pytest
 
-from libwake import WakeModel
+from wakesteer.libwake import WakeModel
 
 POWER_RTOL = 1e-3        # the requirement: 0.1 % of PyWake
 POWER_FLOOR_W = 1e3      # turbines at 0 W (below cut-in / beyond cut-out) compared absolutely

@@ -3,7 +3,7 @@ evaluations, the delay layer behaves as the paper's Eq. (1)."""
 import numpy as np
 import pytest
 
-from libwake import LibwakeError, WakeModel, model_names
+from wakesteer.libwake import LibwakeError, WakeModel, model_names
 
 ROW_X = [0.0, 891.5, 1783.0]
 ROW_Y = [0.0, 0.0, 0.0]

@@ -1,5 +1,5 @@
 """tools/wakesteer mpc-cost: the MPC cost as a tool, against an independent implementation of the
-paper's MPC on PyWake (tests/data/mpc_cost_cases.json, made by tools/gen_mpc_fixtures.py), against
+paper's MPC on PyWake (tests/data/mpc_cost_cases.json, made by tools/fixtures/gen_mpc_fixtures.py), against
 libwake's steady answer for a hold plan, and with bad lines."""
 import json
 import subprocess
@@ -7,7 +7,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from libwake import WakeModel
+from wakesteer.libwake import WakeModel
 
 
 def run_tool(build_dir, lines):

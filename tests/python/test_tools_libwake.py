@@ -11,13 +11,11 @@ import pytest
 
 from conftest import REPO_ROOT
 
-WAKE_EVAL = [sys.executable, str(REPO_ROOT / "tools" / "wake_eval.py")]
+WAKE_EVAL = [sys.executable, str(REPO_ROOT / "tools" / "jsonl" / "wake_eval.py")]
 
 
 def _env():
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(REPO_ROOT / "libwake" / "python"), env.get("PYTHONPATH", "")])
-    return env
+    return dict(os.environ)
 
 
 def _wake_eval(lines):
@@ -46,7 +44,7 @@ def test_wake_eval_matches_library_and_survives_bad_lines(build_dir):
     for reply in out[1:-1]:
         assert set(reply) == {"error"} and reply["error"], reply
     assert out[0] == out[-1]
-    from libwake import WakeModel
+    from wakesteer.libwake import WakeModel
     wm = WakeModel("bastankhah-jimenez")
     wm.set_layout(good["x_m"], good["y_m"])
     r = wm.evaluate(10, 270, 0.07, good["yaw_deg"])

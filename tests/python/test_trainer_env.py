@@ -6,7 +6,6 @@ import ctypes.util
 import os
 import struct
 import subprocess
-import sys
 import time
 import zlib
 
@@ -15,10 +14,8 @@ import pytest
 
 from conftest import BUILD_DIR, REPO_ROOT
 
-if str(REPO_ROOT / "trainer") not in sys.path:
-    sys.path.insert(0, str(REPO_ROOT / "trainer"))
 
-from wakesteer_trainer import obs as obsmod  # noqa: E402
+from wakesteer.trainer import obs as obsmod  # noqa: E402
 
 POLICY_TOOL = BUILD_DIR / "controller" / "policy" / "wakesteer-policy-tool"
 N_T = 3
@@ -158,7 +155,7 @@ def _gone(pid):
 
 def test_sac_mpc_vec_env_random_agent():
     _needs_lcm()
-    from wakesteer_trainer.env import WakeFarmVecEnv
+    from wakesteer.trainer.env import WakeFarmVecEnv
     env = WakeFarmVecEnv(2, "sac-mpc", **FAST)
     pids = [p.pid for _, p, _ in env._procs]
     try:
@@ -194,7 +191,7 @@ def test_sac_rl_env_yaw_follows_rates():
     _needs_lcm()
     from gymnasium.utils.passive_env_checker import (check_action_space, check_observation_space,
                                                      env_reset_passive_checker, env_step_passive_checker)
-    from wakesteer_trainer.env import WakeFarmEnv
+    from wakesteer.trainer.env import WakeFarmEnv
     with WakeFarmEnv("sac-rl", obs_window_s=5.0, **FAST) as env:  # the latest sample: the yaw now
         pids = [p.pid for _, p, _ in env._vec._procs]
         assert env.observation_space.shape == (9,) and env.action_space.shape == (3,)
@@ -223,14 +220,14 @@ def test_check_env():
     """Gymnasium's own checker, its determinism check included (same seed, same episode)."""
     _needs_lcm()
     from gymnasium.utils.env_checker import check_env
-    from wakesteer_trainer.env import WakeFarmEnv
+    from wakesteer.trainer.env import WakeFarmEnv
     with WakeFarmEnv("sac-mpc", **FAST) as env:
         check_env(env, skip_render_check=True)
 
 
 def test_autoreset_same_step():
     _needs_lcm()
-    from wakesteer_trainer.env import WakeFarmVecEnv
+    from wakesteer.trainer.env import WakeFarmVecEnv
     with WakeFarmVecEnv(2, "sac-rl", episode_s=20.0, burn_in_s=30.0, obs_window_s=5.0, **FAST) as env:
         pids = [p.pid for _, p, _ in env._procs]
         obs, info = env.reset(seed=3)
@@ -248,7 +245,7 @@ def test_autoreset_same_step():
 
 
 def test_refuses_without_private_namespace(monkeypatch):
-    from wakesteer_trainer.env import private_lcm_url
+    from wakesteer.trainer.env import private_lcm_url
     monkeypatch.setenv("LCM_DEFAULT_URL", "udpm://239.255.76.67:7667?ttl=1")
     with pytest.raises(RuntimeError, match="ttl=0"):
         private_lcm_url()
@@ -263,7 +260,7 @@ def test_attach_to_running_processes_and_rejoin():
     """The env joins a simulator and a controller that run already (attach_run_id), leaves them
     running on close, and a second env — a restarted trainer — rejoins the same run."""
     _needs_lcm()
-    from wakesteer_trainer.env import WakeFarmVecEnv
+    from wakesteer.trainer.env import WakeFarmVecEnv
     url = "udpm://239.255.76.67:7931?ttl=0&recv_buf_size=4194304"
     penv = dict(os.environ, LCM_DEFAULT_URL=url)
     common = ["--envs", "2", "--run-id", "4242"]
@@ -292,7 +289,7 @@ def test_attach_to_running_processes_and_rejoin():
 def test_reward_offset_shifts_every_reward():
     """farm.reward_offset: the same episode (seed, actions) gives every reward less the offset."""
     _needs_lcm()
-    from wakesteer_trainer.env import WakeFarmVecEnv
+    from wakesteer.trainer.env import WakeFarmVecEnv
     out = {}
     for offset in (0.0, 0.6):
         with WakeFarmVecEnv(1, "sac-mpc", episode_s=180.0, burn_in_s=60.0, reward_offset=offset, **FAST) as env:

@@ -12,12 +12,11 @@ import pytest
 
 from conftest import BUILD_DIR, REPO_ROOT
 
-sys.path.insert(0, str(REPO_ROOT / "trainer"))
 
 torch = pytest.importorskip("torch")
 torch.set_num_threads(1)
 
-from wakesteer_trainer import export, sac  # noqa: E402
+from wakesteer.trainer import export, sac  # noqa: E402
 
 POLICY_DIR = REPO_ROOT / "controller" / "policy"
 TOOL = BUILD_DIR / "controller" / "policy" / "wakesteer-policy-tool"
@@ -115,7 +114,7 @@ def test_parity_compiled_c_source(exported, tmp_path):
 
 
 def test_cli_from_checkpoint(tmp_path, capsys):
-    from wakesteer_trainer import checkpoint
+    from wakesteer.trainer import checkpoint
     agent = sac.Agent(9, 3, -np.ones(3), np.ones(3), dict(_sac_cfg()))
     rb = sac.ReplayBuffer(9, 3, 16)
     st = sac.TrainState(0)
@@ -143,5 +142,5 @@ def pathlib_name(p):
 
 
 def _sac_cfg():
-    from wakesteer_trainer import config
+    from wakesteer.trainer import config
     return config.SAC_DEFAULTS

@@ -1,4 +1,4 @@
-"""Farm training (wakesteer_trainer.farm) and the reproduction (tools/reproduce.py), end to end on
+"""Farm training (wakesteer.trainer.farm) and the reproduction (tools/experiments/reproduce.py), end to end on
 the real simulator and controller processes, in miniature: 2 envs, short episodes, a few hundred
 transitions — every part runs (training, periodic evaluation through the controller's C path
 against greedy, checkpoints, V30, export, held-out evaluation, figures, resume)."""
@@ -12,11 +12,10 @@ import pytest
 
 from conftest import REPO_ROOT
 
-sys.path.insert(0, str(REPO_ROOT / "trainer"))
 pytest.importorskip("torch")
 
-from wakesteer_trainer import config as config_mod  # noqa: E402
-from wakesteer_trainer import farm  # noqa: E402
+from wakesteer.trainer import config as config_mod  # noqa: E402
+from wakesteer.trainer import farm  # noqa: E402
 
 TINY = ["run.num_envs=2", "farm.episode_s=600", "sac.learning_starts=40", "sac.batch_size=32",
         "sac.buffer_size=2000", "eval.duration_s=300", "sac.checkpoint_every=20", "sac.log_every=5"]
@@ -60,10 +59,10 @@ def test_rolling_v30_window():
 
 def test_farm_training_evaluates_against_greedy_and_resumes(tmp_path):
     _need_namespace()
-    cmd = [sys.executable, "-m", "wakesteer_trainer.farm", "--config", str(REPO_ROOT / "trainer" / "configs" / "sac-mpc.toml"),
+    cmd = [sys.executable, "-m", "wakesteer.trainer.farm", "--config", str(REPO_ROOT / "trainer" / "configs" / "sac-mpc.toml"),
            "--no-progress", "--set", f"run.runs_dir={tmp_path}", "--set", "run.name=tiny", "--set", "run.total_steps=120",
            "--set", "sac.eval_every=60", *sum((["--set", s] for s in TINY), [])]
-    env = dict(_env(7921), PYTHONPATH=os.pathsep.join([str(REPO_ROOT / "trainer"), os.environ.get("PYTHONPATH", "")]))
+    env = dict(_env(7921))
     r = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     summary = json.loads(r.stdout.strip().splitlines()[-1])
@@ -92,7 +91,7 @@ def test_farm_training_evaluates_against_greedy_and_resumes(tmp_path):
 
 def test_reproduce_in_miniature(tmp_path):
     _need_namespace()
-    args = [sys.executable, str(REPO_ROOT / "tools" / "reproduce.py"), "--results-dir", str(tmp_path), "--run", "mini",
+    args = [sys.executable, str(REPO_ROOT / "tools" / "experiments" / "reproduce.py"), "--results-dir", str(tmp_path), "--run", "mini",
             "--steps", "80", "--seeds", "1", "--no-progress", "--set", "sac.eval_every=80",
             *sum((["--set", s] for s in TINY), [])]
     r = subprocess.run(args, capture_output=True, text=True, env=_env(7922), timeout=900)
@@ -127,8 +126,8 @@ def test_shipped_policies_reproduce_their_evaluation(controller, model):
     evaluation.json documents (wd 270, seed 1, 300 s burn-in, 1000 s), exactly."""
     _need_namespace()
     doc = json.loads((REPO_ROOT / "models" / model / "evaluation.json").read_text())
-    env = dict(_env(7925), PYTHONPATH=os.pathsep.join([str(REPO_ROOT / "trainer"), os.environ.get("PYTHONPATH", "")]))
-    r = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "eval.py"), "--controller", controller, "--wd", "270"],
+    env = dict(_env(7925))
+    r = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "eval.py"), "--controller", controller, "--wd", "270"],
                        capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     res = json.loads(r.stdout.strip().splitlines()[-1])
@@ -142,11 +141,11 @@ def test_relative_wd_action_trains_and_runs_in_the_controller(tmp_path):
     controller's C path do the same: every solve's wd lies within 2 deg + that of the truth (the
     vanes' 60 s means are within about 1 deg of it), also for the untrained policy."""
     _need_namespace()
-    cmd = [sys.executable, "-m", "wakesteer_trainer.farm", "--config", str(REPO_ROOT / "trainer" / "configs" / "sac-mpc.toml"),
+    cmd = [sys.executable, "-m", "wakesteer.trainer.farm", "--config", str(REPO_ROOT / "trainer" / "configs" / "sac-mpc.toml"),
            "--no-progress", "--set", f"run.runs_dir={tmp_path}", "--set", "run.name=rel", "--set", "run.total_steps=60",
            "--set", "sac.eval_every=60", "--set", "farm.wd_action=relative", "--set", "farm.wd_relative_deg=3",
            *sum((["--set", s] for s in TINY), [])]
-    env = dict(_env(7926), PYTHONPATH=os.pathsep.join([str(REPO_ROOT / "trainer"), os.environ.get("PYTHONPATH", "")]))
+    env = dict(_env(7926))
     r = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     for name in ("eval_000000000.json", "eval_000000060.json"):

@@ -12,20 +12,15 @@ import pytest
 
 from conftest import REPO_ROOT
 
-sys.path.insert(0, str(REPO_ROOT / "trainer"))
 torch = pytest.importorskip("torch")
 torch.set_num_threads(1)
 
-from wakesteer_trainer import farm, sac  # noqa: E402
+from wakesteer.trainer import farm, sac  # noqa: E402
 
 
 def _eval(build_dir, port, *args):
-    from conftest import BUILD_DIR  # the generated LCM types of the normal build
-    pp = os.pathsep.join([str(BUILD_DIR / "lcm_types" / "python"), str(REPO_ROOT / "libwake" / "python"),
-                          os.environ.get("PYTHONPATH", "")])
-    env = dict(os.environ, LCM_DEFAULT_URL=f"udpm://239.255.76.67:{port}?ttl=0", WAKESTEER_BUILD_DIR=str(build_dir),
-               PYTHONPATH=pp)
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "eval.py"), *args], capture_output=True,
+    env = dict(os.environ, LCM_DEFAULT_URL=f"udpm://239.255.76.67:{port}?ttl=0", WAKESTEER_BUILD_DIR=str(build_dir))
+    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "eval.py"), *args], capture_output=True,
                           text=True, env=env, timeout=300)
     assert proc.returncode == 0, proc.stderr
     return json.loads(proc.stdout.strip().splitlines()[-1])

@@ -1,7 +1,7 @@
 """Trainer SAC: config, replay buffer, agent, exact resume from a checkpoint, kill -9 and resume.
 
 Small networks (hidden 64, batch 32) keep these fast; the learning check on Pendulum-v1 is
-tools/bench_sac_pendulum.py, not a default test."""
+tools/bench/bench_sac_pendulum.py, not a default test."""
 import json
 import os
 import pathlib
@@ -15,13 +15,12 @@ import pytest
 
 from conftest import REPO_ROOT
 
-sys.path.insert(0, str(REPO_ROOT / "trainer"))
 
 torch = pytest.importorskip("torch")
 gym = pytest.importorskip("gymnasium")
 torch.set_num_threads(1)
 
-from wakesteer_trainer import checkpoint, config, sac  # noqa: E402
+from wakesteer.trainer import checkpoint, config, sac  # noqa: E402
 
 SMALL = ["sac.hidden=64", "sac.batch_size=32", "sac.learning_starts=100", "sac.log_every=50",
          "sac.eval_every=0", "sac.buffer_size=5000", "run.num_envs=2"]

@@ -1,13 +1,14 @@
 """Python binding of libwake (ctypes; nothing to compile).
 
-    from libwake import WakeModel
+    from wakesteer.libwake import WakeModel      # installed as part of the wakesteer package
     wm = WakeModel("niayifar-jimenez")
     wm.set_layout([0, 891.5, 1783], [0, 0, 0])
     r = wm.evaluate(ws_mps=10, wd_deg=270, ti=0.07, yaw_deg=[20, 15, 0])
     r.power_w, r.ws_eff_mps, r.ct, r.ti_eff      # numpy arrays, one value per turbine
 
-The shared library is found from $LIBWAKE_LIBRARY, else the repository's build directory
-($WAKESTEER_BUILD_DIR or build/), else the system's library path. Errors of the C library are
+The shared library is the one wakesteer.paths names ($LIBWAKE_LIBRARY, the build tree, or the
+installed package's lib/); used on its own (the C++ SDK installs this file under
+share/libwake/python), $LIBWAKE_LIBRARY or the system's library path. Errors of the C library are
 raised as LibwakeError with the library's own message.
 """
 from __future__ import annotations
@@ -80,9 +81,11 @@ def _candidate_paths():
     if env:
         yield pathlib.Path(env)
         return
-    repo = pathlib.Path(__file__).resolve().parents[3]
-    build = pathlib.Path(os.environ.get("WAKESTEER_BUILD_DIR", repo / "build"))
-    yield build / "libwake" / "libwake.so"
+    try:
+        from wakesteer import paths
+        yield paths.libwake_library()
+    except ImportError:  # the SDK's copy, outside the wakesteer package
+        pass
     found = ctypes.util.find_library("wake")
     if found:
         yield pathlib.Path(found)

@@ -18,7 +18,7 @@ import sys
 import time
 import tomllib
 
-REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
+SOURCE_DIR = pathlib.Path(__file__).resolve().parent  # git finds the clone from here (a wheel has none)
 
 RUN_DEFAULTS = {
     "name": "",             # run folder name; "" -> <env>-s<seed>-<UTC time>
@@ -155,7 +155,7 @@ def dump_toml(cfg: dict) -> str:
     return "\n".join(lines)
 
 
-def git_revision(cwd=REPO_ROOT) -> str:
+def git_revision(cwd=SOURCE_DIR) -> str:
     try:
         r = subprocess.run(["git", "rev-parse", "HEAD"], cwd=cwd, capture_output=True, text=True,
                            timeout=10)

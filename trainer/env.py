@@ -57,7 +57,6 @@ import os
 import pathlib
 import struct
 import subprocess
-import sys
 import tempfile
 import time
 from typing import Optional
@@ -70,21 +69,10 @@ from gymnasium.vector.utils import batch_space
 from . import obs as obsmod
 from .simbus import LCM_QUEUE_CAPACITY, RETRANSMIT_S, private_lcm_url, start_sim_and_controller, worker_env_ids  # noqa: F401  (private_lcm_url: part of the env's API)
 
-REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
 DT_S = 5.0
 MODES = {"sac-mpc": ("mpc-estimate", 60.0), "sac-rl": ("rl-direct", 10.0)}
 SCENARIOS = {"constant": 0, "wander": 1}
 _instances = itertools.count()
-
-
-def _build_dir() -> pathlib.Path:
-    return pathlib.Path(os.environ.get("WAKESTEER_BUILD_DIR", REPO_ROOT / "build")).resolve()
-
-
-def _import_paths(build_dir: pathlib.Path) -> None:
-    for p in (build_dir / "lcm_types" / "python", REPO_ROOT / "libwake" / "python"):
-        if p.is_dir() and str(p) not in sys.path:
-            sys.path.insert(0, str(p))
 
 
 def _meas_dtype():
@@ -211,10 +199,9 @@ class WakeFarmVecEnv(VectorEnv):
         self.num_envs = int(num_envs)
         self._closed = False
         self._procs: list = []
-        self._bdir = pathlib.Path(build_dir).resolve() if build_dir else _build_dir()
-        _import_paths(self._bdir)
+        self._bdir = pathlib.Path(build_dir).resolve() if build_dir else None  # None: wakesteer.paths decides
         import lcm
-        from libwake import WakeModel
+        from wakesteer.libwake import WakeModel
         from wakesteer_msgs import (channels, farm_measurements_t, header_t, inflow_estimate_t, inflow_truth_t,
                                     sim_control_t, sim_state_t, yaw_rate_action_t, controller_status_t)
         self._m = dict(channels=channels, farm_measurements_t=farm_measurements_t, header_t=header_t,
@@ -232,7 +219,7 @@ class WakeFarmVecEnv(VectorEnv):
             private_lcm_url(self.url)  # the same check: udpm with ttl=0
             self.run_id = int(attach_run_id)
         else:
-            self.url = private_lcm_url(lcm_url)
+            self.url = private_lcm_url(lcm_url, make_namespace=True)
             self.run_id = int.from_bytes(os.urandom(4), "little") + 1
         self._lc = lcm.LCM(self.url)
         self._seq = 0

@@ -32,8 +32,10 @@ import subprocess
 import sys
 import time
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "trainer"))
+from wakesteer import paths
+from wakesteer.trainer.loop import read_log, run_wall_s
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
 
 HELD_OUT_WDS = "262,268,272,278"
 HELD_OUT_SEEDS = (2, 3)
@@ -44,19 +46,8 @@ def log(msg: str) -> None:
     print(f"[reproduce {time.strftime('%H:%M:%S')}] {msg}", flush=True)
 
 
-def read_log(path: pathlib.Path) -> list:
-    out = []
-    if path.is_file():
-        for line in path.read_text().splitlines():
-            try:
-                out.append(json.loads(line))
-            except ValueError:
-                pass  # a line cut by a kill: the rest of the log still counts
-    return out
-
-
 def train_one(algo: str, seed: int, steps: int, root: pathlib.Path, overrides: list, progress: bool) -> pathlib.Path:
-    from wakesteer_trainer import farm, sac
+    from wakesteer.trainer import farm, sac
     name = f"{algo}-s{seed}"
     run_dir = root / "runs" / name
     done = [r for r in read_log(run_dir / "log.jsonl") if r.get("type") == "end" and r.get("env_steps", 0) >= steps]
@@ -78,7 +69,7 @@ def final_eval(algo: str, seed: int, root: pathlib.Path, overrides: list) -> dic
     import numpy as np
     import torch
 
-    from wakesteer_trainer import checkpoint, closed_loop, farm, sac
+    from wakesteer.trainer import checkpoint, closed_loop, farm, sac
     name = f"{algo}-s{seed}"
     out = root / "final" / name
     res_path = out / "evaluation.json"
@@ -121,7 +112,7 @@ def final_eval(algo: str, seed: int, root: pathlib.Path, overrides: list) -> dic
 
 
 def baseline(root: pathlib.Path, controller: str, wds: str, seed: int, cfg: dict, traces: bool = False) -> dict:
-    from wakesteer_trainer import closed_loop
+    from wakesteer.trainer import closed_loop
     e = cfg["eval"]
     path = root / "baselines" / f"{controller}_wd{wds.replace(',', '-')}_seed{seed}.json"
     if path.is_file():
@@ -150,14 +141,6 @@ def curves(run_dir: pathlib.Path) -> dict:
             "gain_pct": [r["gain_mean_pct"] for r in ev],
             "v30_steps": [r["env_steps"] for r in tr], "v30_pct": [r["v30_rolling_pct"] for r in tr],
             "wall_s": run_wall_s(recs)}
-
-
-def run_wall_s(recs: list) -> float:
-    """A training's wall time over all its resumes: the largest wall_s_total of its log (the
-    trainer keeps it in its checkpoints, evaluations included); logs from before that field: the
-    sum of the "end" lines' wall_s."""
-    totals = [r["wall_s_total"] for r in recs if "wall_s_total" in r]
-    return max(totals) if totals else sum(r.get("wall_s", 0.0) for r in recs if r.get("type") == "end")
 
 
 def record_invocation(root: pathlib.Path, argv: list, wall_s: float) -> float:
@@ -331,7 +314,7 @@ def figures(root: pathlib.Path, summary: dict, cfg: dict) -> list:
         made.append("estimates.png")
 
         # 4. flow fields under the final yaw (held for 400 s in the simulator, wd 270)
-        sim = pathlib.Path(os.environ.get("WAKESTEER_BUILD_DIR", REPO / "build")) / "simulator" / "process" / "wakesteer-sim"
+        sim = paths.binary("wakesteer-sim")
         finals = {n: [round(v, 2) for v in series[n]["trace"]["yaw_deg"][-1]] for n in ("mpc-ideal", "sac-mpc")
                   if series.get(n)}
         fig, axes = plt.subplots(len(finals), 1, figsize=(10, 3.2 * len(finals)), squeeze=False)
@@ -440,8 +423,8 @@ def main(argv=None) -> int:
     bad = [x for x in algos if x not in ALGOS]
     if bad or not seeds or a.steps < 1:
         ap.error(f"--algos from {ALGOS}, >= 1 seed, --steps >= 1")
-    from wakesteer_trainer import config as config_mod
-    from wakesteer_trainer import farm
+    from wakesteer.trainer import config as config_mod
+    from wakesteer.trainer import farm
     try:
         cfg0 = farm.load_config(REPO / "trainer" / "configs" / "sac-mpc.toml", a.set)
     except config_mod.ConfigError as e:

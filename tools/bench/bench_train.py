@@ -28,8 +28,7 @@ import sys
 import tempfile
 import time
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "trainer"))
+REPO = pathlib.Path(__file__).resolve().parents[2]
 
 
 class TimedEnv:
@@ -51,7 +50,7 @@ class TimedEnv:
 def bench_mode(mode: str, warm: int, learn: int, num_envs: int, total: int, overrides=(), evaluate: bool = True) -> dict:
     import torch
 
-    from wakesteer_trainer import farm, procstat, sac
+    from wakesteer.trainer import farm, procstat, sac
     _cpu_s = procstat.cpu_s
     cfg = farm.load_config(REPO / "trainer" / "configs" / f"{mode}.toml",
                            [f"run.num_envs={num_envs}", f"sac.learning_starts={warm}", *overrides])

@@ -19,7 +19,7 @@ Kinds (trial i has kind KINDS[i % 3]; its variant and moments come from the seed
               controller decides without its estimate within --input-timeout (FALLBACK_INFLOW_STALE),
               or, killed between an estimate and its next STEP, reports the stopped lockstep farm
               (a hold, FALLBACK_MEAS_STALE); a restarted client rejoins the run.
-              training: SIGKILL a SAC training (wakesteer_trainer.sac, as tests/python/test_trainer_sac.py does) after a checkpoint:
+              training: SIGKILL a SAC training (wakesteer.trainer.sac, as tests/python/test_trainer_sac.py does) after a checkpoint:
               every checkpoint written before the kill keeps its sha256 and loads, the log written
               before is a byte prefix of the log after, every line parses (a torn last line only
               where the kill cut it), and the run resumes from its newest checkpoint.
@@ -41,7 +41,9 @@ import tempfile
 import threading
 import time
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
+from wakesteer import paths
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
 KINDS = ("sim", "controller", "trainer")
 YAW_LIMIT_DEG = 33.0
 DT_S = 5.0
@@ -52,16 +54,6 @@ INPUT_TIMEOUT_S = 2.0           # its --input-timeout (a live trainer, on 2 load
 LOCKSTEP_TIMEOUT_S = 1.0        # the simulator's --lockstep-timeout
 SLACK_S = 0.5                   # scheduling on a loaded 2-core machine, added to every bound
 TRIAL_TIMEOUT_S = 150.0
-
-
-def build_dir() -> pathlib.Path:
-    return pathlib.Path(os.environ.get("WAKESTEER_BUILD_DIR", REPO / "build")).resolve()
-
-
-def _paths():
-    for p in (build_dir() / "lcm_types" / "python", REPO / "libwake" / "python", REPO / "trainer", REPO / "tools"):
-        if str(p) not in sys.path:
-            sys.path.insert(0, str(p))
 
 
 class TrialError(AssertionError):
@@ -158,8 +150,7 @@ class Bus:
 def _die_with_parent():
     """preexec_fn: a trial's processes end with it, also when the trial itself is killed
     (PR_SET_PDEATHSIG; imported here in the parent, not after the fork)."""
-    _paths()
-    from wakesteer_trainer.simbus import die_with_parent
+    from wakesteer.trainer.simbus import die_with_parent
     return die_with_parent
 
 
@@ -188,12 +179,12 @@ class Procs:
 
 
 def sim_argv(run_id: int, *extra) -> list:
-    return [str(build_dir() / "simulator" / "process" / "wakesteer-sim"), "--envs", "1", "--run-id", str(run_id),
+    return [str(paths.binary("wakesteer-sim")), "--envs", "1", "--run-id", str(run_id),
             "--no-turbulence", *extra]
 
 
 def ctrl_argv(run_id: int, mode: str, *extra) -> list:
-    return [str(build_dir() / "controller" / "process" / "wakesteer-controller"), "--envs", "1", "--run-id",
+    return [str(paths.binary("wakesteer-controller")), "--envs", "1", "--run-id",
             str(run_id), "--mode", mode, "--yaw-limit", str(YAW_LIMIT_DEG), "--meas-timeout", str(MEAS_TIMEOUT_S),
             "--input-timeout", str(INPUT_TIMEOUT_S), *extra]
 
@@ -397,9 +388,8 @@ def trial_controller(rng: random.Random, work: pathlib.Path, url: str, run_id: i
 def env_client(run_id: int, steps: int, seed: int) -> int:
     """A trainer that joins the run (WakeFarmVecEnv attached) and steps it with random estimates;
     one line a step on stdout."""
-    _paths()
     import numpy as np
-    from wakesteer_trainer.env import WakeFarmVecEnv
+    from wakesteer.trainer.env import WakeFarmVecEnv
     env = WakeFarmVecEnv(1, "sac-mpc", attach_run_id=run_id, episode_s=3600.0, timeout_s=30.0)
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
@@ -419,7 +409,7 @@ def trial_trainer(rng: random.Random, work: pathlib.Path, url: str, run_id: int)
     procs, bus = Procs(work, url), Bus(url, run_id)
     out = {"variant": variant}
     me = [sys.executable, str(pathlib.Path(__file__).resolve())]
-    client_env = dict(os.environ, LCM_DEFAULT_URL=url, PYTHONPATH=os.pathsep.join(sys.path))
+    client_env = dict(os.environ, LCM_DEFAULT_URL=url)
     try:
         t0 = time.monotonic()
         procs.start("sim", sim_argv(run_id))
@@ -469,17 +459,16 @@ def sha256(path: pathlib.Path) -> str:
 
 
 def trial_training(rng: random.Random, work: pathlib.Path) -> dict:
-    _paths()
     import torch
     torch.set_num_threads(1)
-    from wakesteer_trainer import checkpoint, config, sac
-    from reproduce import read_log
+    from wakesteer.trainer import checkpoint, config, sac
+    from wakesteer.trainer.loop import read_log
     runs = work / "runs"
     small = ["sac.hidden=64", "sac.batch_size=32", "sac.learning_starts=100", "sac.log_every=10",
              "sac.eval_every=0", "sac.buffer_size=5000", "run.num_envs=2", "sac.checkpoint_every=20",
              "run.keep_checkpoints=1000", "run.total_steps=100000", f"run.runs_dir={runs}", "run.name=k"]
-    argv = [sys.executable, "-m", "wakesteer_trainer.sac", "--no-progress", *[x for s in small for x in ("--set", s)]]
-    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=os.pathsep.join(sys.path))
+    argv = [sys.executable, "-m", "wakesteer.trainer.sac", "--no-progress", *[x for s in small for x in ("--set", s)]]
+    env = dict(os.environ, OMP_NUM_THREADS="1")
     proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=open(work / "train.log", "wb"),
                             preexec_fn=_die_with_parent())
     folder, log_path = runs / "k" / "checkpoints", runs / "k" / "log.jsonl"
@@ -539,7 +528,6 @@ TRIALS = {"sim": trial_sim, "controller": trial_controller, "trainer": trial_tra
 
 def one_trial(kind: str, trial_seed: int) -> dict:
     """One trial in this process (already in its own namespace): a JSON-able dict, ok or not."""
-    _paths()
     url = os.environ.get("LCM_DEFAULT_URL", "")
     if "ttl=0" not in url:
         raise SystemExit("fault-trials: a trial needs its private namespace (LCM_DEFAULT_URL with ttl=0)")

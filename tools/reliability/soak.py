@@ -26,12 +26,10 @@ import sys
 import threading
 import time
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "trainer"))
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
-import hil  # noqa: E402
+import hil
 
-from json_report import emit  # noqa: E402  (tools/)
+from wakesteer.jsonreport import emit
 
 DEFAULT_BOUNDS = {"max_rss_growth_kb": 1024.0, "max_latency_drift_ms": 1.0, "max_p99_drift_ms": 2.0,
                   "max_clock_drift_ms": 5.0}

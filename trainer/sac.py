@@ -576,13 +576,13 @@ def make_pendulum_vec_env(cfg: dict):
 
 
 def main(argv=None) -> int:
-    """python -m wakesteer_trainer.sac [--config F.toml] [--set k=v ...]: SAC on Pendulum-v1
+    """python -m wakesteer.trainer.sac [--config F.toml] [--set k=v ...]: SAC on Pendulum-v1
     (the algorithm check; the farm has its own entry point)."""
     import argparse
     import sys
 
     from . import config as config_mod
-    ap = argparse.ArgumentParser(prog="wakesteer_trainer.sac", description=main.__doc__)
+    ap = argparse.ArgumentParser(prog="wakesteer.trainer.sac", description=main.__doc__)
     ap.add_argument("--config")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--no-progress", action="store_true")

@@ -20,10 +20,9 @@ import os
 import pathlib
 import sys
 
-from json_report import emit  # noqa: E402  (tools/)
+from wakesteer.jsonreport import emit
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "trainer"))
+REPO = pathlib.Path(__file__).resolve().parents[2]
 
 
 SWEEP_RANGES = {"wd_deg": (240.0, 300.0), "ws_mps": (2.0, 20.0), "ti": (0.01, 0.30)}
@@ -55,8 +54,8 @@ def main(argv=None) -> int:
         ap.error("no private LCM URL: run it as `tools/wakesteer estimate-sweep`")
     import numpy as np
 
-    from wakesteer_trainer import obs as obsmod
-    from wakesteer_trainer.env import WakeFarmVecEnv
+    from wakesteer.trainer import obs as obsmod
+    from wakesteer.trainer.env import WakeFarmVecEnv
     wds, dwds, dwss, tis = floats(a.wd), floats(a.dwd), floats(a.dws), floats(a.ti)
     cases = [(wd, dwd, dws, ti) for wd in wds for dwd, dws, ti in itertools.product(dwds, dwss, tis)]
     if not 1 <= len(cases) <= 4096:

@@ -1,6 +1,6 @@
 """Export a trained actor: TorchScript, the controller's WSPOLICY v1 file, and its C source.
 
-    python -m wakesteer_trainer.export CHECKPOINT OUTDIR [--action-tag ...] [--obs-offset ...]
+    python -m wakesteer.trainer.export CHECKPOINT OUTDIR [--action-tag ...] [--obs-offset ...]
 
 writes OUTDIR/actor.pt (TorchScript: deterministic action tanh(mean)*scale+bias, input and output
 float32 [B, dim]), OUTDIR/policy.bin (controller/policy/policy.h, format v1), OUTDIR/policy_weights.c
@@ -27,7 +27,7 @@ import numpy as np
 import torch
 import torch.nn as nn
 
-from .config import REPO_ROOT
+from wakesteer import paths
 
 TAG_MPC_ESTIMATE = "mpc-estimate wd,ws,ti"
 TAG_MPC_ESTIMATE_DWD = "mpc-estimate dwd,ws,ti"  # wd relative to the measured one (policy.h)
@@ -88,11 +88,7 @@ def policy_bytes(actor, obs_offset, obs_scale, action_tag: str, obs_tag: str, la
 
 
 def find_policy_tool() -> pathlib.Path:
-    build = pathlib.Path(os.environ.get("WAKESTEER_BUILD_DIR", REPO_ROOT / "build"))
-    tool = build / "controller" / "policy" / "wakesteer-policy-tool"
-    if not tool.is_file():
-        raise FileNotFoundError(f"export: {tool} missing: run `tools/wakesteer build` first")
-    return tool
+    return paths.binary("wakesteer-policy-tool")
 
 
 def write_atomic(path: pathlib.Path, data: bytes) -> None:
@@ -159,7 +155,7 @@ def _pair(s: str | None):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m wakesteer_trainer.export",
+    ap = argparse.ArgumentParser(prog="python -m wakesteer.trainer.export",
                                  description="Export a checkpoint's actor: TorchScript, WSPOLICY "
                                              "binary, C source.")
     ap.add_argument("checkpoint", help="a ckpt_*.pt file, or a folder (its newest checkpoint)")

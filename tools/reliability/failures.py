@@ -16,10 +16,9 @@ import argparse
 import pathlib
 import sys
 
-from json_report import emit  # noqa: E402  (tools/)
+from wakesteer.jsonreport import emit
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "trainer"))
+REPO = pathlib.Path(__file__).resolve().parents[2]
 SHIPPED = {"mpc-policy": "sac-mpc", "rl-policy": "sac-rl"}
 
 # The default table: the onset 300 s into the controller's time (burn-in 300 s) for sensors and
@@ -59,7 +58,7 @@ def summarise(failure: dict, base: dict, checked: dict, unchecked: dict) -> dict
 
 
 def main(argv=None) -> int:
-    from wakesteer_trainer import closed_loop
+    from wakesteer.trainer import closed_loop
     ap = argparse.ArgumentParser(prog="wakesteer failures", description=__doc__.split("\n\n")[0],
                                  epilog=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--controller", default="mpc-ideal", choices=["greedy", "mpc-ideal", "mpc-policy", "rl-policy"])

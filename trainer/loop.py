@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import pathlib
 import time
 from typing import TYPE_CHECKING, Callable
 
@@ -122,3 +123,23 @@ class JsonLogger:
 
     def close(self) -> None:
         self.f.close()
+
+
+def read_log(path: pathlib.Path) -> list:
+    """A run's log.jsonl as records (the one reader: reproduce, ablation, the fault trials)."""
+    out = []
+    if path.is_file():
+        for line in path.read_text().splitlines():
+            try:
+                out.append(json.loads(line))
+            except ValueError:
+                pass  # a line cut by a kill: the rest of the log still counts
+    return out
+
+
+def run_wall_s(recs: list) -> float:
+    """A training's wall time over all its resumes: the largest wall_s_total of its log (the
+    trainer keeps it in its checkpoints, evaluations included); logs from before that field: the
+    sum of the "end" lines' wall_s."""
+    totals = [r["wall_s_total"] for r in recs if "wall_s_total" in r]
+    return max(totals) if totals else sum(r.get("wall_s", 0.0) for r in recs if r.get("type") == "end")

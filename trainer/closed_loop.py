@@ -7,13 +7,13 @@ simulator's late commands. With traces: every 5 s sample of the duration (t, yaw
 turbine, the true inflow) and the inflow each MPC solve used (truth, the trainer's estimate or the
 C policy's, from controller_status_t) — what the figures plot.
 
-`run_cases` is used by `tools/wakesteer eval` (tools/eval.py), by the trainer's periodic evaluation
+`run_cases` is used by `tools/wakesteer eval` (tools/experiments/eval.py), by the trainer's periodic evaluation
 (farm.py: the exported policy in the controller's C path, mpc-policy / rl-policy, against greedy on
 the same seeds) and by the demo. It needs an LCM URL with ttl=0 (a private namespace), on a port of
 its own unless share_url (several experiments on one bus: the run ids keep them apart). attach=ID
 starts no process: it drives the simulator and controller of run ID already listening on `url`
 as given (any ttl: across hosts on purpose). lcm_log=FILE records the run (lcmlog.py, an LCM log)
-for tools/replay.py. failures=[{"kind": "yaw-stuck", "turbine": 1, "t_start_s": 600, ...}] injects
+for tools/experiments/replay.py. failures=[{"kind": "yaw-stuck", "turbine": 1, "t_start_s": 600, ...}] injects
 them into every env (sim_control_t CMD_FAILURE, after the handshake); each case then reports when
 the controller's plausibility checks first flagged each fault (controller_status_t.turbine_fault)
 and when each fallback first acted. Resets are repeated (a new episode each) until the controller answers the

@@ -13,8 +13,7 @@ import pathlib
 import sys
 import time
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "trainer"))
+REPO = pathlib.Path(__file__).resolve().parents[2]
 
 WDS = (265.0, 270.0, 275.0)
 
@@ -59,7 +58,7 @@ def figures(out: pathlib.Path, rows: dict) -> list:
 
 
 def main(argv=None) -> int:
-    from wakesteer_trainer import closed_loop
+    from wakesteer.trainer import closed_loop
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default=str(REPO / "results" / "demo"))
     a = ap.parse_args(argv)

@@ -21,7 +21,7 @@ import re
 import statistics
 import sys
 
-from reproduce import read_log, run_wall_s  # noqa: E402  (tools/: one reader of a run's log)
+from wakesteer.trainer.loop import read_log, run_wall_s
 
 
 

@@ -3,17 +3,15 @@
 -400 within 15 k steps). Trains with the trainer's defaults (seeded), then evaluates the
 deterministic policy over 10 episodes and prints one JSON line:
   {"final_eval_return": ..., "passed": ..., "steps_per_s": ..., "updates_per_s": ..., ...}
-Usage: tools/bench_sac_pendulum.py [--steps 15000] [--seed 1] [--threads 1] [--set k=v ...]"""
+Usage: tools/bench/bench_sac_pendulum.py [--steps 15000] [--seed 1] [--threads 1] [--set k=v ...]"""
 import argparse
 import json
 import pathlib
-import sys
 import tempfile
 
-REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO_ROOT / "trainer"))
+REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
 
-from wakesteer_trainer import config, sac  # noqa: E402
+from wakesteer.trainer import config, sac
 
 
 def main() -> int:

@@ -23,16 +23,15 @@ import sys
 import threading
 import time
 
-from json_report import emit  # noqa: E402  (tools/)
+from wakesteer.jsonreport import emit
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "trainer"))
+REPO = pathlib.Path(__file__).resolve().parents[2]
 WALL_CLOCK_FIELDS = ("last_solve_time_ms", "max_solve_time_ms")  # controller_status_t, diagnostic only
 
 
 def load(path, lcm, msgs):
     """(channel, data, decoded or None) of the log's events, and the LOG_INFO annotation."""
-    from wakesteer_trainer.lcmlog import LOG_INFO
+    from wakesteer.trainer.lcmlog import LOG_INFO
     types = {ch: getattr(msgs, name) for name, ch in msgs.channels.BY_TYPE.items()}
     events, info = [], None
     for ev in lcm.EventLog(str(path), "r"):
@@ -67,7 +66,7 @@ def main(argv=None) -> int:
     import lcm
     import wakesteer_msgs as msgs
     from wakesteer_msgs import channels, controller_status_t, yaw_command_t
-    from wakesteer_trainer.simbus import LCM_QUEUE_CAPACITY, binary, die_with_parent, private_lcm_url
+    from wakesteer.trainer.simbus import LCM_QUEUE_CAPACITY, binary, die_with_parent, private_lcm_url
     ap = argparse.ArgumentParser(prog="wakesteer replay", description=__doc__.split("\n\n")[0],
                                  epilog=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("log", help="LCM log file of the run")
@@ -120,7 +119,7 @@ def main(argv=None) -> int:
     keep(channels.YAW_CMD, yaw_command_t)
     keep(channels.CTRL_STATUS, controller_status_t)
     t_wall = time.time()
-    proc = subprocess.Popen([binary("controller", "wakesteer-controller"), *ctrl_args], preexec_fn=die_with_parent,
+    proc = subprocess.Popen([binary("wakesteer-controller"), *ctrl_args], preexec_fn=die_with_parent,
                             env=dict(os.environ, LCM_DEFAULT_URL=url), stderr=subprocess.PIPE, text=True)
     subscribed = threading.Event()
 

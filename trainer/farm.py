@@ -1,6 +1,6 @@
 """Training on the farm: SAC-MPC and SAC-RL (paper §2.5-2.6) over the real simulator and controller.
 
-    python -m wakesteer_trainer.farm [--config F.toml] [--set key=value ...] [--no-progress]
+    python -m wakesteer.trainer.farm [--config F.toml] [--set key=value ...] [--no-progress]
     (tools/wakesteer train does the same inside a private LCM namespace)
 
 Config: sac.py's [run] and [sac] sections (run.env "sac-mpc" or "sac-rl") plus

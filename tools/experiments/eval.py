@@ -11,7 +11,7 @@ Must run inside an LCM namespace (tools/wakesteer eval makes one) or with LCM_DE
 --attach RUN_ID starts no process: it drives a simulator and a controller started with
 --run-id RUN_ID (and the same --envs, --start-after) that listen on LCM_DEFAULT_URL as it is,
 e.g. on other hosts (ttl=1), and closes them at the end.
-The evaluation itself is wakesteer_trainer.closed_loop (also used by training and the demo).
+The evaluation itself is wakesteer.trainer.closed_loop (also used by training and the demo).
 """
 from __future__ import annotations
 
@@ -19,15 +19,14 @@ import argparse
 import pathlib
 import sys
 
-from json_report import emit  # noqa: E402  (tools/)
+from wakesteer.jsonreport import emit
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "trainer"))
+REPO = pathlib.Path(__file__).resolve().parents[2]
 SHIPPED = {"mpc-policy": "sac-mpc", "rl-policy": "sac-rl"}
 
 
 def main(argv=None) -> int:
-    from wakesteer_trainer import closed_loop
+    from wakesteer.trainer import closed_loop
     ap = argparse.ArgumentParser(prog="wakesteer eval", description=__doc__.split("\n\n")[0],
                                  epilog=__doc__.split("\n\n", 1)[1],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)

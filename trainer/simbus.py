@@ -1,4 +1,4 @@
-"""A client of the simulator's LCM protocol (closed-loop evaluation, tools/hil.py): subscribes to the
+"""A client of the simulator's LCM protocol (closed-loop evaluation, tools/reliability/hil.py): subscribes to the
 simulator's replies, sends sim_control_t commands with increasing sequence numbers, waits for the
 reply to a command, and stops waiting when a watched process dies or the deadline passes."""
 from __future__ import annotations
@@ -12,24 +12,35 @@ import time
 import urllib.parse
 from typing import Optional
 
-REPO = pathlib.Path(__file__).resolve().parents[2]
+from wakesteer import paths
 
+from . import netns
 
 _instances = itertools.count()
 LCM_QUEUE_CAPACITY = 4096  # messages LCM holds a subscription (its default, 30, drops bursts of 30+ envs)
 RETRANSMIT_S = 3.0  # a command unanswered this long is sent again (the simulator answers repeats)
 
 
-def private_lcm_url(base: Optional[str] = None, own_port: bool = True) -> str:
+def is_private_url(url: str) -> bool:
+    """A udpm URL with ttl=0: LCM's multicast stays on this machine."""
+    u = urllib.parse.urlsplit(url or "")
+    return u.scheme == "udpm" and urllib.parse.parse_qs(u.query).get("ttl") == ["0"]
+
+
+def private_lcm_url(base: Optional[str] = None, own_port: bool = True, make_namespace: bool = False) -> str:
     """A udpm URL on our own port: the group and ttl of `base` (default LCM_DEFAULT_URL, which
     must carry ttl=0), port derived from the pid and an instance counter. own_port=False: `base`
-    itself (experiments that share one bus on purpose; run ids keep them apart)."""
-    base = base if base is not None else os.environ.get("LCM_DEFAULT_URL", "")
-    u = urllib.parse.urlsplit(base)
-    q = urllib.parse.parse_qs(u.query)
-    if u.scheme != "udpm" or q.get("ttl") != ["0"]:
+    itself (experiments that share one bus on purpose; run ids keep them apart). make_namespace:
+    with no base and no LCM_DEFAULT_URL, move the calling thread into a private network namespace
+    first (netns.py; what `gymnasium.make` from a plain program gets)."""
+    if base is None:
+        base = os.environ.get("LCM_DEFAULT_URL", "")
+        if not base and make_namespace:
+            base = netns.enter_private()
+    if not is_private_url(base):
         raise RuntimeError("WakeSteer needs a private LCM namespace: LCM_DEFAULT_URL must be a udpm URL with "
                            "ttl=0 (run under `tools/wakesteer test` or `tools/wakesteer netns`), or pass lcm_url")
+    u = urllib.parse.urlsplit(base)
     if not own_port:
         return base
     group = u.hostname or "239.255.76.67"
@@ -49,13 +60,9 @@ def die_with_parent() -> None:
         pass
 
 
-def build_dir() -> pathlib.Path:
-    return pathlib.Path(os.environ.get("WAKESTEER_BUILD_DIR", REPO / "build"))
-
-
-def binary(part: str, name: str, build: Optional[pathlib.Path] = None) -> str:
-    """simulator/process/wakesteer-sim, controller/process/wakesteer-controller, ..."""
-    return str((build or build_dir()) / part / "process" / name)
+def binary(name: str, build: Optional[pathlib.Path] = None) -> str:
+    """wakesteer-sim, wakesteer-controller, ... (wakesteer.paths: the one place that knows where)."""
+    return str(paths.binary(name, build))
 
 
 def worker_env_ids(n_envs: int, n_workers: int) -> list:
@@ -78,13 +85,13 @@ def start_sim_and_controller(start, n_envs: int, run_id: int, sim_args=(), ctrl_
     ids, --env-ids) and the one controller of all n_envs envs of run `run_id`.
     start(argv, name) launches one process ("sim", "sim1", ..., "controller")."""
     common = ["--run-id", str(run_id)]
-    sim = binary("simulator", "wakesteer-sim", build)
+    sim = binary("wakesteer-sim", build)
     if sim_workers == 1:
         start([sim, "--envs", str(n_envs), *common, *sim_args], "sim")
     else:
         for w, (first, last) in enumerate(worker_env_ids(n_envs, sim_workers)):
             start([sim, "--env-ids", f"{first}-{last}", *common, *sim_args], f"sim{w}")
-    start([binary("controller", "wakesteer-controller", build), "--envs", str(n_envs), *common, *ctrl_args],
+    start([binary("wakesteer-controller", build), "--envs", str(n_envs), *common, *ctrl_args],
           "controller")
 
 

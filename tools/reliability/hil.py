@@ -13,14 +13,12 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
-import pathlib
 import statistics
 import sys
 import time
 
-from json_report import emit  # noqa: E402  (tools/)
+from wakesteer.jsonreport import emit
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "trainer"))
 
 
 DT_S = 5.0  # the simulator's step
@@ -33,7 +31,7 @@ def paced_run(pace: float, steps: int, controller: str, wd: float, url: str, too
     to its command's}, "final" (the step's sim_state_t reply), "wall_s" of the steps.
     while_stepping(processes), if given, is a context manager entered for the steps (soak samples
     the processes' memory in it)."""
-    from wakesteer_trainer.simbus import SimBus
+    from wakesteer.trainer.simbus import SimBus
     from wakesteer_msgs import channels, farm_measurements_t, sim_control_t, sim_state_t, yaw_command_t
 
     run_id = int.from_bytes(os.urandom(4), "little")

@@ -1,4 +1,4 @@
-"""Recording a run's LCM traffic into an LCM log file (lcm-logger's format), for tools/replay.py.
+"""Recording a run's LCM traffic into an LCM log file (lcm-logger's format), for tools/experiments/replay.py.
 
 Not lcm-logger itself: it subscribes with LCM's default queue of 30 messages and, measured here
 (liblcm-bin 1.3.1 and the pip package's 1.5.3 alike), lost a burst of 4-15 % of a 2-env run's
@@ -9,13 +9,11 @@ recorded), and stops when it has written the end mark LOG_END, so nothing before
 The log starts with an annotation on channel LOG_INFO (JSON, not an LCM type): the run id and the
 controller's arguments, so that a replay can start the same controller.
 
-    python -m wakesteer_trainer.lcmlog URL FILE      (what Recorder runs)
+    python -m wakesteer.trainer.lcmlog URL FILE      (what Recorder runs)
 """
 from __future__ import annotations
 
 import json
-import os
-import pathlib
 import subprocess
 import sys
 import time
@@ -33,10 +31,8 @@ class Recorder:
         import lcm
         self.tool, self.timeout_s = tool, timeout_s
         self.lc = lcm.LCM(url)
-        trainer_dir = str(pathlib.Path(__file__).resolve().parents[1])  # where wakesteer_trainer lives
-        env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [trainer_dir, os.environ.get("PYTHONPATH")])))
-        self.proc = subprocess.Popen([sys.executable, "-m", "wakesteer_trainer.lcmlog", url, str(path)],
-                                     stdout=subprocess.PIPE, text=True, env=env, preexec_fn=die_with_parent)
+        self.proc = subprocess.Popen([sys.executable, "-m", "wakesteer.trainer.lcmlog", url, str(path)],
+                                     stdout=subprocess.PIPE, text=True, preexec_fn=die_with_parent)
         if self.proc.stdout.readline().strip() != "ready":
             self.proc.kill()
             raise SystemExit(f"{tool}: the LCM recorder did not start (exit {self.proc.wait()})")
@@ -79,5 +75,5 @@ def record(url: str, path: str) -> int:
 
 if __name__ == "__main__":
     if len(sys.argv) != 3:
-        sys.exit("usage: python -m wakesteer_trainer.lcmlog URL FILE")
+        sys.exit("usage: python -m wakesteer.trainer.lcmlog URL FILE")
     sys.exit(record(sys.argv[1], sys.argv[2]))

@@ -98,7 +98,7 @@ def main(argv=None) -> int:
         epilog=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.parse_args(argv)
 
-    from libwake import LibwakeError, WakeModel, model_names  # after --help: needs the library
+    from wakesteer.libwake import LibwakeError, WakeModel, model_names  # after --help: needs the library
     known = model_names()
     models: dict = {}
     out = sys.stdout

@@ -1,0 +1,35 @@
+"""WakeSteer — wake steering by hierarchical RL-MPC, as a Python package.
+
+    import gymnasium as gym
+    import wakesteer                         # registers the environments below
+    env = gym.make("WakeSteer/Farm-v0")      # SAC-MPC's farm: the action is the MPC's inflow estimate
+    env = gym.make("WakeSteer/FarmYaw-v0")   # SAC-RL's farm: the action is the turbines' yaw rates
+
+Each env starts the package's own simulator and controller processes (on the caller's private LCM
+URL, LCM_DEFAULT_URL with ttl=0, or in a network namespace it makes: trainer/netns.py) and stops
+them on close(). Keyword arguments are the farm's settings (wakesteer.trainer.env.WakeFarmVecEnv).
+
+Parts: wakesteer.trainer (the envs over LCM, SAC, configs, export), wakesteer.libwake (the steady
+wake model), wakesteer.pettingzoo (one agent a turbine), wakesteer.paths (where the binaries are).
+"""
+from __future__ import annotations
+
+import gymnasium
+
+try:
+    from importlib.metadata import PackageNotFoundError, version
+    __version__ = version("wakesteer")
+except PackageNotFoundError:  # a source tree that was never installed
+    __version__ = "0+unknown"
+
+ENV_IDS = ("WakeSteer/Farm-v0", "WakeSteer/FarmYaw-v0")
+
+
+def _register() -> None:
+    for env_id, mode in zip(ENV_IDS, ("sac-mpc", "sac-rl")):
+        if env_id not in gymnasium.registry:
+            gymnasium.register(id=env_id, entry_point="wakesteer.trainer.env:WakeFarmEnv", kwargs={"mode": mode},
+                               disable_env_checker=False)
+
+
+_register()

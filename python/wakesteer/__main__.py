@@ -1,0 +1,6 @@
+"""`python -m wakesteer`: what this installation uses (version, binaries, libwake, messages)."""
+import json
+
+from wakesteer import __version__, paths
+
+print(json.dumps({"version": __version__, **paths.describe()}, indent=1))
