@@ -56,35 +56,42 @@ void test_hold_cost_and_paper_optimum() {
   CHECK(!mpc.cost({-1, 265, 0.07}, zero, hold, &j));
 }
 
-// For each turbine's sub-problem of the back-to-front pass, DIRECT's best value is within 0.5 % of
-// the best point of a dense grid over the same bounds (the others at the same plan).
+// For each turbine's sub-problem of the back-to-front pass, DIRECT's best value is within 0.13 % of
+// the best point of a dense 61 x 21 grid over the same bounds, the others at the plan they had at
+// that moment (README: "each sub-problem within 0.12 % of a 61 x 21 grid"; measured 0.121 %).
 void test_quality_against_grid() {
+  constexpr double kMaxGapToGrid = 0.0013;
   ctrl::Mpc mpc(ctrl::MpcConfig{}, kRowX, kRowY);
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> wd(260, 280), yaw(-20, 20), ws(8, 12), ti(0.05, 0.1);
   double worst = 0.0;
+  int n_subproblems = 0;
   for (int trial = 0; trial < 6; ++trial) {
     const ctrl::Inflow in{ws(rng), wd(rng), ti(rng)};
     const double yaw0[3] = {yaw(rng), yaw(rng), 0.0};
     const ctrl::Mpc::Solve s = mpc.solve(in, yaw0);
     CHECK(s.ok && s.j_opt >= s.j_hold * (1 - 1e-12));
-    // Re-run the last sub-problem (the most upstream turbine) on a grid with the found plan.
-    std::vector<double> plan = mpc.plan();
-    std::vector<int> order(3);
-    lw_model_config dummy;
-    (void)dummy;
-    const int j = 0;  // at wd 260-280 turbine 0 is the most upstream: optimised last
-    CHECK(mpc.begin_turbine(in, yaw0, plan.data(), j));
-    const double found = mpc.turbine_objective(j, plan[0], plan[1]);
-    double lo, hi, best = 0.0;
-    mpc.o1_bounds(j, &lo, &hi);
-    for (int a = 0; a <= 60; ++a)
-      for (int b = 0; b <= 20; ++b) best = std::max(best, mpc.turbine_objective(j, lo + (hi - lo) * a / 60.0, b / 20.0));
-    const double gap = (best - found) / best;
-    worst = std::max(worst, gap);
-    CHECK(gap < 0.005);
+    const std::vector<double> plan = mpc.plan();
+    // At wd 260-280 the downwind order is 0, 1, 2: turbine 2 is optimised first, 0 last. When turbine
+    // j's sub-problem ran, the turbines downstream of it had their final plan, those upstream still
+    // held (0.5, 0.5).
+    for (int j = 2; j >= 0; --j) {
+      std::vector<double> plan_then = plan;
+      for (int k = 0; k < j; ++k) plan_then[2 * k] = plan_then[2 * k + 1] = 0.5;
+      CHECK(mpc.begin_turbine(in, yaw0, plan_then.data(), j));
+      const double found = mpc.turbine_objective(j, plan[2 * j], plan[2 * j + 1]);
+      double lo, hi, best = 0.0;
+      mpc.o1_bounds(j, &lo, &hi);
+      for (int a = 0; a <= 60; ++a)
+        for (int b = 0; b <= 20; ++b)
+          best = std::max(best, mpc.turbine_objective(j, lo + (hi - lo) * a / 60.0, b / 20.0));
+      const double gap = (best - found) / best;
+      worst = std::max(worst, gap);
+      CHECK(gap < kMaxGapToGrid);
+      ++n_subproblems;
+    }
   }
-  std::printf("worst DIRECT gap to a 61 x 21 grid: %.3f %%\n", 100 * worst);
+  std::printf("worst DIRECT gap to a 61 x 21 grid over %d sub-problems: %.3f %%\n", n_subproblems, 100 * worst);
 }
 
 // A tripped turbine out of service: the cost counts no power of it and no wake from it, so turbine 1
