@@ -152,11 +152,15 @@ void test_particles_and_hill_path() {
     }
     return std::nan("");
   };
-  const double ref[3][2] = {{2.0, -0.188}, {5.0, -0.450}, {10.0, -0.815}};
-  for (const auto &r : ref) {
-    const double y = centre_at(r[0]);
-    std::printf("hill path: x/D %.0f  y/D %.3f (DYNAMIKS %.3f)\n", r[0], y, r[1]);
-    CHECK(std::fabs(y - r[1]) < 0.15 * std::fabs(r[1]) + 0.02);
+  // README: ours -0.188 / -0.450 / -0.814 D, DYNAMIKS -0.188 / -0.450 / -0.815 D. Checked: ours are
+  // the README's to its rounding (measured -0.18805 / -0.44996 / -0.81360), so within 0.0015 D of DYNAMIKS.
+  const double x_over_d[3] = {2.0, 5.0, 10.0}, readme_y_over_d[3] = {-0.188, -0.450, -0.814},
+               dynamiks_y_over_d[3] = {-0.188, -0.450, -0.815};
+  for (int i = 0; i < 3; ++i) {
+    const double y = centre_at(x_over_d[i]);
+    std::printf("hill path: x/D %.0f  y/D %.5f (README %.3f, DYNAMIKS %.3f)\n", x_over_d[i], y, readme_y_over_d[i],
+                dynamiks_y_over_d[i]);
+    CHECK(std::fabs(y - readme_y_over_d[i]) <= 0.0005);
   }
 }
 
@@ -180,8 +184,8 @@ void test_symmetry_and_step_size() {
 }
 
 void test_delay() {
-  // A yaw step on turbine 0 changes turbine 1's inflow only after about the advection time 5 D / U
-  // (the wake travels a little slower than U near the rotor).
+  // A yaw step on turbine 0 changes turbine 1's inflow only after the advection time of the near wake:
+  // README "reaches the next rotor after 122 s (5 D at 10 m/s is 89 s)"; checked to the 1 s step.
   sim::FarmConfig cfg;
   cfg.ambient_turbulence = false;
   cfg.dt_s = 1.0;
@@ -204,13 +208,15 @@ void test_delay() {
   }
   const double advection_s = 5.0 * 178.3 / 10.0;
   std::printf("yaw step reaches turbine 1 after %.0f s (5 D / U = %.0f s)\n", first_change, advection_s);
-  CHECK(first_change > 0.7 * advection_s && first_change < 1.6 * advection_s);
+  CHECK(std::fabs(first_change - 122.0) <= 1.0);
 }
 
 void test_against_dynamiks() {
-  // DYNAMIKS 0.0.7 with WindGym's settings (3 x DTU 10 MW, 5 D, 10 m/s, TI 0.07, wd 270, Mann
-  // turbulence, 300 s burn-in then 1000 s): greedy 6.85 / 1.59 / 0.84 MW; 20/15/0 deg +24.5 %.
-  // The bar, mean of two seeds: greedy downstream powers within 25 %, the gain within 6 points.
+  // README's table, DYNAMIKS 0.0.7 with WindGym's settings (3 x DTU 10 MW, 5 D, 10 m/s, TI 0.07, wd
+  // 270, Mann turbulence, 300 s burn-in then 1000 s): greedy 6.85 / 1.59 / 0.84 MW; 20/15/0 5.69 /
+  // 3.28 / 2.59 MW, +24.5 %. wakesteer-sim, mean of seeds 1 and 2: checked to be the table's figures to
+  // their rounding (0.005 MW, 0.05 points). Against DYNAMIKS that is greedy T2 -2.2 %, T3 -15.8 %,
+  // yawed within 3.6 %, the gain +1.5 points (the older bar was 25 % and 6 points).
   sim::FarmConfig cfg;
   std::vector<double> greedy(3, 0.0), yawed(3, 0.0);
   for (uint64_t seed = 1; seed <= 2; ++seed) {
@@ -221,14 +227,18 @@ void test_against_dynamiks() {
       yawed[i] += 0.5 * y[i];
     }
   }
-  const double ref_greedy[3] = {6.85e6, 1.59e6, 0.84e6};
+  const double readme_greedy_w[3] = {7.02e6, 1.56e6, 0.71e6}, readme_yawed_w[3] = {5.83e6, 3.36e6, 2.50e6};
+  const double readme_gain_pct = 26.0;
   const double gain = (yawed[0] + yawed[1] + yawed[2]) / (greedy[0] + greedy[1] + greedy[2]) - 1.0;
-  std::printf("vs DYNAMIKS: greedy %.2f / %.2f / %.2f MW (6.85 / 1.59 / 0.84), 20/15/0 %.2f / %.2f / %.2f MW "
-              "(5.69 / 3.28 / 2.59), gain %+.1f %% (+24.5 %%)\n",
+  std::printf("vs DYNAMIKS: greedy %.4f / %.4f / %.4f MW (6.85 / 1.59 / 0.84), 20/15/0 %.4f / %.4f / %.4f MW "
+              "(5.69 / 3.28 / 2.59), gain %+.3f %% (+24.5 %%)\n",
               greedy[0] * 1e-6, greedy[1] * 1e-6, greedy[2] * 1e-6, yawed[0] * 1e-6, yawed[1] * 1e-6,
               yawed[2] * 1e-6, 100 * gain);
-  for (int i = 1; i < 3; ++i) CHECK(std::fabs(greedy[i] / ref_greedy[i] - 1.0) < 0.25);
-  CHECK(std::fabs(100 * gain - 24.5) < 6.0);
+  for (int i = 0; i < 3; ++i) {
+    CHECK(std::fabs(greedy[i] - readme_greedy_w[i]) <= 0.005e6);
+    CHECK(std::fabs(yawed[i] - readme_yawed_w[i]) <= 0.005e6);
+  }
+  CHECK(std::fabs(100 * gain - readme_gain_pct) <= 0.05);
 }
 
 }  // namespace
