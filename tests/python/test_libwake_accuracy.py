@@ -1,5 +1,6 @@
-"""libwake against PyWake 2.6.20: every turbine's power within 0.1 % (the issue's bar; the library
-is in fact exact to round-off), on the shared fixtures and on random layouts of all four models.
+"""libwake against PyWake 2.6.20: every turbine's power, effective wind speed, Ct and TI to round-off
+(README: "within 5e-12 relative of PyWake"), on the shared fixtures and on random layouts of all four
+models. The old requirement was 0.1 % of PyWake; libwake is exact to round-off, so that is what is checked.
 
 Fixtures (tests/data, see each file's `meta`): pywake_row3.json and pywake_row3_niayifar_jimenez.json
 were made with PyWake 2.6.20 for the paper's 3-turbine row; pywake_extra.json by
@@ -12,19 +13,26 @@ import pytest
 
 from libwake import WakeModel
 
-POWER_RTOL = 1e-3        # the requirement: 0.1 % of PyWake
-POWER_FLOOR_W = 1e3      # turbines at 0 W (below cut-in / beyond cut-out) compared absolutely
-WS_ATOL = 1e-6           # m/s
+# pywake_row3.json stores PyWake's figures rounded to about 12 significant digits (e.g. 6075856.76937 W):
+# measured worst 4.3e-12 (TI), 3.6e-12 (power), 4.4e-12 (farm total).
+ROUNDED_FIXTURE_RTOL = 5e-12
+# The other fixtures hold PyWake's doubles in full: measured worst 2.6e-14 (power), 6.3e-15 (wind speed).
+FULL_PRECISION_RTOL = 1e-13
+POWER_FLOOR_W = 1e3      # turbines at 0 W (below cut-in / beyond cut-out): measured exactly 0 W
 
 
 def _load(test_data_dir, name):
     return json.loads((test_data_dir / name).read_text())
 
 
-def _assert_power(power_w, ref_w, what):
+def _assert_power(power_w, ref_w, rtol, what):
     ref = np.asarray(ref_w, dtype=float)
     err = np.abs(np.asarray(power_w) - ref) / np.maximum(ref, POWER_FLOOR_W)
-    assert err.max() <= POWER_RTOL, f"{what}: worst relative power error {err.max():.3g}"
+    assert err.max() <= rtol, f"{what}: worst relative power error {err.max():.3g}"
+
+
+def _assert_close(value, ref, rtol, what):
+    np.testing.assert_allclose(value, ref, rtol=rtol, atol=0.0, err_msg=what)
 
 
 @pytest.mark.parametrize("config,model", [("A", "bastankhah-jimenez"), ("B", "niayifar-jimenez-crespo")])
@@ -39,11 +47,11 @@ def test_row3_configs_a_and_b(test_data_dir, config, model):
             for c, ws in enumerate(row["ws"]):
                 r = wm.evaluate(ws, wd, row["TI"], yaw)
                 what = f"config {config} yaw {yaw} wd {wd}"
-                _assert_power(r.power_w, res["Power"][a][b][c], what)
-                np.testing.assert_allclose(r.ws_eff_mps, res["WS_eff"][a][b][c], atol=WS_ATOL, err_msg=what)
-                np.testing.assert_allclose(r.ct, res["CT"][a][b][c], atol=1e-9, err_msg=what)
-                np.testing.assert_allclose(r.ti_eff, res["TI_eff"][a][b][c], atol=1e-9, err_msg=what)
-                assert r.power_w.sum() == pytest.approx(res["P_total"][a][b][c], rel=POWER_RTOL)
+                _assert_power(r.power_w, res["Power"][a][b][c], ROUNDED_FIXTURE_RTOL, what)
+                _assert_close(r.ws_eff_mps, res["WS_eff"][a][b][c], ROUNDED_FIXTURE_RTOL, what)
+                _assert_close(r.ct, res["CT"][a][b][c], ROUNDED_FIXTURE_RTOL, what)
+                _assert_close(r.ti_eff, res["TI_eff"][a][b][c], ROUNDED_FIXTURE_RTOL, what)
+                assert r.power_w.sum() == pytest.approx(res["P_total"][a][b][c], rel=ROUNDED_FIXTURE_RTOL, abs=0)
                 n_checked += 1
     assert n_checked == 7 * 9
 
@@ -56,8 +64,8 @@ def test_row3_niayifar_jimenez_mpc_default(test_data_dir):
         wm.set_layout(case["x_m"], case["y_m"])
         r = wm.evaluate(case["ws_mps"], case["wd_deg"], case["ti"], case["yaw_deg"])
         what = f"wd {case['wd_deg']} ti {case['ti']} yaw {case['yaw_deg']}"
-        _assert_power(r.power_w, case["power_w"], what)
-        np.testing.assert_allclose(r.ws_eff_mps, case["ws_eff_mps"], atol=WS_ATOL, err_msg=what)
+        _assert_power(r.power_w, case["power_w"], FULL_PRECISION_RTOL, what)
+        _assert_close(r.ws_eff_mps, case["ws_eff_mps"], FULL_PRECISION_RTOL, what)
 
 
 def test_random_layouts_all_models(test_data_dir):
@@ -69,10 +77,10 @@ def test_random_layouts_all_models(test_data_dir):
         wm.set_layout(case["x_m"], case["y_m"])
         r = wm.evaluate(case["ws_mps"], case["wd_deg"], case["ti"], case["yaw_deg"])
         what = f"{case['model']} {case.get('label', '')}"
-        _assert_power(r.power_w, case["power_w"], what)
-        np.testing.assert_allclose(r.ws_eff_mps, case["ws_eff_mps"], atol=WS_ATOL, err_msg=what)
-        np.testing.assert_allclose(r.ct, case["ct"], atol=1e-9, err_msg=what)
-        np.testing.assert_allclose(r.ti_eff, case["ti_eff"], atol=1e-9, err_msg=what)
+        _assert_power(r.power_w, case["power_w"], FULL_PRECISION_RTOL, what)
+        _assert_close(r.ws_eff_mps, case["ws_eff_mps"], FULL_PRECISION_RTOL, what)
+        _assert_close(r.ct, case["ct"], FULL_PRECISION_RTOL, what)
+        _assert_close(r.ti_eff, case["ti_eff"], FULL_PRECISION_RTOL, what)
         seen.add(case["model"])
     assert seen == {"bastankhah-jimenez", "niayifar-jimenez", "niayifar-jimenez-crespo", "bastankhah-hill"}
 
@@ -82,8 +90,10 @@ def test_grid_10x10(test_data_dir):
     wm = WakeModel(g["model"], max_turbines=100)
     wm.set_layout(g["x_m"], g["y_m"])
     r = wm.evaluate(g["ws_mps"], g["wd_deg"], g["ti"], g["yaw_deg"])
-    _assert_power(r.power_w, g["power_w"], "10x10 grid")
-    np.testing.assert_allclose(r.ws_eff_mps, g["ws_eff_mps"], atol=WS_ATOL)
+    _assert_power(r.power_w, g["power_w"], FULL_PRECISION_RTOL, "10x10 grid")
+    _assert_close(r.ws_eff_mps, g["ws_eff_mps"], FULL_PRECISION_RTOL, "10x10 grid")
+    _assert_close(r.ct, g["ct"], FULL_PRECISION_RTOL, "10x10 grid")
+    _assert_close(r.ti_eff, g["ti_eff"], FULL_PRECISION_RTOL, "10x10 grid")
 
 
 def test_flow_maps(test_data_dir):
@@ -94,7 +104,7 @@ def test_flow_maps(test_data_dir):
         wm.set_layout(fm["x_m"], fm["y_m"])
         gx, gy = np.meshgrid(fm["grid_x_m"], fm["grid_y_m"])  # [iy][ix]
         field = wm.flow_field(fm["ws_mps"], fm["wd_deg"], fm["ti"], gx, gy, fm["yaw_deg"])
-        np.testing.assert_allclose(field, fm["ws_eff_mps"], atol=1e-6, err_msg=fm["model"])
+        _assert_close(field, fm["ws_eff_mps"], FULL_PRECISION_RTOL, fm["model"])
 
 
 def test_yaw_steers_wake_to_minus_y_at_270():
