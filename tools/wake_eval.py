@@ -6,7 +6,8 @@ Input line:  {"x_m": [...], "y_m": [...], "ws_mps": 10, "wd_deg": 270, "ti": 0.0
              (yaw_deg defaults to zeros, model to niayifar-jimenez, the MPC's default)
 Output line: {"power_w": [...], "ws_eff_mps": [...], "ct": [...], "ti_eff": [...]}
              ws_eff_mps is PyWake's WS_eff: the effective hub wind speed before the cos(yaw) projection.
-A bad line gets {"error": "..."} on its own output line and the next line is read.
+A bad line gets {"error": "..."} on its own output line and the next line is read; a key not named
+above is an error too (the turbine is always the DTU 10 MW: a "turbine" key is refused, not ignored).
 """
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ import sys
 
 MAX_TURBINES = 1024
 DEFAULT_MODEL = "niayifar-jimenez"
+INPUT_KEYS = ("x_m", "y_m", "ws_mps", "wd_deg", "ti", "yaw_deg", "model")
 
 
 class BadInput(ValueError):
@@ -65,6 +67,10 @@ def parse_case(line: str, known_models: list) -> dict:
         raise BadInput(f"not JSON: {e}") from None
     if not isinstance(obj, dict):
         raise BadInput("a line must be a JSON object")
+    unknown = [key for key in obj if key not in INPUT_KEYS]
+    if unknown:
+        raise BadInput(f"unknown key{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))} "
+                       f"(known: {', '.join(INPUT_KEYS)})")
     x = _numbers(obj, "x_m")
     y = _numbers(obj, "y_m")
     if len(x) != len(y):

@@ -55,6 +55,19 @@ def test_wake_eval_matches_library_and_survives_bad_lines(build_dir):
     assert set(out[0]) == {"power_w", "ws_eff_mps", "ct", "ti_eff"}
 
 
+def test_wake_eval_refuses_unknown_keys_by_name(build_dir):
+    """A key the tool does not know is an error line naming it, not silently dropped (a "turbine"
+    key would otherwise give the DTU 10 MW's answer for another turbine); the next line is served."""
+    good = {"x_m": [0, 891.5], "y_m": [0, 0], "ws_mps": 10, "wd_deg": 270, "ti": 0.07}
+    out = _wake_eval([json.dumps({**good, "turbine": "iea-15mw"}),
+                      json.dumps({**good, "yaw": [20, 0], "TI": 0.1}),
+                      json.dumps(good)])
+    assert len(out) == 3
+    assert set(out[0]) == {"error"} and "'turbine'" in out[0]["error"], out[0]
+    assert set(out[1]) == {"error"} and "'yaw'" in out[1]["error"] and "'TI'" in out[1]["error"], out[1]
+    assert set(out[2]) == {"power_w", "ws_eff_mps", "ct", "ti_eff"} and len(out[2]["power_w"]) == 2
+
+
 def test_steady_yaw_optimum_matches_pywake(build_dir):
     exe = build_dir / "tools" / "wakesteer-steady-yaw"
     proc = subprocess.run([str(exe), "--model", "bastankhah-jimenez", "--wd", "265,270", "--json"],
