@@ -28,3 +28,45 @@ def build_dir() -> pathlib.Path:
 @pytest.fixture(scope="session")
 def test_data_dir() -> pathlib.Path:
     return TEST_DATA_DIR
+
+
+# Under CI=true a skipped test fails the run: a test that did not run proved nothing, and
+# `tools/wakesteer test` (the namespace with ttl=0, the build, torch and lcm in .venv) gives every
+# test what it needs. The skips, collection-time ones (importorskip) included, are listed at the end.
+_skipped_reports = []
+
+
+def _under_ci() -> bool:
+    return os.environ.get("CI") == "true"
+
+
+def _record_skip(report) -> None:
+    if _under_ci() and report.skipped and not hasattr(report, "wasxfail"):
+        _skipped_reports.append(report)
+
+
+def pytest_runtest_logreport(report):
+    _record_skip(report)
+
+
+def pytest_collectreport(report):
+    _record_skip(report)
+
+
+def _skip_reason(report) -> str:
+    longrepr = report.longrepr
+    if isinstance(longrepr, tuple) and len(longrepr) == 3:  # (path, line, "Skipped: reason")
+        return f"{longrepr[2]} ({longrepr[0]}:{longrepr[1]})"
+    return str(longrepr)
+
+
+def pytest_terminal_summary(terminalreporter):
+    if _skipped_reports:
+        terminalreporter.section("CI=true: skipped tests fail the run", sep="=", red=True, bold=True)
+        for report in _skipped_reports:
+            terminalreporter.line(f"SKIPPED {report.nodeid}: {_skip_reason(report)}")
+
+
+def pytest_sessionfinish(session):
+    if _skipped_reports and session.exitstatus == pytest.ExitCode.OK:
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
