@@ -8,8 +8,16 @@ import pytest
 from conftest import REPO_ROOT
 
 LAUNCHER = str(REPO_ROOT / "tools" / "wakesteer")
-COMMANDS = ["setup", "build", "test", "fuzz", "demo", "wake-eval", "sim", "sim-figures", "mpc-cost", "controller", "eval",
-            "replay", "fault-trials", "hil", "failures", "soak", "export", "bench", "netns"]
+
+
+def _dispatched_commands():
+    """The commands the launcher's main() dispatches (lines `name) cmd_name "$@" ;;`), from its source."""
+    lines = (REPO_ROOT / "tools" / "wakesteer").read_text().splitlines()
+    return [line.strip().split(")")[0] for line in lines if ") cmd_" in line and "|" not in line.split(")")[0]]
+
+
+COMMANDS = _dispatched_commands()
+BENCHMARKS = ["wake", "sim", "mpc", "train"]
 
 
 def run(*args, env=None, timeout=300):
@@ -17,17 +25,25 @@ def run(*args, env=None, timeout=300):
 
 
 def test_help_lists_every_command():
+    assert len(COMMANDS) >= 24 and {"train", "estimate-sweep", "ablation", "bench"} <= set(COMMANDS), COMMANDS
     proc = run("help")
     assert proc.returncode == 0
     for cmd in COMMANDS:
-        assert f"  {cmd}" in proc.stdout
+        assert f"\n  {cmd} " in proc.stdout, cmd
 
 
-@pytest.mark.parametrize("cmd", COMMANDS)
+@pytest.mark.parametrize("cmd", COMMANDS + ["help"])
 def test_every_command_has_help(cmd):
     proc = run(cmd, "--help")
     assert proc.returncode == 0, proc.stderr
     assert "usage" in proc.stdout.lower()
+
+
+@pytest.mark.parametrize("benchmark", BENCHMARKS)
+def test_every_benchmark_has_help(benchmark):
+    proc = run("bench", benchmark, "--help")
+    assert proc.returncode == 0, proc.stderr
+    assert "usage" in proc.stdout.lower() and benchmark in proc.stdout
 
 
 @pytest.mark.parametrize("args", [["frobnicate"], ["build", "--bogus"], ["bench", "nothing"],

@@ -1,0 +1,185 @@
+"""The launcher's commands that had no test, run as a user runs them (tools/wakesteer ...), at the
+smallest sizes their flags allow: estimate-sweep on a two-case grid, the demo's table (which must be
+the README's, figure for figure), and every benchmark (one JSON line, every figure finite, the
+README's deterministic figures where it gives some)."""
+import json
+import math
+import os
+import subprocess
+import sys
+
+import pytest
+
+from conftest import REPO_ROOT
+
+LAUNCHER = str(REPO_ROOT / "tools" / "wakesteer")
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _need_private_url():
+    if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
+        pytest.skip("needs the private LCM namespace of `tools/wakesteer test`")
+
+
+def _launch(*args, timeout_s=300, env=None):
+    return subprocess.run([LAUNCHER, *args], capture_output=True, text=True, timeout=timeout_s, env=env)
+
+
+def _one_json_line(proc):
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    lines = [line for line in proc.stdout.splitlines() if line.strip()]
+    assert len(lines) == 1, proc.stdout[-3000:]  # one JSON line and nothing else on stdout
+    return json.loads(lines[0])
+
+
+def _numbers(value, path="$"):
+    """Every number in a JSON value, with where it is (bools are not numbers here)."""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            yield from _numbers(v, f"{path}.{k}")
+    elif isinstance(value, list):
+        for k, v in enumerate(value):
+            yield from _numbers(v, f"{path}[{k}]")
+    elif isinstance(value, (int, float)) and not isinstance(value, bool):
+        yield path, value
+
+
+def _assert_all_finite(report):
+    figures = list(_numbers(report))
+    assert figures, report
+    bad = [(path, v) for path, v in figures if not math.isfinite(v)]
+    assert not bad, bad
+
+
+def _assert_positive(report, keys):
+    for key in keys:
+        assert isinstance(report[key], (int, float)) and report[key] > 0, (key, report[key])
+
+
+# ------------------------------------------------------------------------------- estimate-sweep
+
+def test_estimate_sweep_on_a_two_case_grid(tmp_path):
+    """wd 270, the unbiased estimate and a +2 deg one, 60 s of control after the 300 s burn-in, and
+    the estimate from the measured wd: the estimate is used (a bias changes the farm power), each
+    figure is what the others say it is, and --json writes the printed line."""
+    _need_private_url()
+    out_json = tmp_path / "sweep.json"
+    proc = _launch("estimate-sweep", "--wd", "270", "--dwd", "0,2", "--dws", "0", "--ti", "0.07",
+                   "--duration", "60", "--measured", "--json", str(out_json), timeout_s=180)
+    report = _one_json_line(proc)
+    assert json.loads(out_json.read_text()) == report
+    _assert_all_finite(report)
+    assert report["benchmark"] == "estimate-sweep" and report["duration_s"] == 60.0
+    unbiased, biased = report["cases"]
+    assert (unbiased["dwd_deg"], biased["dwd_deg"]) == (0.0, 2.0)
+    for case in (unbiased, biased):
+        assert case["wd_deg"] == 270.0 and case["dws_mps"] == 0.0 and case["ti"] == 0.07
+        assert 3e6 < case["farm_power_w"] < 3 * 10e6  # three DTU 10 MW at 10 m/s, in wakes
+    assert unbiased["vs_unbiased_pct"] == 0.0
+    assert biased["farm_power_w"] != unbiased["farm_power_w"]  # the MPC steered on the estimate given
+    assert biased["vs_unbiased_pct"] == pytest.approx(100 * (biased["farm_power_w"] / unbiased["farm_power_w"] - 1),
+                                                      rel=1e-12)
+    best = max(report["cases"], key=lambda c: c["vs_unbiased_pct"])
+    assert report["best_per_wd"] == {"270": best}
+    assert report["best_constant_bias"]["vs_unbiased_pct"] == pytest.approx(best["vs_unbiased_pct"], rel=1e-12)
+    (measured,) = report["measured_wd"]
+    # The turbines' measured wd is the truth plus sensor noise: an estimate within a degree or so
+    # steers the MPC almost as the unbiased one does over 60 s.
+    assert 0 < measured["mean_abs_wd_error_deg"] < 2.0
+    assert abs(measured["vs_unbiased_pct"]) < 0.5
+
+
+def test_estimate_sweep_refuses_a_shared_url():
+    proc = _launch("estimate-sweep", "--wd", "270", timeout_s=120,
+                   env=dict(os.environ, LCM_DEFAULT_URL="udpm://239.255.76.67:7667?ttl=1"))
+    assert proc.returncode == 2 and "no private LCM URL" in proc.stderr, proc.stderr[-2000:]
+
+
+# ---------------------------------------------------------------------------------- demo table
+
+def _readme_demo_table():
+    """The table lines of the README's 'Measured here' block (header and one row a controller)."""
+    lines = (REPO_ROOT / "README.md").read_text().splitlines()
+    start = next(k for k, line in enumerate(lines) if line.startswith("controller ") and "wd 265" in line)
+    end = next(k for k in range(start, len(lines)) if lines[k].startswith("```"))
+    return lines[start:end]
+
+
+def test_demo_table_is_the_readmes(tmp_path):
+    """tools/demo_table.py, the table of `tools/wakesteer demo` (lockstep, deterministic): the table
+    printed is the README's, line for line; demo.json holds the same figures; the two figures are PNGs."""
+    _need_private_url()
+    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "demo_table.py"), "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    readme_table = _readme_demo_table()
+    assert [row.split()[0] for row in readme_table[1:]] == ["greedy", "idealised", "SAC-MPC", "SAC-RL"]
+    printed = proc.stdout.splitlines()
+    start = printed.index(readme_table[0])
+    assert printed[start:start + len(readme_table)] == readme_table
+    demo = json.loads((tmp_path / "demo.json").read_text())
+    _assert_all_finite(demo["table"])
+    assert list(demo["table"]) == ["greedy", "idealised MPC", "SAC-MPC", "SAC-RL"]
+    for row, (name, figures) in zip(readme_table[1:], demo["table"].items()):
+        assert row.startswith(name)
+        cells = row[len(name):].split()
+        printed_gains = [float(c.rstrip("%")) for c in cells[:4]]
+        gains = list(figures["gain_pct"].values()) + [figures["gain_mean_pct"]]
+        assert gains == pytest.approx(printed_gains, abs=0.05 + 1e-9)
+        assert figures["v30_pct"] == pytest.approx(float(cells[4]), abs=0.05 + 1e-9)
+        assert figures["yaw_deg_max_abs"] == pytest.approx(float(cells[5]), abs=0.05 + 1e-9)
+    assert demo["table"]["greedy"]["gain_mean_pct"] == 0.0
+    for png in ("yaw_270.png", "estimates.png"):
+        assert (tmp_path / png).read_bytes()[:8] == PNG_MAGIC, png
+
+
+# -------------------------------------------------------------------------------------- bench
+
+def test_bench_wake():
+    report = _one_json_line(_launch("bench", "wake", "--repeats", "1"))
+    _assert_all_finite(report)
+    assert report["bench"] == "wake" and report["repeats"] == 1
+    _assert_positive(report, ["eval_3wt_us", "eval_3wt_new_wd_us", "batch1000_3wt_ms", "grid10x10_ms",
+                              "grid10x10_yawed_ms"])
+
+
+def test_bench_sim():
+    """--sim-seconds 10, the smallest allowed (the set-up and the 30-farm part are fixed: ~6 s of CPU).
+    README: peak memory 313 MB for all of it in one process (measured 313.1 MB)."""
+    report = _one_json_line(_launch("bench", "sim", "--sim-seconds", "10"))
+    _assert_all_finite(report)
+    assert report["bench"] == "sim" and report["threads"] == 1
+    _assert_positive(report, ["rtf_3wt", "rtf_3wt_dt1", "rtf_16wt", "env_steps_per_s_30env", "setup_s"])
+    assert report["peak_rss_mb"] == pytest.approx(313, rel=0.05)
+
+
+def test_bench_mpc():
+    """One solve of each size. README: 120 and 640 evaluations a solve (40 a turbine), the loop
+    allocating nothing (loop_heap_allocs 0), NLopt about 235 blocks a 3-turbine solve."""
+    report = _one_json_line(_launch("bench", "mpc", "--solves", "1", "1"))
+    _assert_all_finite(report)
+    assert report["bench"] == "mpc" and report["solves_3wt"] == 1 and report["solves_16wt"] == 1
+    _assert_positive(report, ["solve_ms_median_3wt", "solve_ms_max_3wt", "solve_ms_median_16wt", "solve_ms_max_16wt"])
+    assert report["evals_per_turbine"] == 40
+    assert report["evals_per_solve_3wt"] == 3 * 40 and report["evals_per_solve_16wt"] == 16 * 40
+    assert report["loop_steps"] > 0 and report["loop_heap_allocs"] == 0
+    assert report["nlopt_heap_allocs_per_solve_3wt"] == pytest.approx(235, rel=0.1)
+
+
+def test_bench_train():
+    """SAC-MPC on one env, one transition of random actions and one with updates, then its
+    evaluation and baselines (the smallest run the flags allow, ~25 s)."""
+    _need_private_url()
+    report = _one_json_line(_launch("bench", "train", "--envs", "1", "--warmup", "1", "--learn", "1",
+                                    "--modes", "sac-mpc", timeout_s=300))
+    _assert_all_finite(report)
+    assert report["benchmark"] == "train" and report["num_envs"] == 1
+    _assert_positive(report, ["env_steps_per_s_sac_mpc", "env_steps_per_s_stepping_sac_mpc",
+                              "projected_500k_s_sac_mpc", "updates_per_s_sac_mpc"])
+    detail = report["detail_sac_mpc"]
+    profile = detail["profile"]
+    assert profile["steps_stepping"] == 1 and profile["steps_with_updates"] == 1
+    assert detail["updates"] == profile["updates_per_step"] * profile["steps_with_updates"]
+    assert set(detail["peak_rss_mb"]) == {"trainer", "sim", "controller"}
+    assert all(v > 0 for v in detail["peak_rss_mb"].values())
+    assert profile["eval_s_each"] > 0 and profile["baselines_s"] > 0
