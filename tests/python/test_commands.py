@@ -106,10 +106,10 @@ def _readme_demo_table():
 
 
 def test_demo_table_is_the_readmes(tmp_path):
-    """tools/demo_table.py, the table of `tools/wakesteer demo` (lockstep, deterministic): the table
+    """tools/experiments/demo_table.py, the table of `tools/wakesteer demo` (lockstep, deterministic): the table
     printed is the README's, line for line; demo.json holds the same figures; the two figures are PNGs."""
     _need_private_url()
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "demo_table.py"), "--out", str(tmp_path)],
+    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "demo_table.py"), "--out", str(tmp_path)],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     readme_table = _readme_demo_table()
