@@ -6,6 +6,9 @@
 #   wakesteer_lcm_check   static library: C API of the message checks (wakesteer_msgs/check.h)
 #   wakesteer_lcm_python  generated Python package at <build>/lcm_types/python/wakesteer_msgs/
 #                         (+ wakesteer_msgs.channels); part of ALL
+#   wakesteer_lcm_java    <build>/lcm_types/java/wakesteer_msgs.jar: the Java types for lcm-spy
+#                         (tools/wakesteer spy) and wakesteer_spy.ChannelList; part of ALL when
+#                         liblcm-java's lcm.jar and a JDK are found, skipped (one message) if not
 #
 # One .lcm file per type in msg/, named after the type.
 set(WAKESTEER_MSG_TYPES
@@ -106,3 +109,45 @@ target_compile_options(wakesteer_lcm_cpp INTERFACE -fno-strict-aliasing)  # see 
 add_library(wakesteer_lcm_check STATIC src/check.cpp)
 target_link_libraries(wakesteer_lcm_check PUBLIC wakesteer_lcm_c)
 wakesteer_strict(wakesteer_lcm_check)
+
+# Java: the same types for lcm-spy, which finds a channel's class by fingerprint on its CLASSPATH.
+# Optional: without lcm.jar (Debian liblcm-java) or a JDK (>= 11) everything else still builds.
+find_package(Java 11 COMPONENTS Development QUIET)
+pkg_get_variable(lcm_java_classpath lcm-java classpath)   # Debian's lcm-java.pc: .../lcm.jar
+find_file(LCM_JAR lcm.jar HINTS ${lcm_java_classpath} PATHS /usr/share/java /usr/local/share/java
+          DOC "liblcm-java's lcm.jar (lcm-spy and the LCM Java runtime)")
+set(java_missing "")
+if(NOT EXISTS "${LCM_JAR}")
+  list(APPEND java_missing "lcm.jar (Debian liblcm-java)")
+endif()
+if(NOT Java_FOUND OR NOT Java_JAVAC_EXECUTABLE OR NOT Java_JAR_EXECUTABLE)
+  list(APPEND java_missing "a JDK >= 11 (Debian default-jdk-headless)")
+endif()
+if(java_missing)
+  list(JOIN java_missing " and " java_missing)
+  message(STATUS "lcm_types: no Java types for lcm-spy: ${java_missing} not found; tools/wakesteer spy will not work")
+else()
+  set(gen_java ${CMAKE_CURRENT_BINARY_DIR}/java)
+  set(java_jar ${gen_java}/wakesteer_msgs.jar)
+  set(java_sources "")
+  foreach(t IN LISTS WAKESTEER_MSG_TYPES)
+    list(APPEND java_sources ${gen_java}/src/wakesteer_msgs/${t}.java)
+  endforeach()
+  set(channel_list ${CMAKE_CURRENT_SOURCE_DIR}/java/wakesteer_spy/ChannelList.java)
+  # --release 11: classes any JRE >= 11 runs (lcm.jar itself is Java 8). Generated code compiles
+  # without warnings (not ours); ChannelList with all of them, fatal.
+  add_custom_command(
+    OUTPUT ${java_jar}
+    COMMAND ${CMAKE_COMMAND} -E rm -rf ${gen_java}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${gen_java}/src ${gen_java}/classes
+    COMMAND ${LCM_GEN} --java --jpath ${gen_java}/src ${lcm_files}
+    COMMAND ${Java_JAVAC_EXECUTABLE} --release 11 -nowarn -encoding UTF-8 -cp ${LCM_JAR}
+            -d ${gen_java}/classes ${java_sources}
+    COMMAND ${Java_JAVAC_EXECUTABLE} --release 11 -Xlint:all -Werror -encoding UTF-8
+            -cp ${LCM_JAR}:${gen_java}/classes -d ${gen_java}/classes ${channel_list}
+    COMMAND ${Java_JAR_EXECUTABLE} cf ${java_jar} -C ${gen_java}/classes .
+    DEPENDS ${lcm_files} ${channel_list}
+    COMMENT "lcm-gen: Java types (wakesteer_msgs.jar)"
+    VERBATIM)
+  add_custom_target(wakesteer_lcm_java ALL DEPENDS ${java_jar})
+endif()
