@@ -9,7 +9,7 @@ from conftest import REPO_ROOT
 
 LAUNCHER = str(REPO_ROOT / "tools" / "wakesteer")
 COMMANDS = ["setup", "build", "test", "fuzz", "demo", "wake-eval", "sim", "sim-figures", "mpc-cost", "controller", "eval",
-            "replay", "fault-trials", "hil", "failures", "soak", "export", "bench", "netns"]
+            "replay", "fault-trials", "hil", "failures", "soak", "export", "bench", "netns", "spy"]
 
 
 def run(*args, env=None, timeout=300):
@@ -32,7 +32,7 @@ def test_every_command_has_help(cmd):
 
 @pytest.mark.parametrize("args", [["frobnicate"], ["build", "--bogus"], ["bench", "nothing"],
                                   ["demo", "--nope"], ["test", "--nope"], ["fuzz", "--nope"],
-                                  ["fuzz", "--handler", "nothing"]])
+                                  ["fuzz", "--handler", "nothing"], ["spy", "--nope"]])
 def test_wrong_command_or_flag_is_one_clear_error(args):
     proc = run(*args)
     assert proc.returncode == 2
