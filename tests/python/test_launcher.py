@@ -48,7 +48,7 @@ def test_every_benchmark_has_help(benchmark):
 
 @pytest.mark.parametrize("args", [["frobnicate"], ["build", "--bogus"], ["bench", "nothing"],
                                   ["demo", "--nope"], ["test", "--nope"], ["fuzz", "--nope"],
-                                  ["fuzz", "--handler", "nothing"]])
+                                  ["fuzz", "--handler", "nothing"], ["spy", "--nope"]])
 def test_wrong_command_or_flag_is_one_clear_error(args):
     proc = run(*args)
     assert proc.returncode == 2
