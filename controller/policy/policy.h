@@ -19,7 +19,7 @@
  * Weights are W[out][in] row-major — torch's nn.Linear.weight layout, so `w.flatten()` is the order.
  *
  * Observation: `obs_input` says what the caller must pass: POLICY_OBS_NORMALISED (the observation
- * already in the trainer's normalised form, DESIGN.md "RL": per turbine (ws, wd, yaw) in [-1, 1];
+ * already in the trainer's normalised form, docs/design.md "RL": per turbine (ws, wd, yaw) in [-1, 1];
  * offset 0 and scale 1 then) or POLICY_OBS_RAW (physical measurements; obs_offset/obs_scale do the
  * normalisation, e.g. offset = (low + high)/2, scale = 2/(high - low)). `obs_tag` names the layout;
  * the controller computes the one it names (controller/core/observation.hpp: "raw ws,wd,yaw per

@@ -2,7 +2,7 @@
 // Each quantity follows its own schedule: constant, step, ramp, a seeded bounded random wander, or a
 // CSV time series (linear interpolation). Deterministic for a seed, bit for bit across machines.
 //
-// Conventions (DESIGN.md): wd is meteorological, degrees, where the wind comes FROM, clockwise from
+// Conventions (docs/design.md): wd is meteorological, degrees, where the wind comes FROM, clockwise from
 // north; ws in m/s; TI a fraction (0.07 = 7 %); time in seconds of simulation time, the clock starts
 // at t = 0.
 //

@@ -7,7 +7,7 @@ arguments and decoded in Python; all fields are compared, and the bytes must be 
 Truncated and foreign bytes must be refused cleanly (exit 2, no crash), and the C checks must
 refuse counts above the documented maxima. One live test sends messages both ways over LCM; it
 runs only inside a private network namespace, which it recognises by LCM_DEFAULT_URL being set
-to a udpm URL with ttl=0 (the project's test runner does that; see /work/shared/RECIPE.md).
+to a udpm URL with ttl=0 (the project's test runner does that; docs/design.md, "LCM on one machine").
 """
 import json
 import math
@@ -317,7 +317,7 @@ def lcm_url_or_skip():
     url = os.environ.get("LCM_DEFAULT_URL", "")
     if not url:
         pytest.skip("LCM_DEFAULT_URL unset: run pytest inside a private network namespace "
-                    "(RECIPE.md, `unshare -n`) with LCM_DEFAULT_URL=udpm://...?ttl=0")
+                    "(docs/design.md, `unshare -n`) with LCM_DEFAULT_URL=udpm://...?ttl=0")
     if not url.startswith("udpm://") or "ttl=0" not in url:
         pytest.skip(f"LCM_DEFAULT_URL={url!r} is not a udpm URL with ttl=0: refusing to send")
     return url

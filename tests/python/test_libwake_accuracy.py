@@ -108,7 +108,7 @@ def test_flow_maps(test_data_dir):
 
 
 def test_yaw_steers_wake_to_minus_y_at_270():
-    """DESIGN.md's convention check: +20 deg at wd 270 moves the wake to -y (PyWake: y/D = -0.36 at 5 D)."""
+    """docs/design.md's convention check: +20 deg at wd 270 moves the wake to -y (PyWake: y/D = -0.36 at 5 D)."""
     wm = WakeModel("bastankhah-jimenez")
     wm.set_layout([0.0], [0.0])
     d = wm.diameter_m

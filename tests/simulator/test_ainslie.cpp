@@ -52,7 +52,7 @@ double momentum_deficit(const sim::AinslieProfile &p) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Reference numbers. Source: /work/shared/data/dynamiks_units.json, "ainslie_ws10_ti007" (DYNAMIKS
+// Reference numbers. Source: tests/data/dynamiks_units.json, "ainslie_ws10_ti007" (DYNAMIKS
 // 0.0.7 / jDWM 0.8 jDWMAinslieGenerator defaults, DTU 10 MW at 10 m/s: Ct 0.814, TI 0.07;
 // r/R = 0, 0.06, ..., 3).
 // ---------------------------------------------------------------------------------------------

@@ -127,7 +127,7 @@ void test_determinism() {
 
 void test_particles_and_hill_path() {
   // DYNAMIKS made steady (no fluctuations, TI 0.07 in the eddy viscosity), yaw +20 deg, 10 m/s:
-  // wake centre y/D = -0.188 at 2 D, -0.450 at 5 D, -0.815 at 10 D (dynamiks_units.json).
+  // wake centre y/D = -0.188 at 2 D, -0.450 at 5 D, -0.815 at 10 D (tests/data/dynamiks_units.json).
   sim::FarmConfig cfg;
   cfg.x_m = {0.0};
   cfg.y_m = {0.0};
