@@ -84,9 +84,11 @@ def bench_mode(mode: str, warm: int, learn: int, num_envs: int, total: int, over
         rb = sac.ReplayBuffer(obs_dim, act_dim, int(sc["buffer_size"]), seed=1)
         tenv = TimedEnv(env)
         pids = {name: proc.pid for name, proc, _ in env._procs}
+        env.reset(seed=12345)  # builds the simulator's pooled turbulence boxes (once a process) before timing
+        # CPU counted from here, as the wall time is: the reset's box building is neither (it made
+        # cores_busy read 3.7 on 2 cores).
         cpu0 = {k: _cpu_s(p) for k, p in pids.items()}
         me0 = time.process_time()
-        env.reset(seed=12345)  # builds the simulator's pooled turbulence boxes (once a process) before timing
         state = sac.TrainState(1)
         t0 = time.perf_counter()
         state = sac.train(tenv, agent, rb, sc, warm, state)        # random actions, no updates
