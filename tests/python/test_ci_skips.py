@@ -1,6 +1,7 @@
 """Under CI=true a skipped test fails the run (conftest.py's hooks), a module skipped at import
 (importorskip) as well as a test that skips itself; without CI the same run passes with its skips."""
 import os
+import shutil
 import subprocess
 import sys
 
@@ -30,9 +31,10 @@ def _pytest_with_project_conftest(tmp_path, ci):
     env = {k: v for k, v in os.environ.items() if k != "CI"}
     if ci is not None:
         env["CI"] = ci
-    env["PYTHONPATH"] = os.pathsep.join([str(REPO_ROOT / "tests" / "python"), env.get("PYTHONPATH", "")])
+    # the project's conftest.py itself, as the folder's own (pytest loads it from there)
+    shutil.copy(REPO_ROOT / "tests" / "python" / "conftest.py", tmp_path / "conftest.py")
     return subprocess.run([sys.executable, "-m", "pytest", str(tmp_path), "-q", "-p", "no:cacheprovider",
-                           "-p", "conftest", "--rootdir", str(tmp_path)],
+                           "--rootdir", str(tmp_path)],
                           capture_output=True, text=True, env=env, timeout=120)
 
 
