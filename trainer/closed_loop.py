@@ -25,16 +25,12 @@ import os
 import time
 from typing import Callable, Optional, Sequence
 
-from .simbus import RETRANSMIT_S, SimBus, private_lcm_url
+from .protocol import flag_names
+from .simbus import SimBus, private_lcm_url
 
 DT_S = 5.0
 FAILURE_KINDS = ("anemometer-stuck", "anemometer-noisy", "anemometer-garbage", "vane-bias", "yaw-stuck",
                  "yaw-slow", "trip", "silent")
-TURBINE_FAULTS = {1: "ws_stuck", 2: "ws_implausible", 4: "wd_bias", 8: "yaw_actuator", 16: "tripped",
-                  32: "silent", 64: "reported"}
-FALLBACKS = {1: "inflow_stale", 2: "meas_stale", 4: "solver", 8: "greedy", 16: "turbine_fault",
-             32: "yaw_clipped", 64: "rate_clipped"}
-HANDSHAKE_TRIES = 10  # resets (new episode each) until the controller answers the t = 0 measurement
 CONTROLLERS = ("greedy", "fixed", "mpc-ideal", "mpc-policy", "rl-policy")
 
 
@@ -69,6 +65,8 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
             raise SystemExit(f"{tool}: no private LCM URL (run it through tools/wakesteer, or set LCM_DEFAULT_URL with ttl=0)") from None
     from wakesteer_msgs import (channels, controller_status_t, farm_measurements_t, inflow_truth_t,
                                 sim_control_t, sim_state_t)
+    turbine_faults = flag_names(controller_status_t, "TFAULT_")  # {1: "ws_stuck", ...}
+    fallbacks = flag_names(controller_status_t, "FALLBACK_")     # {1: "inflow_stale", ...}
 
     wds = [float(w) for w in wds_deg]
     run_id = int(attach) if attach is not None else int.from_bytes(os.urandom(4), "little")
@@ -81,39 +79,36 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
     fault_seen = {i: {} for i in range(len(wds))}     # env -> {(turbine, fault name): first t_s}
     fallback_seen = {i: {} for i in range(len(wds))}  # env -> {fallback name: first t_s}
 
-    def mine(h):
-        return h.run_id == run_id and h.env_id in meas
+    def mine(h):  # the bus passes this run's well-formed messages only
+        return h.env_id in meas
 
-    def on_meas(_c, d):
-        m = farm_measurements_t.decode(d)
+    def on_meas(m):
         if mine(m.header):
             meas[m.header.env_id].append(m)
 
-    def on_truth(_c, d):
-        m = inflow_truth_t.decode(d)
+    def on_truth(m):
         if mine(m.header):
             truth[m.header.env_id][round(m.header.t_s, 6)] = (m.ws_mps, m.wd_deg, m.ti)
 
-    def on_status(_c, d):
-        m = controller_status_t.decode(d)
+    def on_status(m):
         if mine(m.header):
             e = m.header.env_id
             last_status[e] = m
             if traces:
                 status[e].append(m)
             if m.header.episode == bus.episodes.get(e):
-                for bit, name in FALLBACKS.items():
+                for bit, name in fallbacks.items():
                     if m.fallback_flags & bit:
                         fallback_seen[e].setdefault(name, m.header.t_s)
-                for i in range(m.n_turbines):
-                    for bit, name in TURBINE_FAULTS.items():
+                for i in range(min(m.n_turbines, len(m.turbine_fault))):
+                    for bit, name in turbine_faults.items():
                         if m.turbine_fault[i] & bit:
                             fault_seen[e].setdefault((i, name), m.header.t_s)
 
-    bus.subscribe(channels.MEAS, on_meas)
-    bus.subscribe(channels.CTRL_STATUS, on_status)
+    bus.subscribe(channels.MEAS, farm_measurements_t, on_meas)
+    bus.subscribe(channels.CTRL_STATUS, controller_status_t, on_status)
     if traces:
-        bus.subscribe(channels.TRUTH, on_truth)
+        bus.subscribe(channels.TRUTH, inflow_truth_t, on_truth)
     common = ["--envs", str(len(wds)), "--run-id", str(run_id)]
     ctrl_args = ["--mode", controller, "--start-after", repr(float(burn_in_s)), "--model", model, *controller_args]
     if yaw:
@@ -129,23 +124,11 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
             recorder.start({"run_id": run_id, "controller_args": [*common, *ctrl_args], "tool": tool})
         if attach is None:
             bus.start_processes(len(wds), ctrl_args=ctrl_args)
-        for attempt in range(HANDSHAKE_TRIES):  # reset until the controller is seen to answer
-            for e in range(len(wds)):
-                bus.episodes[e] = attempt + 1
-            resets = [bus.control(e, sim_control_t.CMD_RESET, seed=int(seed), scenario_id=0, ws_mps=float(ws_mps),
-                                  wd_deg=wd, ti=float(ti), duration_s=burn_in_s + duration_s)
-                      for e, wd in enumerate(wds)]
-            for r in bus.replies(resets):
-                if r.state != sim_state_t.STATE_READY:
-                    raise SystemExit(f"{tool}: reset refused (error {r.error})")
-            t_wait = time.time() + RETRANSMIT_S
-            answered = lambda: all(e in last_status and last_status[e].header.episode == bus.episodes[e]  # noqa: E731
-                                   for e in range(len(wds)))
-            bus.pump(lambda: answered() or time.time() > t_wait)
-            if answered():
-                break
-        else:
-            raise SystemExit(f"{tool}: no controller of run {run_id} answered on {url}")
+        def reset(e: int, attempt: int) -> int:  # a new episode each try
+            bus.episodes[e] = attempt + 1
+            return bus.control(e, sim_control_t.CMD_RESET, seed=int(seed), scenario_id=0, ws_mps=float(ws_mps),
+                               wd_deg=wds[e], ti=float(ti), duration_s=burn_in_s + duration_s)
+        bus.handshake(range(len(wds)), reset)  # reset until the controller is seen to answer
         for e in range(len(wds)):  # what came before the handshake's episode is not the run
             meas[e] = [m for m in meas[e] if m.header.episode == bus.episodes[e]]
             status[e] = [s for s in status[e] if s.header.episode == bus.episodes[e]]
@@ -170,9 +153,9 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
             if bad:
                 raise SystemExit(f"{tool}: step failed (error {bad[0].error})")
             done += k
-        t_grace = time.time() + 2.0  # the last statuses may trail the simulator's final reply
-        bus.pump(lambda: time.time() > t_grace or all(
-            e in last_status and last_status[e].header.t_s >= burn_in_s + duration_s - 1e-6 for e in range(len(wds))))
+        # the last statuses may trail the simulator's final reply
+        bus.pump(lambda: all(e in last_status and last_status[e].header.t_s >= burn_in_s + duration_s - 1e-6
+                             for e in range(len(wds))), wait_s=2.0)
         lates = [r.n_late_cmds for r in final]
     finally:
         try:
@@ -213,7 +196,7 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
             case["mpc_inflow"] = solves
         cases.append(case)
     return {"controller": controller, "model": model, "seed": int(seed), "burn_in_s": burn_in_s, "run_id": run_id,
-            "lcm_retransmits": bus.n_retransmits,
+            "lcm_retransmits": bus.n_retransmits, "lcm_bad_messages": bus.bad.as_dict(),
             "duration_s": duration_s, "policy": str(policy) if policy else None,
             "wall_s": round(time.time() - t_wall, 2), "cases": cases}
 

@@ -67,7 +67,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import obs as obsmod
-from .simbus import LCM_QUEUE_CAPACITY, RETRANSMIT_S, private_lcm_url, start_sim_and_controller, worker_env_ids  # noqa: F401  (private_lcm_url: part of the env's API)
+from .protocol import ProtocolClient
+from .simbus import private_lcm_url, start_sim_and_controller, worker_env_ids  # noqa: F401  (private_lcm_url: part of the env's API)
 
 DT_S = 5.0
 MODES = {"sac-mpc": ("mpc-estimate", 60.0), "sac-rl": ("rl-direct", 10.0)}
@@ -147,7 +148,7 @@ class WakeFarmVecEnv(VectorEnv):
                  attach_run_id: Optional[int] = None, sim_workers: int = 1,
                  obs_window_s: Optional[float] = None, obs_prev_action: bool = False,
                  inflow_ranges: Optional[dict] = None, wd_action: str = "absolute", wd_relative_deg: float = 5.0,
-                 reward_offset: float = 0.0):
+                 reward_offset: float = 0.0, share_url: bool = False):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {sorted(MODES)}")
         if scenario not in SCENARIOS:
@@ -191,16 +192,13 @@ class WakeFarmVecEnv(VectorEnv):
         # The simulator publishes a step's measurement before its reply, on the same socket: a
         # measurement missing once the reply is here is lost, so it is waited for only briefly.
         self.meas_grace_s = 0.02
-        self.n_dropped_meas = 0
-        self.n_retransmits = 0  # commands sent again because their reply did not come
-        self._sent: dict = {}   # seq -> (bytes, last sent) of commands awaiting their reply  # decision measurements lost by the socket (the env used the latest it had)
+        self.n_dropped_meas = 0  # decision measurements lost by the socket (the env used the latest it had)
         self.autoreset = autoreset
         self.reset_options = dict(reset_options or {})  # defaults under every reset's options
         self.num_envs = int(num_envs)
         self._closed = False
-        self._procs: list = []
+        self._logs: list = []   # the processes' stderr files
         self._bdir = pathlib.Path(build_dir).resolve() if build_dir else None  # None: wakesteer.paths decides
-        import lcm
         from wakesteer.libwake import WakeModel
         from wakesteer_msgs import (channels, farm_measurements_t, header_t, inflow_estimate_t, inflow_truth_t,
                                     sim_control_t, sim_state_t, yaw_rate_action_t, controller_status_t)
@@ -219,26 +217,22 @@ class WakeFarmVecEnv(VectorEnv):
             private_lcm_url(self.url)  # the same check: udpm with ttl=0
             self.run_id = int(attach_run_id)
         else:
-            self.url = private_lcm_url(lcm_url, make_namespace=True)
+            # share_url: lcm_url itself (several runs on one bus on purpose; run ids keep them apart)
+            self.url = private_lcm_url(lcm_url, own_port=not share_url, make_namespace=True)
             self.run_id = int.from_bytes(os.urandom(4), "little") + 1
-        self._lc = lcm.LCM(self.url)
-        self._seq = 0
-        self._replies: dict = {}
-        self._status_seen: set = set()
-        self._idle: set = set()
-        self._n_turbines = 0
+        # The protocol: commands, replies, retransmission, the handshake, bad messages (protocol.py)
+        self._bus = ProtocolClient(self.url, self.run_id, self.timeout_s, "wakesteer env")
         self._slots = [_EnvSlot(self.obs_window_steps) for _ in range(self.num_envs)]
         if self.attached:
             for slot in self._slots:
                 slot.episode = int(time.time() * 1000.0)
         self._meas_dt = _meas_dtype()
-        self._meas_fp = int.from_bytes(farm_measurements_t._get_packed_fingerprint(), "big")
-        self._truth_fp = int.from_bytes(inflow_truth_t._get_packed_fingerprint(), "big")
-        for ch, fn in ((channels.SIM_STATE, self._on_state), (channels.MEAS, self._on_meas),
-                       (channels.TRUTH, self._on_truth)):
-            self._lc.subscribe(ch, fn).set_queue_capacity(LCM_QUEUE_CAPACITY)
-        self._status_sub = self._lc.subscribe(channels.CTRL_STATUS, self._on_status)
-        self._status_sub.set_queue_capacity(LCM_QUEUE_CAPACITY)
+        self._meas_fp_bytes = farm_measurements_t._get_packed_fingerprint()
+        self._truth_fp_bytes = inflow_truth_t._get_packed_fingerprint()
+        self._meas_fp = int.from_bytes(self._meas_fp_bytes, "big")
+        self._truth_fp = int.from_bytes(self._truth_fp_bytes, "big")
+        self._bus.subscribe_raw(channels.MEAS, self._on_meas)
+        self._bus.subscribe_raw(channels.TRUTH, self._on_truth)
 
         self._logdir = tempfile.TemporaryDirectory(prefix="wakesteer-env-")
         penv = dict(os.environ, LCM_DEFAULT_URL=self.url)
@@ -253,9 +247,8 @@ class WakeFarmVecEnv(VectorEnv):
                  *extra_controller_args], sim_workers=self.sim_workers, build=self._bdir)
         try:
             if not self.attached:  # a running simulator announced its envs long ago: the handshake tells
-                self._pump(lambda: len(self._idle) >= self.num_envs, "the simulator's start")
-            self._handshake()
-            self.n_turbines = int(self._n_turbines)
+                self._bus.wait_idle(self.num_envs)
+            self.n_turbines = int(self._handshake())
         except BaseException:
             self.close()
             raise
@@ -273,119 +266,80 @@ class WakeFarmVecEnv(VectorEnv):
         self._needs_reset = np.ones(self.num_envs, bool)
 
     # ------------------------------------------------------------------ processes and LCM
+    @property
+    def n_retransmits(self) -> int:
+        """Commands sent again because their reply did not come."""
+        return self._bus.n_retransmits
+
+    @property
+    def bad_messages(self):
+        """The bad messages the env's LCM handlers counted and dropped (protocol.BadMessages)."""
+        return self._bus.bad
+
+    @property
+    def _procs(self) -> list:
+        return self._bus.watched  # (name, Popen, log path)
+
     def _start(self, argv, penv, name):
         log = open(pathlib.Path(self._logdir.name) / f"{name}.log", "wb")
         from .simbus import die_with_parent  # a killed trainer takes its processes with it
-        self._procs.append((name, subprocess.Popen(argv, env=penv, stdout=subprocess.DEVNULL, stderr=log,
-                                                   preexec_fn=die_with_parent), log))
+        self._logs.append(log)
+        self._bus.watch(subprocess.Popen(argv, env=penv, stdout=subprocess.DEVNULL, stderr=log,
+                                         preexec_fn=die_with_parent), name, log.name)
 
     def _log_tail(self) -> str:
-        out = []
-        for name, _, _ in self._procs:
-            p = pathlib.Path(self._logdir.name) / f"{name}.log"
-            try:
-                out.append(f"[{name}] " + p.read_text(errors="replace")[-1500:])
-            except OSError:
-                pass
-        return "\n".join(out)
+        return self._bus.log_tail()
 
-    def _on_state(self, _c, data):
-        s = self._m["sim_state_t"].decode(data)
-        if s.header.run_id != self.run_id:
-            return
-        if s.ack_seq < 0:
-            if s.state == self._m["sim_state_t"].STATE_IDLE:
-                self._idle.add(s.header.env_id)
-                self._n_turbines = s.n_turbines
-            return
-        if s.ack_seq in self._sent:  # a second answer to a retransmitted command is dropped
-            self._replies[s.ack_seq] = s
-
-    def _on_meas(self, _c, data):
+    # The two hot handlers (24 messages an agent step a farm): the header with one struct call,
+    # after the length and the fingerprint; they return why a message was dropped, or None.
+    def _on_meas(self, data):
         if len(data) != self._meas_dt.itemsize:
-            return
+            return "malformed" if len(data) < 8 or data[:8] == self._meas_fp_bytes else "wrong_fingerprint"
         head = _MEAS_HEAD.unpack_from(data)
-        if head[0] != self._meas_fp or head[1] != self.run_id:
-            return
+        if head[0] != self._meas_fp:
+            return "wrong_fingerprint"
+        if head[1] != self.run_id:
+            return "foreign_run"
         m = _Meas(data, head)
         e = m.env_id
         if 0 <= e < self.num_envs and m.episode == self._slots[e].episode:
             self._slots[e].meas.append((m, self._slots[e].truth))
+        return None
 
-    def _on_truth(self, _c, data):
+    def _on_truth(self, data):
         if len(data) != _TRUTH.size:
-            return
+            return "malformed" if len(data) < 8 or data[:8] == self._truth_fp_bytes else "wrong_fingerprint"
         fields = _TRUTH.unpack_from(data)
         if fields[0] != self._truth_fp:
-            return
+            return "wrong_fingerprint"
         t = _Truth(fields)
+        if t.run_id != self.run_id:
+            return "foreign_run"
         e = t.env_id
-        if t.run_id == self.run_id and 0 <= e < self.num_envs and t.episode == self._slots[e].episode:
+        if 0 <= e < self.num_envs and t.episode == self._slots[e].episode:
             self._slots[e].truth = t
-
-    def _on_status(self, _c, data):
-        s = self._m["controller_status_t"].decode(data)
-        if s.header.run_id == self.run_id:
-            self._status_seen.add((s.header.env_id, s.header.episode))
+        return None
 
     def _pump(self, until, what: str, wait_s: Optional[float] = None) -> bool:
         """Handle LCM messages until until() holds (True). After wait_s (default timeout_s) wall
-        seconds: False when wait_s was given, else TimeoutError."""
-        deadline = time.monotonic() + (self.timeout_s if wait_s is None else wait_s)
-        while True:
-            if until():
-                return True
-            for name, p, _ in self._procs:
-                if p.poll() is not None:
-                    raise RuntimeError(f"wakesteer env: {name} exited ({p.returncode}) while waiting for {what}\n"
-                                       + self._log_tail())
-            if time.monotonic() > deadline:
-                if wait_s is not None:
-                    return False
-                raise TimeoutError(f"wakesteer env: timed out waiting for {what}\n" + self._log_tail())
-            if self._lc.handle_timeout(50) > 0:
-                while self._lc.handle_timeout(0) > 0:  # drain what is there before testing again
-                    pass
+        seconds: False when wait_s was given, else TimeoutError; RuntimeError when a process exited."""
+        self._bus.timeout_s = self.timeout_s
+        return self._bus.pump(until, what, wait_s)
 
     def _header(self, env: int, t_s: float):
-        h = self._m["header_t"]()
-        h.run_id, h.env_id, h.episode, h.seq, h.t_s = self.run_id, env, self._slots[env].episode, self._seq, t_s
-        self._seq += 1
-        return h
+        return self._bus.header(env, self._slots[env].episode, t_s)
 
     def _control(self, env: int, cmd: int, **fields) -> int:
-        c = self._m["sim_control_t"]()
-        c.header = self._header(env, 0.0)
-        c.cmd = cmd
-        c.n_steps = fields.pop("n_steps", 1)
-        for k, v in fields.items():
-            setattr(c, k, v)
-        data = c.encode()
-        self._lc.publish(self._m["channels"].SIM_CTRL, data)
-        self._sent[c.header.seq] = (data, time.monotonic())
-        return c.header.seq
+        return self._bus.control(env, cmd, episode=self._slots[env].episode, **fields)
 
     def _await(self, seqs: dict, what: str) -> dict:
-        """seqs: env -> command seq. Waits for all replies, checks them; env -> sim_state_t.
-        A command unanswered for RETRANSMIT_S is sent again (a socket lost the command or its
-        reply; the simulator answers a repeat with the same reply and never runs it twice)."""
-        def answered():
-            now = time.monotonic()
-            for q in seqs.values():
-                if q in self._replies:
-                    self._sent.pop(q, None)
-                elif q in self._sent and now - self._sent[q][1] > RETRANSMIT_S:
-                    self.n_retransmits += 1
-                    self._lc.publish(self._m["channels"].SIM_CTRL, self._sent[q][0])
-                    self._sent[q] = (self._sent[q][0], now)
-            return all(q in self._replies for q in seqs.values())
-        self._pump(answered, what)
-        for q in seqs.values():
-            self._sent.pop(q, None)
+        """seqs: env -> command seq. Waits for all replies (the client sends a command again when
+        its reply does not come), checks them; env -> sim_state_t."""
+        self._bus.timeout_s = self.timeout_s
+        replies = self._bus.replies(list(seqs.values()), what)
         st = self._m["sim_state_t"]
         out = {}
-        for e, q in seqs.items():
-            r = self._replies.pop(q)
+        for e, r in zip(seqs, replies):
             if r.state not in (st.STATE_READY, st.STATE_DONE):
                 raise RuntimeError(f"wakesteer env: {what} of env {e} failed (state {r.state}, error {r.error})\n"
                                    + self._log_tail())
@@ -400,25 +354,13 @@ class WakeFarmVecEnv(VectorEnv):
                     self.n_dropped_meas += 1
         return out
 
-    def _handshake(self) -> None:
+    def _handshake(self) -> int:
         """Make sure the controller listens: reset every env and wait for its status answer to the
-        t = 0 measurement (not a decision point, as burn-in > 0); repeat with a new episode if not."""
-        for attempt in range(20):
-            seqs = {e: self._reset_cmd(e, 0, 270.0, SCENARIOS["constant"]) for e in range(self.num_envs)}
-            replies = self._await(seqs, "the handshake reset")
-            self._n_turbines = replies[0].n_turbines
-            t_end = time.monotonic() + 0.5 + 0.5 * attempt
-            done = lambda: all((e, self._slots[e].episode) in self._status_seen for e in range(self.num_envs))  # noqa
-            try:
-                saved, self.timeout_s = self.timeout_s, max(0.05, t_end - time.monotonic())
-                self._pump(done, "the controller")
-                self._lc.unsubscribe(self._status_sub)  # not needed after the handshake: less traffic to decode
-                return
-            except TimeoutError:
-                continue
-            finally:
-                self.timeout_s = saved
-        raise TimeoutError("wakesteer env: the controller never answered\n" + self._log_tail())
+        t = 0 measurement (not a decision point, as burn-in > 0); repeat with a new episode if not.
+        Returns the farm's turbines."""
+        constant = SCENARIOS["constant"]
+        replies = self._bus.handshake(range(self.num_envs), lambda e, _attempt: self._reset_cmd(e, 0, 270.0, constant))
+        return replies[0].n_turbines
 
     def _reset_cmd(self, e: int, seed: int, wd: float, scenario_id: int) -> int:
         s = self._slots[e]
@@ -426,6 +368,7 @@ class WakeFarmVecEnv(VectorEnv):
         s.meas, s.truth, s.decision = [], None, None
         s.window.clear()
         s.prev_action[:] = 0.0
+        self._bus.episodes[e] = s.episode
         sc = self._m["sim_control_t"]
         return self._control(e, sc.CMD_RESET, seed=int(seed), scenario_id=int(scenario_id), ws_mps=self.ws_mps,
                              wd_deg=float(wd), ti=self.ti, duration_s=self.duration_s, n_turbines=0)
@@ -439,29 +382,17 @@ class WakeFarmVecEnv(VectorEnv):
         self._closed = True
         self.closed = True
         try:
-            if self._procs and hasattr(self, "_m"):
-                c = self._m["sim_control_t"]()
-                c.header = self._m["header_t"]()
-                c.header.run_id, c.header.env_id, c.header.seq = self.run_id, -1, self._seq
-                c.cmd = c.CMD_CLOSE
-                self._lc.publish(self._m["channels"].SIM_CTRL, c.encode())
-            for _, p, _ in self._procs:
-                try:
-                    p.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    p.terminate()
-                    try:
-                        p.wait(timeout=5)
-                    except subprocess.TimeoutExpired:
-                        p.kill()
-                        p.wait()
+            if hasattr(self, "_bus") and self._bus.watched:
+                self._bus.close_simulator()
+                self._bus.stop_processes()
         finally:
-            for _, p, log in self._procs:
+            watched = self._bus.watched if hasattr(self, "_bus") else []
+            for _, p, _ in watched:  # kept: their exit codes say how they ended
                 if p.poll() is None:
                     p.kill()
                     p.wait()
+            for log in self._logs:
                 log.close()
-            self._procs = []
             if hasattr(self, "_logdir"):
                 self._logdir.cleanup()
 
@@ -567,7 +498,7 @@ class WakeFarmVecEnv(VectorEnv):
                 est.header = self._header(e, d_t)
                 est.meas_seq, est.source = d_seq, est.SOURCE_TRAINER
                 est.ws_mps, est.wd_deg, est.ti = ws, wd, ti
-                self._lc.publish(M["channels"].INFLOW_EST, est.encode())
+                self._bus.lc.publish(M["channels"].INFLOW_EST, est.encode())
                 sent[e] = {"est_wd_deg": wd, "est_ws_mps": ws, "est_ti": ti}
             else:
                 rates = obsmod.denormalise_rates(actions[e])
@@ -575,7 +506,7 @@ class WakeFarmVecEnv(VectorEnv):
                 a.header = self._header(e, d_t)
                 a.meas_seq, a.period_s, a.n_turbines = d_seq, self.period_s, n
                 a.yaw_rate_deg_per_s = list(rates) + [0.0] * (128 - n)
-                self._lc.publish(M["channels"].YAW_RATE, a.encode())
+                self._bus.lc.publish(M["channels"].YAW_RATE, a.encode())
                 sent[e] = {"yaw_rate_deg_s": rates}
             seqs[e] = self._control(e, M["sim_control_t"].CMD_STEP, n_steps=self.steps_per_action)
         replies = self._await(seqs, "step")

@@ -1,12 +1,11 @@
-"""A client of the simulator's LCM protocol (closed-loop evaluation, tools/reliability/hil.py): subscribes to the
-simulator's replies, sends sim_control_t commands with increasing sequence numbers, waits for the
-reply to a command, and stops waiting when a watched process dies or the deadline passes."""
+"""The LCM URL and the processes of a run: private URLs, the simulator and controller command lines,
+and SimBus, the protocol client (protocol.py) of the tools that exit with one line on failure
+(closed-loop evaluation, tools/reliability/hil.py and soak.py)."""
 from __future__ import annotations
 
 import itertools
 import os
 import pathlib
-import select
 import subprocess
 import time
 import urllib.parse
@@ -15,10 +14,9 @@ from typing import Optional
 from wakesteer import paths
 
 from . import netns
+from .protocol import HANDSHAKE_TRIES, LCM_QUEUE_CAPACITY, RETRANSMIT_S, ProcessExited, ProtocolClient  # noqa: F401
 
 _instances = itertools.count()
-LCM_QUEUE_CAPACITY = 4096  # messages LCM holds a subscription (its default, 30, drops bursts of 30+ envs)
-RETRANSMIT_S = 3.0  # a command unanswered this long is sent again (the simulator answers repeats)
 
 
 def is_private_url(url: str) -> bool:
@@ -95,99 +93,50 @@ def start_sim_and_controller(start, n_envs: int, run_id: int, sim_args=(), ctrl_
           "controller")
 
 
-class SimBus:
+class SimBus(ProtocolClient):
+    """The protocol client of the tools that end with one line on failure (the closed-loop
+    evaluation, hil, soak): a process that exited, a timeout or a refused reset is a SystemExit
+    naming the tool. Processes it starts inherit stdout and stderr."""
+
     def __init__(self, url: str, run_id: int, timeout_s: float, tool: str):
-        import lcm
-        from wakesteer_msgs import channels, header_t, sim_control_t, sim_state_t
-        self._channels, self._header_t, self._sim_control_t, self.sim_state_t = channels, header_t, sim_control_t, sim_state_t
-        self.url = url
-        self.lc = lcm.LCM(url)
-        self.run_id, self.tool = run_id, tool
-        self.deadline = time.time() + timeout_s
-        self.states, self.processes, self._seq = [], [], 0
-        self.episodes: dict = {}    # env -> episode its commands carry (1 unless a reset is repeated)
-        self._sent: dict = {}       # seq -> (bytes, last sent) of commands awaiting their reply
-        self.n_retransmits = 0
-        self.lc.subscribe(channels.SIM_STATE, lambda c, d: self.states.append(sim_state_t.decode(d))
-                          ).set_queue_capacity(LCM_QUEUE_CAPACITY)
+        super().__init__(url, run_id, timeout_s, tool)
+        self.tool = tool
+        self._deadline = time.monotonic() + timeout_s  # the tool's whole run, not each wait
 
-    def subscribe(self, channel: str, handler) -> None:
-        self.lc.subscribe(channel, handler).set_queue_capacity(LCM_QUEUE_CAPACITY)
-
-    def start(self, *argv: str) -> subprocess.Popen:
-        proc = subprocess.Popen(list(argv), preexec_fn=die_with_parent,
-                                env=dict(os.environ, LCM_DEFAULT_URL=self.url))
-        self.processes.append(proc)
-        return proc
+    def start(self, *argv: str, name: Optional[str] = None) -> subprocess.Popen:
+        proc = subprocess.Popen(list(argv), preexec_fn=die_with_parent, env=dict(os.environ, LCM_DEFAULT_URL=self.url))
+        return self.watch(proc, name or pathlib.Path(argv[0]).name)
 
     def start_processes(self, n_envs: int, sim_args=(), ctrl_args=(), sim_workers: int = 1) -> None:
         """The simulator (or its workers) and the controller of this run; waits for every env's
         announcement (STATE_IDLE)."""
-        start_sim_and_controller(lambda argv, _name: self.start(*argv), n_envs, self.run_id, sim_args, ctrl_args,
-                                 sim_workers)
+        start_sim_and_controller(lambda argv, name: self.start(*argv, name=name), n_envs, self.run_id, sim_args,
+                                 ctrl_args, sim_workers)
         self.wait_idle(n_envs)
 
-    def pump(self, until) -> None:
-        while time.time() < self.deadline:
-            if until():
-                return
-            dead = [p for p in self.processes if p.poll() is not None]
-            if dead:
-                raise SystemExit(f"{self.tool}: {pathlib.Path(dead[0].args[0]).name} exited ({dead[0].returncode})")
-            r, _, _ = select.select([self.lc.fileno()], [], [], 0.01)
-            if r:
-                self.lc.handle()
+    def pump(self, until, what: str = "", wait_s: Optional[float] = None) -> bool:
+        """ProtocolClient.pump within the tool's deadline: SystemExit on a dead process or at the
+        deadline; with wait_s, False once wait_s passed before it."""
+        left_s = self._deadline - time.monotonic()
+        try:
+            if wait_s is not None and wait_s < left_s:
+                return super().pump(until, what, wait_s)
+            if super().pump(until, what, max(0.0, left_s)):
+                return True
+        except ProcessExited as e:
+            raise SystemExit(str(e).splitlines()[0]) from None
         raise SystemExit(f"{self.tool}: timed out")
 
-    def wait_idle(self, n_envs: int) -> None:
-        idle = self.sim_state_t.STATE_IDLE
-        self.pump(lambda: len({s.header.env_id for s in self.states if s.state == idle and
-                               s.header.run_id == self.run_id}) >= n_envs)
-
-    def control(self, env: int, cmd: int, **fields) -> int:
-        """Publish a command; returns its seq. The bytes are kept until its reply came, so that
-        replies() can send it again when the reply (or the command) was lost by a socket."""
-        c = self._sim_control_t()
-        c.header = self._header_t()
-        c.header.run_id, c.header.env_id, c.header.seq = self.run_id, env, self._seq
-        c.header.episode = self.episodes.get(env, 1)
-        self._seq += 1
-        c.cmd = cmd
-        c.n_steps = fields.pop("n_steps", 1)
-        for k, v in fields.items():
-            setattr(c, k, v)
-        data = c.encode()
-        self.lc.publish(self._channels.SIM_CTRL, data)
-        self._sent[c.header.seq] = (data, time.time())
-        return c.header.seq
-
-    def replies(self, seqs: list, retransmit_s: float = RETRANSMIT_S) -> list:
-        """The replies to the commands `seqs`, in their order. A command unanswered for retransmit_s
-        is sent again: a paced step of many steps is answered only at its end, so its caller
-        passes a retransmit_s beyond the step's duration (a repeat while it runs is refused)."""
-        mine = lambda s, q: s.ack_seq == q and s.header.run_id == self.run_id  # noqa: E731
-        got = {}
-
-        def done():
-            for q in seqs:
-                if q not in got:
-                    r = next((s for s in self.states if mine(s, q)), None)
-                    if r is not None:
-                        got[q] = r
-                        self._sent.pop(q, None)
-                    elif q in self._sent and time.time() - self._sent[q][1] > retransmit_s:
-                        self.n_retransmits += 1
-                        self.lc.publish(self._channels.SIM_CTRL, self._sent[q][0])
-                        self._sent[q] = (self._sent[q][0], time.time())
-            return len(got) == len(seqs)
-        self.pump(done)
-        self.states = [s for s in self.states if s.ack_seq not in got]  # bounded: answered replies go
-        return [got[q] for q in seqs]
+    def handshake(self, envs, reset, tries: int = HANDSHAKE_TRIES) -> dict:
+        try:
+            return super().handshake(envs, reset, tries)
+        except (RuntimeError, TimeoutError) as e:
+            raise SystemExit(str(e).splitlines()[0]) from None
 
     def close(self) -> None:
         """Close the simulator (the controller exits with it) and make sure both are gone."""
         try:
-            self.control(-1, self._sim_control_t.CMD_CLOSE)
+            self.close_simulator()
             for p in self.processes:
                 p.wait(timeout=30)
         finally:

@@ -48,7 +48,7 @@ def test_a_worker_answers_only_its_env_ids(build_dir):
     for ids in ("0-1", "2-3"):
         p = subprocess.Popen([sim, "--env-ids", ids, "--run-id", str(run_id), "--no-turbulence"], stderr=subprocess.PIPE,
                              text=True, env=dict(os.environ, LCM_DEFAULT_URL=url))
-        bus.processes.append(p)
+        bus.watch(p, f"sim {ids}")
     try:
         bus.wait_idle(4)
         seqs = [bus.control(e, sim_control_t.CMD_RESET, seed=4, ws_mps=10.0, wd_deg=270.0, ti=0.07) for e in range(4)]
@@ -57,7 +57,7 @@ def test_a_worker_answers_only_its_env_ids(build_dir):
         assert all(r.state == sim_state_t.STATE_READY and r.n_rejected_cmds == 0 for r in replies)
         t_end = time.time() + 0.5  # a second answer (an error from the worker that is not the env's) would come now
         bus.pump(lambda: time.time() > t_end)
-        assert [s for s in bus.states if s.ack_seq in seqs] == []
+        assert [s for s in bus.extra_replies if s.ack_seq in seqs] == []
     finally:
         bus.close()
     for p in bus.processes:

@@ -17,7 +17,6 @@ import argparse
 import json
 import os
 import pathlib
-import select
 import subprocess
 import sys
 import threading
@@ -32,16 +31,15 @@ WALL_CLOCK_FIELDS = ("last_solve_time_ms", "max_solve_time_ms")  # controller_st
 def load(path, lcm, msgs):
     """(channel, data, decoded or None) of the log's events, and the LOG_INFO annotation."""
     from wakesteer.trainer.lcmlog import LOG_INFO
-    types = {ch: getattr(msgs, name) for name, ch in msgs.channels.BY_TYPE.items()}
+    from wakesteer.trainer.protocol import MessageCheck
+    checks = {ch: MessageCheck(getattr(msgs, name)) for name, ch in msgs.channels.BY_TYPE.items()}
     events, info = [], None
     for ev in lcm.EventLog(str(path), "r"):
         if ev.channel == LOG_INFO and info is None:
             info = json.loads(ev.data)
-        elif ev.channel in types:
-            try:
-                events.append((ev.channel, ev.data, types[ev.channel].decode(ev.data)))
-            except (ValueError, IndexError, TypeError):  # undecodable: still sent, as the controller got it
-                events.append((ev.channel, ev.data, None))
+        elif ev.channel in checks:  # a malformed message (None) is still sent, as the controller got it
+            check = checks[ev.channel]
+            events.append((ev.channel, ev.data, check.decode(ev.data) if check.check(ev.data, None) is None else None))
     return events, info
 
 
@@ -66,7 +64,8 @@ def main(argv=None) -> int:
     import lcm
     import wakesteer_msgs as msgs
     from wakesteer_msgs import channels, controller_status_t, yaw_command_t
-    from wakesteer.trainer.simbus import LCM_QUEUE_CAPACITY, binary, die_with_parent, private_lcm_url
+    from wakesteer.trainer.protocol import ProtocolClient
+    from wakesteer.trainer.simbus import binary, die_with_parent, private_lcm_url
     ap = argparse.ArgumentParser(prog="wakesteer replay", description=__doc__.split("\n\n")[0],
                                  epilog=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("log", help="LCM log file of the run")
@@ -104,18 +103,17 @@ def main(argv=None) -> int:
         ctrl_args += ["--envs", str(n_envs)]
 
     url = private_lcm_url()
-    lc = lcm.LCM(url)
+    bus = ProtocolClient(url, run_id, what="wakesteer replay")  # the replayed controller's answers, bad ones dropped
+    lc = bus.lc
     got = {channels.YAW_CMD: {}, channels.CTRL_STATUS: {}}
     answered = set()  # (env, meas_seq) the controller answered
 
     def keep(ch, t):
-        def on(_c, d):
-            m = t.decode(d)
-            if mine(m):
-                got[ch][(m.header.env_id, m.header.seq)] = (d, m)
-                if ch == channels.YAW_CMD:
-                    answered.add((m.header.env_id, m.meas_seq))
-        lc.subscribe(ch, on).set_queue_capacity(LCM_QUEUE_CAPACITY)
+        def on(m):  # well formed and of the run: its bytes are its encoding
+            got[ch][(m.header.env_id, m.header.seq)] = (m.encode(), m)
+            if ch == channels.YAW_CMD:
+                answered.add((m.header.env_id, m.meas_seq))
+        bus.subscribe(ch, t, on)
     keep(channels.YAW_CMD, yaw_command_t)
     keep(channels.CTRL_STATUS, controller_status_t)
     t_wall = time.time()
@@ -132,10 +130,9 @@ def main(argv=None) -> int:
     threading.Thread(target=forward_stderr, daemon=True).start()
 
     def pump(until, timeout_s):
-        end = time.time() + timeout_s
-        while not until() and time.time() < end:
-            if select.select([lc.fileno()], [], [], 0.01)[0]:
-                lc.handle()
+        end = time.monotonic() + timeout_s
+        while not until() and time.monotonic() < end:
+            bus.handle(10)
         return until()
     try:
         for _ in range(80):  # until the controller is subscribed to everything

@@ -42,6 +42,11 @@ import threading
 import time
 
 from wakesteer import paths
+from wakesteer_msgs import controller_status_t, yaw_command_t
+
+HOLD = yaw_command_t.MODE_HOLD                          # the controller's safe hold (all valid = 0)
+INFLOW_STALE = controller_status_t.FALLBACK_INFLOW_STALE  # decided without a fresh inflow estimate
+MEAS_STALE = controller_status_t.FALLBACK_MEAS_STALE      # no fresh measurement: the command held
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 KINDS = ("sim", "controller", "trainer")
@@ -67,38 +72,36 @@ def need(cond, what: str):
 
 # ------------------------------------------------------------------------------ the bus and processes
 class Bus:
-    """Listens to every channel of the run on a thread (each message with its wall receive time)
-    and sends the simulator's control messages."""
+    """The run's protocol client (wakesteer.trainer.protocol) listening on a thread: every message
+    of the run with its monotonic receive time, kept per channel; commands sent with its sequence
+    numbers, and sent again while their reply does not come."""
 
     def __init__(self, url: str, run_id: int):
-        import lcm
-        from wakesteer_msgs import (channels, controller_status_t, farm_measurements_t, header_t, sim_control_t,
-                                    sim_state_t, yaw_command_t)
-        self.ch, self.header_t, self.sim_control_t, self.sim_state_t = channels, header_t, sim_control_t, sim_state_t
-        self.lc = lcm.LCM(url)
-        self.run_id, self.seq = run_id, 0
+        from wakesteer.trainer.protocol import ProtocolClient
+        from wakesteer_msgs import channels, farm_measurements_t, sim_control_t, sim_state_t
+        self.ch, self.sim_control_t, self.sim_state_t = channels, sim_control_t, sim_state_t
+        self.client = ProtocolClient(url, run_id, what="fault-trials")
+        self.run_id = run_id
         self.lock = threading.Lock()
         self.cmds, self.status, self.meas, self.states = [], [], [], []
         for name, typ, box in ((channels.YAW_CMD, yaw_command_t, self.cmds),
                                (channels.CTRL_STATUS, controller_status_t, self.status),
                                (channels.MEAS, farm_measurements_t, self.meas),
                                (channels.SIM_STATE, sim_state_t, self.states)):
-            self.lc.subscribe(name, self._handler(typ, box)).set_queue_capacity(4096)
+            self.client.subscribe(name, typ, self._keeper(box))
         self._stop = False
         self._thread = threading.Thread(target=self._loop, daemon=True)
         self._thread.start()
 
-    def _handler(self, typ, box):
-        def handle(_channel, data):
-            m = typ.decode(data)
-            if m.header.run_id == self.run_id:
-                with self.lock:
-                    box.append((time.monotonic(), m))
-        return handle
+    def _keeper(self, box):
+        def keep(m):
+            with self.lock:
+                box.append((time.monotonic(), m))
+        return keep
 
     def _loop(self):
         while not self._stop:
-            self.lc.handle_timeout(20)
+            self.client.handle(20)
 
     def close(self):
         self._stop = True
@@ -108,8 +111,9 @@ class Bus:
         with self.lock:
             return list(box)
 
-    def wait(self, what: str, box, pred, timeout_s: float, after: float = 0.0):
-        """The first (t, msg) of box received after `after` with pred(msg), or TrialError."""
+    def wait(self, what: str, box, pred, timeout_s: float, after: float = 0.0, resend=()):
+        """The first (t, msg) of box received after `after` with pred(msg), or TrialError. The
+        commands `resend` are sent again while unanswered (protocol.RETRANSMIT_S)."""
         t_end = time.monotonic() + timeout_s
         while True:
             for t, m in self.snapshot(box):
@@ -117,22 +121,17 @@ class Bus:
                     return t, m
             if time.monotonic() > t_end:
                 raise TrialError(f"no {what} within {timeout_s:.1f} s")
+            self.client.retransmit_unanswered(resend)
             time.sleep(0.005)
 
     def control(self, cmd: int, episode: int, env: int = 0, **fields) -> int:
-        c = self.sim_control_t()
-        c.header = self.header_t()
-        c.header.run_id, c.header.env_id, c.header.episode, c.header.seq = self.run_id, env, episode, self.seq
-        self.seq += 1
-        c.cmd = cmd
-        c.n_steps = fields.pop("n_steps", 1)
-        for k, v in fields.items():
-            setattr(c, k, v)
-        self.lc.publish(self.ch.SIM_CTRL, c.encode())
-        return c.header.seq
+        return self.client.control(env, cmd, episode=episode, **fields)
 
-    def reply(self, seq: int, timeout_s: float, after: float = 0.0):
-        return self.wait(f"reply to command {seq}", self.states, lambda s: s.ack_seq == seq, timeout_s, after)[1]
+    def reply(self, seq: int, timeout_s: float, after: float = 0.0, resend: bool = True):
+        """The reply to command `seq`; resend=False for a paced STEP, answered only at its end (a
+        repeat while it runs is refused)."""
+        return self.wait(f"reply to command {seq}", self.states, lambda s: s.ack_seq == seq, timeout_s, after,
+                         resend=(seq,) if resend else ())[1]
 
     def reset(self, episode: int, yaw0_deg, timeout_s: float = 20.0):
         y = [0.0] * 128
@@ -144,7 +143,7 @@ class Bus:
         return r
 
     def close_run(self):
-        self.control(self.sim_control_t.CMD_CLOSE, 0, env=-1)
+        self.client.close_simulator()
 
 
 def _die_with_parent():
@@ -207,7 +206,7 @@ def check_limits(bus: Bus) -> dict:
         if last_seq is not None and c.header.seq <= last_seq:
             gen += 1
         last_seq = c.header.seq
-        if c.mode == 4 or not any(c.valid[:c.n_turbines]):  # a hold: the next starts from the measured yaw
+        if c.mode == HOLD or not any(c.valid[:c.n_turbines]):  # a hold: the next starts from the measured yaw
             prev = None
             continue
         key = (gen, c.header.episode)
@@ -260,7 +259,7 @@ def trial_sim(rng: random.Random, work: pathlib.Path, url: str, run_id: int) -> 
         solves_before = max(s.n_solves for _, s in bus.snapshot(bus.status))
         t_fault = time.monotonic()
         os.kill(sim.pid, signal.SIGKILL if variant == "kill" else signal.SIGSTOP)
-        is_silence = lambda s: s.mode == 4 and s.fallback_flags & 2 and s.header.episode == 1  # noqa: E731
+        is_silence = lambda s: s.mode == HOLD and s.fallback_flags & MEAS_STALE and s.header.episode == 1  # noqa: E731
         t_det, _ = bus.wait("silence report", bus.status, is_silence, MEAS_TIMEOUT_S + 5.0, t_fault)
         last_meas_t = max(t for t, m in bus.snapshot(bus.meas) if t < t_det)
         out["detect_s"] = round(t_det - t_fault, 3)
@@ -291,7 +290,7 @@ def trial_sim(rng: random.Random, work: pathlib.Path, url: str, run_id: int) -> 
             t_last = max(before)
             _, first = bus.wait("the first command after the silence", bus.cmds,
                                 lambda c: c.header.episode == 1 and c.header.t_s > t_last + 1e-9, 5.0, t_cont)
-            need(first.mode == 4 and not any(first.valid[:first.n_turbines]),
+            need(first.mode == HOLD and not any(first.valid[:first.n_turbines]),
                  f"the first command after the silence is mode {first.mode}, not a hold")
             bus.wait("a new MPC solve after the silence", bus.status,
                      lambda s: s.header.t_s > first.header.t_s and s.n_solves > solves_before, 5.0, t_cont)
@@ -326,12 +325,12 @@ def trial_controller(rng: random.Random, work: pathlib.Path, url: str, run_id: i
             t_kill = time.monotonic()
             ctrl.kill()
             ctrl.wait()
-            last = [c for t, c in bus.snapshot(bus.cmds) if c.mode != 4]
+            last = [c for t, c in bus.snapshot(bus.cmds) if c.mode != HOLD]
             need(last, "no command before the kill")
             last_cmd = last[-1]
             time.sleep(down_s)
             procs.start("controller", ctrl_argv(run_id, "mpc-ideal"))
-            r = bus.reply(q, 30.0)
+            r = bus.reply(q, 30.0, resend=False)
             need(r.state == bus.sim_state_t.STATE_READY, f"the STEP ended in state {r.state} error {r.error}")
             answered = {c.meas_seq for _, c in bus.snapshot(bus.cmds)}
             gap = [m for t, m in bus.snapshot(bus.meas) if t > t_kill and m.header.seq not in answered]
@@ -434,8 +433,8 @@ def trial_trainer(rng: random.Random, work: pathlib.Path, url: str, run_id: int)
         # Killed with a decision waiting for its estimate: decided without it (FALLBACK_INFLOW_STALE).
         # Killed between its estimate and its next STEP: nothing waits, the lockstep farm stops, and
         # the controller reports the silent simulator (a hold, FALLBACK_MEAS_STALE).
-        stale = lambda s: s.fallback_flags & 1 and s.mode != 4  # noqa: E731
-        silent = lambda s: s.fallback_flags & 2 and s.mode == 4  # noqa: E731
+        stale = lambda s: s.fallback_flags & INFLOW_STALE and s.mode != HOLD  # noqa: E731
+        silent = lambda s: s.fallback_flags & MEAS_STALE and s.mode == HOLD  # noqa: E731
         t_det, s_det = bus.wait("decision without the dead trainer's estimate, or a hold for the stopped farm",
                                 bus.status, lambda s: stale(s) or silent(s), INPUT_TIMEOUT_S + 5.0, t_kill)
         out["detect_s"] = round(t_det - t_kill, 3)

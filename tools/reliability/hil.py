@@ -39,18 +39,15 @@ def paced_run(pace: float, steps: int, controller: str, wd: float, url: str, too
     bus = SimBus(url, run_id, 60 + paced_s * 3, tool)
     meas, latency = {}, {}
 
-    def on_meas(c, d):
-        m = farm_measurements_t.decode(d)
-        if m.header.run_id == run_id:
-            meas[m.header.seq] = (time.perf_counter(), m.header.t_s)
+    def on_meas(m):  # the bus passes this run's well-formed messages only
+        meas[m.header.seq] = (time.perf_counter(), m.header.t_s)
 
-    def on_cmd(c, d):
-        y = yaw_command_t.decode(d)
-        if y.header.run_id == run_id and y.meas_seq in meas and y.meas_seq not in latency:
+    def on_cmd(y):
+        if y.meas_seq in meas and y.meas_seq not in latency:
             latency[y.meas_seq] = 1e3 * (time.perf_counter() - meas[y.meas_seq][0])
 
-    bus.subscribe(channels.MEAS, on_meas)
-    bus.subscribe(channels.YAW_CMD, on_cmd)
+    bus.subscribe(channels.MEAS, farm_measurements_t, on_meas)
+    bus.subscribe(channels.YAW_CMD, yaw_command_t, on_cmd)
     try:
         bus.start_processes(1, sim_args=["--mode", "paced", "--pace", repr(pace)], ctrl_args=["--mode", controller])
         time.sleep(0.3)  # the controller subscribes
@@ -63,8 +60,7 @@ def paced_run(pace: float, steps: int, controller: str, wd: float, url: str, too
             final = bus.replies([bus.control(0, sim_control_t.CMD_STEP, n_steps=steps)],
                                 retransmit_s=paced_s + 5.0)[0]
             wall = time.perf_counter() - t0
-        grace = time.perf_counter() + 2.0  # the last measurement's command follows the final reply
-        bus.pump(lambda: steps in latency or time.perf_counter() > grace)
+        bus.pump(lambda: steps in latency, wait_s=2.0)  # the last measurement's command follows the final reply
     finally:
         bus.close()
     return {"meas": meas, "latency_ms": latency, "final": final, "wall_s": wall}
