@@ -1,0 +1,150 @@
+"""Every Python LCM handler survives malformed input (issue 14, item 4).
+
+A fuzzer process (lcm_fuzzer.py) publishes >= 10^5 malformed messages spread over every channel
+of one URL — truncated and extended copies of the real messages it hears, bits flipped, wrong
+fingerprints, random bytes, real messages with a foreign run id — while, on that URL, a
+closed-loop evaluation (closed_loop.run_cases, as `eval --share-url`) and a short SAC-MPC
+training (WakeFarmVecEnv, share_url) run at the same time. Both must finish; their clients'
+bad-message counters must account for what the fuzzer sent them; no real message may be lost
+(or, where a socket dropped one, the client must have recovered it and said so); the evaluation's
+farm power must equal the same evaluation without the fuzzer bit for bit (within 0.1 % where a
+real measurement was lost); the simulator and controller processes must survive it all.
+"""
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from conftest import REPO_ROOT
+
+pytest.importorskip("torch")
+
+FUZZER = pathlib.Path(__file__).resolve().parent / "lcm_fuzzer.py"
+FUZZ_RATE_PER_S = 8000       # loopback multicast; about 10 us a message for each Python receiver
+FUZZ_MIN_MESSAGES = 100_000  # while both runs are going
+FUZZ_MAX_MESSAGES = 1_000_000
+WDS_DEG = (262.5, 265.0, 267.5, 270.0, 272.5, 275.0)
+EVAL = dict(burn_in_s=60.0, duration_s=3600.0, seed=3)  # about as long as the training
+TRAIN_TRANSITIONS = 300
+COUNT_MARGIN_S = 1.0         # a client's first and last second: it may not be handling yet / any more
+MIN_COUNTED_SHARE = 0.8      # of what the fuzzer sent a channel a client listened to (the rest: socket drops)
+
+
+def _need_namespace():
+    if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
+        pytest.skip("needs the private LCM namespace of `tools/wakesteer test`")
+
+
+def _evaluate(url: str, share_url: bool) -> dict:
+    from wakesteer.trainer import closed_loop
+    return closed_loop.run_cases("greedy", WDS_DEG, url=url, share_url=share_url, timeout_s=300.0, **EVAL)
+
+
+def _train(url: str, runs_dir: pathlib.Path, out: dict) -> None:
+    """A few hundred SAC-MPC transitions on 2 farms on `url`; out gets the env, the summary, the window."""
+    from wakesteer.trainer import farm, sac
+    from wakesteer.trainer.env import WakeFarmVecEnv
+    cfg = farm.load_config(REPO_ROOT / "trainer" / "configs" / "sac-mpc.toml",
+                           ["run.num_envs=2", "farm.episode_s=600", "farm.burn_in_s=60", "sac.learning_starts=40",
+                            "sac.batch_size=32", "sac.hidden=64", "sac.buffer_size=2000", "sac.checkpoint_every=0",
+                            "sac.eval_every=0", f"run.total_steps={TRAIN_TRANSITIONS}", f"run.runs_dir={runs_dir}",
+                            "run.name=fuzzed"])
+
+    def make_env(c):
+        f = c["farm"]
+        env = WakeFarmVecEnv(int(c["run"]["num_envs"]), "sac-mpc", episode_s=f["episode_s"], burn_in_s=f["burn_in_s"],
+                             lcm_url=url, share_url=True)
+        out["env"] = env
+        return env
+    try:
+        out["t_start"] = time.monotonic()
+        out["summary"] = sac.run_training(cfg, make_env)
+    except BaseException as e:  # noqa: BLE001  reported by the test's thread
+        out["error"] = e
+    finally:
+        out["t_end"] = time.monotonic()
+
+
+def _sent_between(report: dict, channel: str, t0: float, t1: float) -> int:
+    return sum(t0 + COUNT_MARGIN_S <= t <= t1 - COUNT_MARGIN_S for t in report["times"][channel])
+
+
+def _check_accounting(who: str, counted: dict, report: dict, channels, t0: float, t1: float) -> dict:
+    """The counters of one client against what the fuzzer sent: the malformed and wrong-fingerprint
+    ones never more than the fuzzer sent of them on the channel (no real message of any run is
+    one), and on every channel the client listened to all along at least MIN_COUNTED_SHARE of
+    what it sent in the meantime."""
+    figures = {}
+    for ch in channels:
+        got, sent = counted.get(ch, {}), report["sent"][ch]
+        for kind in ("malformed", "wrong_fingerprint"):
+            assert got.get(kind, 0) <= sent[kind], f"{who} {ch}: {got} counted, the fuzzer sent {sent}"
+        in_window = _sent_between(report, ch, t0, t1)
+        total = sum(got.get(k, 0) for k in ("malformed", "wrong_fingerprint", "foreign_run"))
+        assert in_window > 0 and total >= MIN_COUNTED_SHARE * in_window, \
+            f"{who} {ch}: {total} bad messages counted, the fuzzer sent {in_window} while it listened"
+        figures[ch] = {"counted": got, "sent_while_listening": in_window}
+    return figures
+
+
+def test_python_clients_survive_a_fuzzed_url(tmp_path):
+    _need_namespace()
+    from wakesteer.trainer.simbus import private_lcm_url
+    from wakesteer_msgs import channels
+    baseline = _evaluate(private_lcm_url(), share_url=False)  # the same evaluation on a quiet URL of its own
+    url = private_lcm_url()
+    report_path = tmp_path / "fuzz.json"
+    fuzzer = subprocess.Popen([sys.executable, str(FUZZER), url, str(FUZZ_RATE_PER_S), str(FUZZ_MAX_MESSAGES), "14",
+                               str(report_path)], stdout=subprocess.PIPE, text=True)
+    t_wall = time.monotonic()
+    try:
+        assert fuzzer.stdout.readline().strip() == "ready"
+        training: dict = {}
+        trainer = threading.Thread(target=_train, args=(url, tmp_path / "runs", training))
+        trainer.start()
+        t_eval0 = time.monotonic()
+        fuzzed = _evaluate(url, share_url=True)
+        t_eval1 = time.monotonic()
+        trainer.join(timeout=300)
+        assert not trainer.is_alive(), "the training did not finish"
+    finally:
+        fuzzer.send_signal(signal.SIGTERM)
+        fuzzer.wait(timeout=30)
+    report = json.loads(report_path.read_text())
+    if "error" in training:
+        raise training["error"]
+    t_both0, t_both1 = min(t_eval0, training["t_start"]), max(t_eval1, training["t_end"])
+    during = sum(_sent_between(report, ch, t_both0, t_both1) for ch in report["times"])
+    assert during >= FUZZ_MIN_MESSAGES, f"only {during} malformed messages while the runs went (speed the fuzzer up)"
+    assert set(report["sent"]) == set(channels.BY_TYPE.values()) - {channels.FLOW}
+
+    # The training finished, every transition, its processes alive to the end and closed cleanly.
+    env, summary = training["env"], training["summary"]
+    assert summary["env_steps"] == TRAIN_TRANSITIONS
+    assert [(name, p.returncode) for name, p, _ in env._procs] == [("sim", 0), ("controller", 0)]
+    env_figures = _check_accounting("env", env.bad_messages.as_dict(), report,
+                                    (channels.SIM_STATE, channels.MEAS, channels.TRUTH),
+                                    training["t_start"], training["t_end"])
+
+    # The evaluation: every measurement came, the power is the quiet run's.
+    eval_figures = _check_accounting("eval", fuzzed["lcm_bad_messages"], report,
+                                     (channels.SIM_STATE, channels.MEAS, channels.CTRL_STATUS), t_eval0, t_eval1)
+    n_samples = int(EVAL["duration_s"] / 5.0)
+    for quiet, loud in zip(baseline["cases"], fuzzed["cases"]):
+        if loud["samples"] == n_samples:  # no real measurement lost: bit for bit
+            assert loud["mean_farm_power_w"] == quiet["mean_farm_power_w"], (loud["wd_deg"], quiet, loud)
+        else:
+            assert loud["mean_farm_power_w"] == pytest.approx(quiet["mean_farm_power_w"], rel=1e-3)
+        assert loud["mean_turbine_power_w"] == quiet["mean_turbine_power_w"] or loud["samples"] < n_samples
+    print(json.dumps({"fuzz_messages_sent": report["total"], "fuzz_messages_while_the_runs_went": during,
+                      "fuzz_wall_s": round(report["wall_s"], 1), "test_wall_s": round(time.monotonic() - t_wall, 1),
+                      "eval_retransmits": fuzzed["lcm_retransmits"], "env_retransmits": env.n_retransmits,
+                      "env_dropped_meas": env.n_dropped_meas, "eval_samples": [c["samples"] for c in fuzzed["cases"]],
+                      "processes_rejected": [c["rejected"] for c in fuzzed["cases"]],
+                      "eval": eval_figures, "env": env_figures}, indent=1))
