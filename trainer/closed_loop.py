@@ -17,7 +17,9 @@ for tools/experiments/replay.py. failures=[{"kind": "yaw-stuck", "turbine": 1, "
 them into every env (sim_control_t CMD_FAILURE, after the handshake); each case then reports when
 the controller's plausibility checks first flagged each fault (controller_status_t.turbine_fault)
 and when each fallback first acted. Resets are repeated (a new episode each) until the controller answers the
-t = 0 measurement, so a controller that subscribed late costs a reset, not the run.
+t = 0 measurement, so a controller that subscribed late costs a reset, not the run. The result
+names the commands sent again (`lcm_retransmits`) and the bad messages dropped per channel
+(`lcm_bad_messages`: malformed, wrong fingerprint, another run's).
 """
 from __future__ import annotations
 

@@ -12,8 +12,10 @@ global env ids, so nothing else changes and the results are those of one worker 
 
 LCM isolation: the env refuses to run unless LCM_DEFAULT_URL is a udpm URL with ttl=0 (set inside
 the private namespace `tools/wakesteer test` / `netns` make) or `lcm_url` is given; it then uses
-its own port (derived from the pid and an instance counter) and a random run id, so envs in
-parallel never cross-talk, and passes that URL to the processes it starts.
+its own port (derived from the pid and an instance counter; share_url=True: lcm_url itself) and a
+random run id, so envs in parallel never cross-talk, and passes that URL to the processes it starts.
+The protocol (commands, replies, retransmission, handshake) is protocol.ProtocolClient's; a
+malformed, wrong-fingerprint or other run's message is counted in env.bad_messages and dropped.
 
 One agent step (all envs batched: every env's input and STEP command first, then all replies):
   * the decision measurement is the last measurement of the previous step (after reset: the last

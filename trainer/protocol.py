@@ -111,7 +111,8 @@ class ProtocolClient:
         self.episodes: Dict[int, int] = {}   # env -> episode its commands carry (default 1)
         self._sent: Dict[int, tuple] = {}    # seq -> (bytes, monotonic time last sent), awaiting a reply
         self.replies_by_seq: Dict[int, object] = {}
-        self.extra_replies: list = []       # this run's replies to no command awaited (a second answer)
+        # this run's newest replies to no command awaited: a second answer, another client's of the run
+        self.extra_replies = collections.deque(maxlen=1000)
         self.idle_envs: set = set()          # envs whose simulator announced itself (STATE_IDLE)
         self.announced_turbines = 0
         self.status_seen: set = set()        # (env, episode) the controller's status answered

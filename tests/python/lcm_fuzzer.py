@@ -3,7 +3,7 @@
     python lcm_fuzzer.py URL RATE_PER_S MAX_MESSAGES SEED REPORT_JSON
 
 Publishes malformed messages on every WakeSteer channel at RATE_PER_S until MAX_MESSAGES are sent
-or it gets SIGTERM, then writes REPORT_JSON: per channel the messages sent of each kind the
+(or it gets SIGTERM), then writes REPORT_JSON and exits: per channel the messages sent of each kind the
 receivers count them as (wakesteer.trainer.protocol.BAD_KINDS) and the monotonic send times.
 It copies the real messages it hears (the newest well-formed one a channel) and garbles them:
   * "malformed": truncated (and bits flipped in what is left), or extended by random bytes;
@@ -22,6 +22,9 @@ import time
 from wakesteer.trainer.protocol import BAD_KINDS, FINGERPRINT_AND_RUN_ID, MessageCheck
 
 RUN_ID_AT = 8  # header_t.run_id: the 8 bytes after the fingerprint
+# Truncations and random bytes stay under this: every process's socket gets every message on the
+# port, and a socket whose buffer garbage filled would drop the real traffic too.
+SHORT_BYTES = 300
 
 
 class Templates:
@@ -54,10 +57,10 @@ def flip_bit(data: bytes, lo: int, hi: int, rng: random.Random) -> bytes:
 def garble(real: bytes, other_type: bytes, rng: random.Random, foreign_ids: set) -> tuple:
     """(kind, bytes) of one malformed copy of `real`."""
     k = rng.randrange(8)
-    if k == 0:  # truncated
-        return "malformed", real[:rng.randrange(0, len(real))]
+    if k == 0:  # truncated (short: the sockets' buffers are for the real traffic)
+        return "malformed", real[:rng.randrange(0, min(len(real), SHORT_BYTES))]
     if k == 1:  # truncated past the header, a bit flipped in what is left
-        cut = real[:rng.randrange(FINGERPRINT_AND_RUN_ID.size + 1, len(real))]
+        cut = real[:rng.randrange(FINGERPRINT_AND_RUN_ID.size + 1, min(len(real), SHORT_BYTES))]
         return "malformed", flip_bit(cut, FINGERPRINT_AND_RUN_ID.size, len(cut), rng)
     if k == 2:  # extended
         return "malformed", real + rng.randbytes(rng.randrange(1, 64))
@@ -66,7 +69,7 @@ def garble(real: bytes, other_type: bytes, rng: random.Random, foreign_ids: set)
     if k == 4:
         return "wrong_fingerprint", other_type
     if k == 5:  # random bytes, at least a fingerprint and a run id long
-        return "wrong_fingerprint", rng.randbytes(rng.randrange(FINGERPRINT_AND_RUN_ID.size, 400))
+        return "wrong_fingerprint", rng.randbytes(rng.randrange(FINGERPRINT_AND_RUN_ID.size, SHORT_BYTES))
     if k == 6:
         forged = flip_bit(real, RUN_ID_AT, RUN_ID_AT + 8, rng)
     else:

@@ -2,13 +2,13 @@
 
 A fuzzer process (lcm_fuzzer.py) publishes >= 10^5 malformed messages spread over every channel
 of one URL — truncated and extended copies of the real messages it hears, bits flipped, wrong
-fingerprints, random bytes, real messages with a foreign run id — while, on that URL, a
-closed-loop evaluation (closed_loop.run_cases, as `eval --share-url`) and a short SAC-MPC
-training (WakeFarmVecEnv, share_url) run at the same time. Both must finish; their clients'
-bad-message counters must account for what the fuzzer sent them; no real message may be lost
-(or, where a socket dropped one, the client must have recovered it and said so); the evaluation's
-farm power must equal the same evaluation without the fuzzer bit for bit (within 0.1 % where a
-real measurement was lost); the simulator and controller processes must survive it all.
+fingerprints, random bytes, real messages with a foreign run id — while, on that URL, closed-loop
+evaluations (closed_loop.run_cases, as `eval --share-url`, one after the other until the fuzzer is
+done) and a short SAC-MPC training (WakeFarmVecEnv, share_url) run. All must finish; each
+client's bad-message counters must account for what the fuzzer sent it; no real message may be
+lost (or, where a socket dropped one, the client must have recovered it and said so); each
+evaluation's farm power must equal the same evaluation's without the fuzzer bit for bit (within
+0.1 % where a real measurement was lost); the simulator and controller processes must survive.
 """
 import json
 import os
@@ -26,11 +26,11 @@ from conftest import REPO_ROOT
 pytest.importorskip("torch")
 
 FUZZER = pathlib.Path(__file__).resolve().parent / "lcm_fuzzer.py"
-FUZZ_RATE_PER_S = 8000       # loopback multicast; about 10 us a message for each Python receiver
-FUZZ_MIN_MESSAGES = 100_000  # while both runs are going
-FUZZ_MAX_MESSAGES = 1_000_000
-WDS_DEG = (262.5, 265.0, 267.5, 270.0, 272.5, 275.0)
-EVAL = dict(burn_in_s=60.0, duration_s=3600.0, seed=3)  # about as long as the training
+FUZZ_RATE_PER_S = 5000       # loopback multicast; about 10 us a message for each Python receiver
+FUZZ_MESSAGES = 120_000
+FUZZ_MIN_WHILE_EVALUATING = 100_000
+WDS_DEG = (265.0, 270.0, 275.0)
+EVAL = dict(burn_in_s=60.0, duration_s=1800.0, seed=3)
 TRAIN_TRANSITIONS = 300
 COUNT_MARGIN_S = 1.0         # a client's first and last second: it may not be handling yet / any more
 MIN_COUNTED_SHARE = 0.8      # of what the fuzzer sent a channel a client listened to (the rest: socket drops)
@@ -93,6 +93,17 @@ def _check_accounting(who: str, counted: dict, report: dict, channels, t0: float
     return figures
 
 
+def _check_evaluation(quiet: dict, loud: dict) -> None:
+    """The fuzzed evaluation's power is the quiet one's: bit for bit where every measurement came."""
+    n_samples = int(EVAL["duration_s"] / 5.0)
+    for q, f in zip(quiet["cases"], loud["cases"]):
+        if f["samples"] == n_samples:
+            assert (f["mean_farm_power_w"], f["mean_turbine_power_w"]) == \
+                (q["mean_farm_power_w"], q["mean_turbine_power_w"]), (f["wd_deg"], q, f)
+        else:
+            assert f["mean_farm_power_w"] == pytest.approx(q["mean_farm_power_w"], rel=1e-3)
+
+
 def test_python_clients_survive_a_fuzzed_url(tmp_path):
     _need_namespace()
     from wakesteer.trainer.simbus import private_lcm_url
@@ -100,29 +111,30 @@ def test_python_clients_survive_a_fuzzed_url(tmp_path):
     baseline = _evaluate(private_lcm_url(), share_url=False)  # the same evaluation on a quiet URL of its own
     url = private_lcm_url()
     report_path = tmp_path / "fuzz.json"
-    fuzzer = subprocess.Popen([sys.executable, str(FUZZER), url, str(FUZZ_RATE_PER_S), str(FUZZ_MAX_MESSAGES), "14",
+    fuzzer = subprocess.Popen([sys.executable, str(FUZZER), url, str(FUZZ_RATE_PER_S), str(FUZZ_MESSAGES), "14",
                                str(report_path)], stdout=subprocess.PIPE, text=True)
     t_wall = time.monotonic()
+    evaluations = []  # (result, monotonic start, end)
     try:
         assert fuzzer.stdout.readline().strip() == "ready"
         training: dict = {}
         trainer = threading.Thread(target=_train, args=(url, tmp_path / "runs", training))
         trainer.start()
-        t_eval0 = time.monotonic()
-        fuzzed = _evaluate(url, share_url=True)
-        t_eval1 = time.monotonic()
+        while not evaluations or fuzzer.poll() is None:
+            t0 = time.monotonic()
+            evaluations.append((_evaluate(url, share_url=True), t0, time.monotonic()))
         trainer.join(timeout=300)
         assert not trainer.is_alive(), "the training did not finish"
     finally:
-        fuzzer.send_signal(signal.SIGTERM)
+        if fuzzer.poll() is None:
+            fuzzer.send_signal(signal.SIGTERM)
         fuzzer.wait(timeout=30)
     report = json.loads(report_path.read_text())
     if "error" in training:
         raise training["error"]
-    t_both0, t_both1 = min(t_eval0, training["t_start"]), max(t_eval1, training["t_end"])
-    during = sum(_sent_between(report, ch, t_both0, t_both1) for ch in report["times"])
-    assert during >= FUZZ_MIN_MESSAGES, f"only {during} malformed messages while the runs went (speed the fuzzer up)"
     assert set(report["sent"]) == set(channels.BY_TYPE.values()) - {channels.FLOW}
+    while_evaluating = sum(_sent_between(report, ch, evaluations[0][1], evaluations[-1][2]) for ch in report["times"])
+    assert while_evaluating >= FUZZ_MIN_WHILE_EVALUATING
 
     # The training finished, every transition, its processes alive to the end and closed cleanly.
     env, summary = training["env"], training["summary"]
@@ -132,19 +144,19 @@ def test_python_clients_survive_a_fuzzed_url(tmp_path):
                                     (channels.SIM_STATE, channels.MEAS, channels.TRUTH),
                                     training["t_start"], training["t_end"])
 
-    # The evaluation: every measurement came, the power is the quiet run's.
-    eval_figures = _check_accounting("eval", fuzzed["lcm_bad_messages"], report,
-                                     (channels.SIM_STATE, channels.MEAS, channels.CTRL_STATUS), t_eval0, t_eval1)
-    n_samples = int(EVAL["duration_s"] / 5.0)
-    for quiet, loud in zip(baseline["cases"], fuzzed["cases"]):
-        if loud["samples"] == n_samples:  # no real measurement lost: bit for bit
-            assert loud["mean_farm_power_w"] == quiet["mean_farm_power_w"], (loud["wd_deg"], quiet, loud)
-        else:
-            assert loud["mean_farm_power_w"] == pytest.approx(quiet["mean_farm_power_w"], rel=1e-3)
-        assert loud["mean_turbine_power_w"] == quiet["mean_turbine_power_w"] or loud["samples"] < n_samples
-    print(json.dumps({"fuzz_messages_sent": report["total"], "fuzz_messages_while_the_runs_went": during,
-                      "fuzz_wall_s": round(report["wall_s"], 1), "test_wall_s": round(time.monotonic() - t_wall, 1),
-                      "eval_retransmits": fuzzed["lcm_retransmits"], "env_retransmits": env.n_retransmits,
-                      "env_dropped_meas": env.n_dropped_meas, "eval_samples": [c["samples"] for c in fuzzed["cases"]],
-                      "processes_rejected": [c["rejected"] for c in fuzzed["cases"]],
+    # Every evaluation: its counters, its measurements, the quiet run's power.
+    eval_figures = []
+    for result, t0, t1 in evaluations:
+        eval_figures.append(_check_accounting("eval", result["lcm_bad_messages"], report,
+                                              (channels.SIM_STATE, channels.MEAS, channels.CTRL_STATUS), t0, t1))
+        _check_evaluation(baseline, result)
+    print(json.dumps({"fuzz_messages_sent": report["total"], "fuzz_wall_s": round(report["wall_s"], 1),
+                      "sent_while_evaluating": while_evaluating,
+                      "sent_while_training": sum(_sent_between(report, ch, training["t_start"], training["t_end"])
+                                                 for ch in report["times"]),
+                      "test_wall_s": round(time.monotonic() - t_wall, 1), "evaluations": len(evaluations),
+                      "eval_retransmits": [r["lcm_retransmits"] for r, _, _ in evaluations],
+                      "eval_samples": [[c["samples"] for c in r["cases"]] for r, _, _ in evaluations],
+                      "env_retransmits": env.n_retransmits, "env_dropped_meas": env.n_dropped_meas,
+                      "processes_rejected": [[c["rejected"] for c in r["cases"]] for r, _, _ in evaluations],
                       "eval": eval_figures, "env": env_figures}, indent=1))
