@@ -18,7 +18,8 @@ import subprocess
 import sys
 import time
 
-from .simbus import LCM_QUEUE_CAPACITY, die_with_parent
+from .protocol import LCM_QUEUE_CAPACITY
+from .simbus import die_with_parent
 
 LOG_INFO = "WAKESTEER_LOG_INFO"
 LOG_END = "WAKESTEER_LOG_END"

@@ -67,18 +67,17 @@ class MessageCheck:
 
     def __init__(self, msg_type):
         self.type = msg_type
-        self.fingerprint = int.from_bytes(msg_type._get_packed_fingerprint(), "big")
+        self.fingerprint = msg_type._get_packed_fingerprint()
         self.size = len(msg_type().encode())
 
     def check(self, data: bytes, run_id: Optional[int]) -> Optional[str]:
-        if len(data) < FINGERPRINT_AND_RUN_ID.size:
+        if len(data) < len(self.fingerprint):
             return "malformed"
-        fingerprint, sender_run_id = FINGERPRINT_AND_RUN_ID.unpack_from(data)
-        if fingerprint != self.fingerprint:
+        if data[:len(self.fingerprint)] != self.fingerprint:
             return "wrong_fingerprint"
         if len(data) != self.size:
             return "malformed"
-        if run_id is not None and sender_run_id != run_id:
+        if run_id is not None and FINGERPRINT_AND_RUN_ID.unpack_from(data)[1] != run_id:
             return "foreign_run"
         return None
 

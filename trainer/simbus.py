@@ -14,7 +14,7 @@ from typing import Optional
 from wakesteer import paths
 
 from . import netns
-from .protocol import HANDSHAKE_TRIES, LCM_QUEUE_CAPACITY, RETRANSMIT_S, ProcessExited, ProtocolClient  # noqa: F401
+from .protocol import HANDSHAKE_TRIES, ProcessExited, ProtocolClient
 
 _instances = itertools.count()
 
