@@ -79,7 +79,7 @@ def _check_accounting(who: str, counted: dict, report: dict, channels, t0: float
     """The counters of one client against what the fuzzer sent: the malformed and wrong-fingerprint
     ones never more than the fuzzer sent of them on the channel (no real message of any run is
     one), and on every channel the client listened to all along at least MIN_COUNTED_SHARE of
-    what it sent in the meantime."""
+    what it sent in the meantime (the last evaluation may begin as the fuzzer ends: nothing then)."""
     figures = {}
     for ch in channels:
         got, sent = counted.get(ch, {}), report["sent"][ch]
@@ -87,7 +87,7 @@ def _check_accounting(who: str, counted: dict, report: dict, channels, t0: float
             assert got.get(kind, 0) <= sent[kind], f"{who} {ch}: {got} counted, the fuzzer sent {sent}"
         in_window = _sent_between(report, ch, t0, t1)
         total = sum(got.get(k, 0) for k in ("malformed", "wrong_fingerprint", "foreign_run"))
-        assert in_window > 0 and total >= MIN_COUNTED_SHARE * in_window, \
+        assert total >= MIN_COUNTED_SHARE * in_window, \
             f"{who} {ch}: {total} bad messages counted, the fuzzer sent {in_window} while it listened"
         figures[ch] = {"counted": got, "sent_while_listening": in_window}
     return figures
@@ -150,6 +150,9 @@ def test_python_clients_survive_a_fuzzed_url(tmp_path):
         eval_figures.append(_check_accounting("eval", result["lcm_bad_messages"], report,
                                               (channels.SIM_STATE, channels.MEAS, channels.CTRL_STATUS), t0, t1))
         _check_evaluation(baseline, result)
+        # the simulator and the controller got the garbage too, counted what they refused and went on
+        rejected = [c["rejected"] for c in result["cases"]]
+        assert sum(r["sim_cmds"] for r in rejected) > 0 and sum(r["ctrl_meas"] for r in rejected) > 0, rejected
     print(json.dumps({"fuzz_messages_sent": report["total"], "fuzz_wall_s": round(report["wall_s"], 1),
                       "sent_while_evaluating": while_evaluating,
                       "sent_while_training": sum(_sent_between(report, ch, training["t_start"], training["t_end"])
