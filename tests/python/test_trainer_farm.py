@@ -94,9 +94,11 @@ def test_reproduce_in_miniature(tmp_path):
     args = [sys.executable, str(REPO_ROOT / "tools" / "experiments" / "reproduce.py"), "--results-dir", str(tmp_path), "--run", "mini",
             "--steps", "80", "--seeds", "1", "--no-progress", "--set", "sac.eval_every=80",
             *sum((["--set", s] for s in TINY), [])]
-    r = subprocess.run(args, capture_output=True, text=True, env=_env(7922), timeout=900)
+    # The first time both trainings at once, each in its own process (--parallel); the second in-process
+    r = subprocess.run([*args, "--parallel", "2"], capture_output=True, text=True, env=_env(7922), timeout=900)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
     root = tmp_path / "mini"
+    assert r.stdout.count("in its own process") == 2 and (root / "runs" / "sac-rl-s1.out").is_file()
     res = json.loads((root / "results.json").read_text())
     assert set(res["algos"]) == {"sac-mpc", "sac-rl"}
     assert res["baselines"]["mpc-ideal"]["gain_mean_pct"] > 10
@@ -111,6 +113,8 @@ def test_reproduce_in_miniature(tmp_path):
     # Again: everything is done, so nothing is retrained
     r2 = subprocess.run(args, capture_output=True, text=True, env=_env(7923), timeout=900)
     assert r2.returncode == 0 and r2.stdout.count("skipped") == 2, r2.stdout[-2000:]
+    bad = subprocess.run([*args, "--parallel", "0"], capture_output=True, text=True, env=_env(7924), timeout=60)
+    assert bad.returncode == 2 and "--parallel 1 .. 8" in bad.stderr
     # Wall times computed over both invocations and every training's resumes (issue 12)
     res2 = json.loads((root / "results.json").read_text())
     assert res2["invocations"] == 2 and res2["wall_s_all_invocations"] >= res["wall_s"] + res2["wall_s"] - 0.2

@@ -47,23 +47,68 @@ def log(msg: str) -> None:
     print(f"[reproduce {time.strftime('%H:%M:%S')}] {msg}", flush=True)
 
 
+def _run_overrides(algo: str, seed: int, steps: int, root: pathlib.Path, overrides: list) -> list:
+    return [f"run.runs_dir={root / 'runs'}", f"run.name={algo}-s{seed}", f"sac.seed={seed}",
+            f"run.total_steps={steps}", *overrides]
+
+
+def _trained(algo: str, seed: int, steps: int, root: pathlib.Path) -> bool:
+    run_dir = root / "runs" / f"{algo}-s{seed}"
+    if any(r.get("type") == "end" and r.get("env_steps", 0) >= steps for r in read_log(run_dir / "log.jsonl")):
+        log(f"{algo}-s{seed}: trained ({steps} steps) — skipped")
+        return True
+    return False
+
+
 def train_one(algo: str, seed: int, steps: int, root: pathlib.Path, overrides: list, progress: bool) -> pathlib.Path:
     from wakesteer.trainer import farm, sac
     name = f"{algo}-s{seed}"
     run_dir = root / "runs" / name
-    done = [r for r in read_log(run_dir / "log.jsonl") if r.get("type") == "end" and r.get("env_steps", 0) >= steps]
-    if done:
-        log(f"{name}: trained ({steps} steps) — skipped")
+    if _trained(algo, seed, steps, root):
         return run_dir
     cfg = farm.load_config(REPO / "trainer" / "configs" / f"{algo}.toml",
-                           [f"run.runs_dir={root / 'runs'}", f"run.name={name}", f"sac.seed={seed}",
-                            f"run.total_steps={steps}", *overrides])
+                           _run_overrides(algo, seed, steps, root, overrides))
     log(f"{name}: training to {steps} steps (resumes from its checkpoints)")
     s = sac.run_training(cfg, farm.make_vec_env, progress=progress, make_evaluate=farm.make_evaluate,
                          step_hook=farm.RollingV30(cfg["run"]["v30_window"]), postfix="gain%",
                          wall_hook=procstat.peak_rss_of_run)  # the "wall" lines carry the peak RSS
     log(f"{name}: {s['env_steps']} steps in {s['wall_s']:.0f} s, last evaluation {s['last_eval']:+.2f} %")
     return run_dir
+
+
+def train_parallel(jobs: list, steps: int, root: pathlib.Path, overrides: list, n_parallel: int) -> None:
+    """The (algo, seed) trainings, n_parallel at a time, each its own `python -m wakesteer.trainer.farm`
+    (its own simulator and controller on its own LCM port; output in runs/<name>.out). On 2 cores two
+    at once made 246 transitions/s together against 190 for one alone (docs/results.md). A training
+    that fails stops the reproduction once the others have ended (run it again: it resumes)."""
+    pending = [(a, s) for a, s in jobs if not _trained(a, s, steps, root)]
+    running, failed = [], []
+    (root / "runs").mkdir(parents=True, exist_ok=True)
+    while pending or running:
+        while pending and len(running) < n_parallel and not failed:
+            algo, seed = pending.pop(0)
+            name = f"{algo}-s{seed}"
+            argv = [sys.executable, "-m", "wakesteer.trainer.farm", "--no-progress",
+                    "--config", str(REPO / "trainer" / "configs" / f"{algo}.toml"),
+                    *[x for o in _run_overrides(algo, seed, steps, root, overrides) for x in ("--set", o)]]
+            out = open(root / "runs" / f"{name}.out", "ab")
+            log(f"{name}: training to {steps} steps in its own process (resumes from its checkpoints)")
+            running.append((name, subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT), out))
+        for job in list(running):
+            name, proc, out = job
+            if proc.poll() is None:
+                continue
+            running.remove(job)
+            out.close()
+            if proc.returncode != 0:
+                failed.append(name)
+                log(f"{name}: training failed (exit {proc.returncode}; runs/{name}.out)")
+            else:
+                log(f"{name}: trained")
+        if not pending or len(running) >= n_parallel or failed:
+            time.sleep(1.0)
+        if failed and not running:
+            raise SystemExit(f"reproduce: training failed: {', '.join(failed)} (run it again to resume)")
 
 
 def final_eval(algo: str, seed: int, root: pathlib.Path, overrides: list) -> dict:
@@ -414,6 +459,8 @@ def main(argv=None) -> int:
     ap.add_argument("--skip-train", action="store_true", help="only evaluate and draw what is trained")
     ap.add_argument("--ship", action="store_true", help="copy each algorithm's best seed into models/<algo>/")
     ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--parallel", type=int, default=1, metavar="N",
+                    help="trainings at once, each in its own process (default 1: one after the other, in this one)")
     a = ap.parse_args(argv)
     if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
         ap.error("no private LCM URL: run it as `tools/wakesteer reproduce`")
@@ -423,8 +470,8 @@ def main(argv=None) -> int:
         ap.error(f"--seeds {a.seeds!r}: comma-separated integers")
     algos = [x.strip() for x in a.algos.split(",") if x.strip()]
     bad = [x for x in algos if x not in ALGOS]
-    if bad or not seeds or a.steps < 1:
-        ap.error(f"--algos from {ALGOS}, >= 1 seed, --steps >= 1")
+    if bad or not seeds or a.steps < 1 or not 1 <= a.parallel <= 8:
+        ap.error(f"--algos from {ALGOS}, >= 1 seed, --steps >= 1, --parallel 1 .. 8")
     from wakesteer.trainer import config as config_mod
     from wakesteer.trainer import farm
     try:
@@ -434,7 +481,9 @@ def main(argv=None) -> int:
     root = pathlib.Path(a.results_dir) / a.run
     root.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
-    if not a.skip_train:
+    if not a.skip_train and a.parallel > 1:
+        train_parallel([(algo, s) for algo in algos for s in seeds], a.steps, root, a.set, a.parallel)
+    elif not a.skip_train:
         for algo in algos:
             for s in seeds:
                 train_one(algo, s, a.steps, root, a.set, not a.no_progress)
