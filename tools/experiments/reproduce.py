@@ -35,6 +35,7 @@ import time
 from wakesteer import paths
 from wakesteer.trainer import procstat
 from wakesteer.trainer.loop import read_log, run_wall_s
+from wakesteer.trainer.simbus import die_with_parent
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
@@ -93,7 +94,9 @@ def train_parallel(jobs: list, steps: int, root: pathlib.Path, overrides: list, 
                     *[x for o in _run_overrides(algo, seed, steps, root, overrides) for x in ("--set", o)]]
             out = open(root / "runs" / f"{name}.out", "ab")
             log(f"{name}: training to {steps} steps in its own process (resumes from its checkpoints)")
-            running.append((name, subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT), out))
+            # die_with_parent: a killed reproduction leaves no training behind to race its rerun
+            running.append((name, subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT,
+                                                   preexec_fn=die_with_parent), out))
         for job in list(running):
             name, proc, out = job
             if proc.poll() is None:
