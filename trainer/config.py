@@ -43,6 +43,10 @@ SAC_DEFAULTS = {
     "learning_starts": 5000,        # transitions of uniform random actions before learning
     "policy_lr": 3e-4,
     "q_lr": 3e-4,                   # CleanRL: 1e-3; the paper: 3e-4
+    "lr_schedule": "constant",      # "linear": every learning rate (actor, critics, alpha) falls
+                                    # linearly over run.total_steps to lr_final_frac of its value
+                                    # (SB3's linear_schedule, CleanRL's anneal_lr)
+    "lr_final_frac": 0.0,           # the linear schedule's end, a fraction of the initial rates
     "policy_frequency": 2,
     "target_network_frequency": 1,
     "alpha": 0.2,                   # used when autotune is false

@@ -192,6 +192,7 @@ class Agent:
     def __init__(self, obs_dim: int, act_dim: int, action_low, action_high, cfg: dict,
                  device: str = "cpu"):
         self.cfg = dict(cfg)
+        lr_scale(self.cfg, 0, 1)  # a bad schedule is refused here, not mid-run
         self.device = torch.device(device)
         self.obs_dim, self.act_dim = int(obs_dim), int(act_dim)
         h = int(cfg["hidden"])
@@ -215,6 +216,13 @@ class Agent:
                 self.log_alpha.fill_(float(np.log(self.alpha)))
         self.a_optimizer = _adam([self.log_alpha], cfg["q_lr"])
         self.n_updates = 0  # gradient steps of the critics so far
+
+    def set_lr_scale(self, scale: float) -> None:
+        """Every optimiser's rate = its configured rate x scale (the [sac] lr_schedule)."""
+        for opt, key in ((self.q_optimizer, "q_lr"), (self.actor_optimizer, "policy_lr"),
+                         (self.a_optimizer, "q_lr")):
+            for group in opt.param_groups:
+                group["lr"] = float(self.cfg[key]) * float(scale)
 
     @torch.no_grad()
     def act(self, obs, deterministic: bool = False) -> np.ndarray:
@@ -382,6 +390,21 @@ def env_get_state(envs) -> Any:
     return f() if callable(f) else None
 
 
+def lr_scale(cfg: dict, env_steps: int, total_steps: int) -> float:
+    """The learning rates' factor at env_steps of total_steps: 1 (constant) or linear to
+    lr_final_frac at total_steps."""
+    schedule = str(cfg.get("lr_schedule", "constant"))
+    if schedule == "constant":
+        return 1.0
+    if schedule != "linear":
+        raise ValueError(f"sac.lr_schedule = {schedule!r}: \"constant\" or \"linear\"")
+    final = float(cfg.get("lr_final_frac", 0.0))
+    if not 0.0 <= final <= 1.0:
+        raise ValueError(f"sac.lr_final_frac = {final}: expected 0 ... 1")
+    progress = min(max(env_steps / max(total_steps, 1), 0.0), 1.0)
+    return 1.0 - (1.0 - final) * progress
+
+
 def train(envs, agent: Agent, rb: ReplayBuffer, cfg: dict, total_steps: int,
           state: Optional[TrainState] = None, log: Optional[Callable[[dict], None]] = None,
           checkpoint: Optional[Callable[[TrainState], None]] = None,
@@ -441,6 +464,9 @@ def train(envs, agent: Agent, rb: ReplayBuffer, cfg: dict, total_steps: int,
             prev_steps = state.env_steps
             state.env_steps += _store_step(state, rb, actions, step_out, same_step, log)
             state.pending_updates = ups if state.env_steps > learning_starts else 0
+            if state.pending_updates:
+                # set before the updates are pending, so the rates travel in a checkpoint with them
+                agent.set_lr_scale(lr_scale(cfg, state.env_steps, total_steps))
             if stepper.lag == 0:
                 pending_updates()
             now = time.perf_counter()

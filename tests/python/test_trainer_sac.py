@@ -159,12 +159,14 @@ def _all_tensors(agent, rb):
     return out
 
 
-@pytest.mark.parametrize("lag", [0, 1])
-def test_resume_is_bit_identical(tmp_path, lag):
+@pytest.mark.parametrize("lag,schedule", [(0, "constant"), (1, "constant"), (1, "linear")])
+def test_resume_is_bit_identical(tmp_path, lag, schedule):
     """Train 300 transitions, checkpoint, continue 200 more; a fresh process-like start that
     resumes from the checkpoint for the same 200 ends with the same bits everywhere (lockstep, and
-    with the updates overlapping the env step: the checkpoint carries the pending updates)."""
-    cfg = config.load_config(None, SMALL + ["sac.checkpoint_every=150", f"sac.update_lag={lag}"])
+    with the updates overlapping the env step: the checkpoint carries the pending updates and, with
+    a decaying learning rate, the rates they run with)."""
+    cfg = config.load_config(None, SMALL + ["sac.checkpoint_every=150", f"sac.update_lag={lag}",
+                                            f"sac.lr_schedule={schedule}"])
     folder = tmp_path / "ck"
     envs, agent, rb, st = _objects(cfg)
     saved = []
@@ -194,6 +196,29 @@ def test_resume_is_bit_identical(tmp_path, lag):
     assert np.array_equal(st.obs, st2.obs)
     envs.close()
     envs2.close()
+
+
+def test_linear_lr_schedule():
+    """linear: every rate falls from its configured value to lr_final_frac of it at total_steps;
+    a bad schedule is refused when the agent is made."""
+    cfg = config.load_config(None, SMALL + ["sac.lr_schedule=linear", "sac.lr_final_frac=0.1",
+                                            "sac.policy_lr=2e-3", "sac.q_lr=1e-3"])
+    sc = cfg["sac"]
+    assert sac.lr_scale(sc, 0, 400) == 1.0
+    assert sac.lr_scale(sc, 200, 400) == pytest.approx(0.55)
+    assert sac.lr_scale(sc, 400, 400) == pytest.approx(0.1)
+    assert sac.lr_scale(sc, 900, 400) == pytest.approx(0.1)  # past the end: held
+    assert sac.lr_scale({"lr_schedule": "constant"}, 300, 400) == 1.0
+    envs, agent, rb, st = _objects(cfg)
+    sac.train(envs, agent, rb, sc, 400, st)
+    envs.close()
+    rates = [g["lr"] for o in (agent.actor_optimizer, agent.q_optimizer, agent.a_optimizer)
+             for g in o.param_groups]
+    assert rates == pytest.approx([2e-4, 1e-4, 1e-4])  # the last step's updates: 400 of 400
+    for bad in (["sac.lr_schedule=cosine"], ["sac.lr_schedule=linear", "sac.lr_final_frac=2"]):
+        bad_cfg = config.load_config(None, SMALL + bad)
+        with pytest.raises(ValueError, match="lr_"):
+            sac.Agent(3, 1, -np.ones(1), np.ones(1), bad_cfg["sac"])
 
 
 def _updates_seen_by_actor(lag: int, ups: int = 2):
