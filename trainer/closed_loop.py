@@ -27,7 +27,7 @@ import os
 import time
 from typing import Callable, Optional, Sequence
 
-from .protocol import flag_names
+from .protocol import flag_names, scenario_spec_field
 from .simbus import SimBus, private_lcm_url
 
 DT_S = 5.0
@@ -42,8 +42,11 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
               traces: bool = False, timeout_s: float = 600.0, url: Optional[str] = None,
               share_url: bool = False, attach: Optional[int] = None, lcm_log: Optional[str] = None,
               on_ready: Optional[Callable[[], None]] = None, tool: str = "wakesteer eval",
-              failures: Sequence[dict] = (), controller_args: Sequence[str] = ()) -> dict:
+              failures: Sequence[dict] = (), controller_args: Sequence[str] = (),
+              scenario: str = "") -> dict:
     """Evaluate `controller` at each wind direction (one simulator env each, the same seed).
+    scenario: "" (constant inflow) or a spec in wakesteer-sim's --scenario syntax, the inflow of
+    every case following it from its base (ws_mps, its wd, ti) and randomness (seed).
     on_ready is called once the simulator and the controller answer, before the first step (e.g.
     a barrier that makes experiments run at the same time).
     Raises SystemExit with one line on any failure (a process died, a refused reset, a timeout)."""
@@ -56,6 +59,12 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
     for f in failures:
         if f.get("kind") not in FAILURE_KINDS or not isinstance(f.get("turbine"), int):
             raise SystemExit(f"{tool}: a failure needs a kind ({', '.join(FAILURE_KINDS)}) and a turbine index: {f}")
+    try:
+        spec_fields = {"scenario_spec": scenario} if scenario else {}
+        if scenario:
+            scenario_spec_field(scenario)
+    except ValueError as e:
+        raise SystemExit(f"{tool}: --scenario: {e}") from None
     if attach is not None:  # the caller chose the network (and started the processes)
         url = url if url is not None else os.environ.get("LCM_DEFAULT_URL", "")
         if not url.startswith("udpm://"):
@@ -129,7 +138,7 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
         def reset(e: int, attempt: int) -> int:  # a new episode each try
             bus.episodes[e] = attempt + 1
             return bus.control(e, sim_control_t.CMD_RESET, seed=int(seed), scenario_id=0, ws_mps=float(ws_mps),
-                               wd_deg=wds[e], ti=float(ti), duration_s=burn_in_s + duration_s)
+                               wd_deg=wds[e], ti=float(ti), duration_s=burn_in_s + duration_s, **spec_fields)
         bus.handshake(range(len(wds)), reset)  # reset until the controller is seen to answer
         for e in range(len(wds)):  # what came before the handshake's episode is not the run
             meas[e] = [m for m in meas[e] if m.header.episode == bus.episodes[e]]
@@ -173,9 +182,15 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
         n = ms[0].n_turbines
         turbine = [sum(m.power_w[i] for m in ms) / len(ms) for i in range(n)]
         yaws = [abs(m.yaw_offset_deg[i]) for m in ms for i in range(n)]
+        # actuator duty: the nacelle's travel (heading, the short way round), a turbine's mean, per
+        # hour of the evaluated stretch; following a turning wind counts as much as steering
+        travel_deg = sum(abs((b.nacelle_heading_deg[i] - a.nacelle_heading_deg[i] + 180.0) % 360.0 - 180.0)
+                         for a, b in zip(ms, ms[1:]) for i in range(n))
+        span_h = max(ms[-1].header.t_s - ms[0].header.t_s, 1e-9) / 3600.0
         case = {"wd_deg": wd, "ws_mps": ws_mps, "ti": ti, "mean_farm_power_w": sum(turbine),
                 "mean_turbine_power_w": turbine, "v30_pct": 100.0 * sum(y > 30.0 for y in yaws) / len(yaws),
-                "yaw_deg_max_abs": max(yaws), "deadline_misses": int(lates[e]), "samples": len(ms),
+                "yaw_deg_max_abs": max(yaws), "yaw_travel_deg_per_h": travel_deg / n / span_h,
+                "deadline_misses": int(lates[e]), "samples": len(ms),
                 # messages each process dropped (another run's, repeated, stale, failed checks)
                 "turbine_faults": {f"{i}:{name}": t for (i, name), t in sorted(fault_seen[e].items())},
                 "fallbacks": dict(sorted(fallback_seen[e].items())),
@@ -198,6 +213,7 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
             case["mpc_inflow"] = solves
         cases.append(case)
     return {"controller": controller, "model": model, "seed": int(seed), "burn_in_s": burn_in_s, "run_id": run_id,
+            "scenario": scenario or "constant",
             "lcm_retransmits": bus.n_retransmits, "lcm_bad_messages": bus.bad.as_dict(),
             "duration_s": duration_s, "policy": str(policy) if policy else None,
             "wall_s": round(time.time() - t_wall, 2), "cases": cases}

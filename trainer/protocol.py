@@ -36,6 +36,18 @@ BAD_KINDS = ("malformed", "wrong_fingerprint", "foreign_run")
 FINGERPRINT_AND_RUN_ID = struct.Struct(">Qq")
 
 
+def scenario_spec_field(spec: str, capacity: int = 512) -> tuple:
+    """A scenario spec (wakesteer-sim's --scenario syntax) as sim_control_t's (scenario_spec_len,
+    scenario_spec): printable ASCII, at most `capacity` bytes (MAX_SCENARIO_SPEC); else ValueError
+    naming the spec, before anything is sent."""
+    raw = spec.encode("ascii", "replace") if isinstance(spec, str) else bytes(spec)
+    if len(raw) > capacity:
+        raise ValueError(f"scenario spec {spec[:60]!r}...: {len(raw)} bytes, at most {capacity}")
+    if any(b < 32 or b > 126 for b in raw) or (isinstance(spec, str) and not spec.isascii()):
+        raise ValueError(f"scenario spec {spec!r}: printable ASCII only")
+    return len(raw), list(raw) + [0] * (capacity - len(raw))
+
+
 def flag_names(msg_type, prefix: str) -> Dict[int, str]:
     """{bit: name} of a generated type's bit constants, e.g. controller_status_t's FALLBACK_*:
     {1: "inflow_stale", 2: "meas_stale", ...} (the *_MASK constant left out)."""
@@ -237,6 +249,8 @@ class ProtocolClient:
         c.header = self.header(env, episode)
         c.cmd = cmd
         c.n_steps = fields.pop("n_steps", 1)
+        if "scenario_spec" in fields:  # a str: the message's fixed byte array and its length
+            c.scenario_spec_len, c.scenario_spec = scenario_spec_field(fields.pop("scenario_spec"))
         for k, v in fields.items():
             setattr(c, k, v)
         data = c.encode()

@@ -466,11 +466,16 @@ class Server {
     if (c.n_turbines != 0 && c.n_turbines != n)
       return refuse("n_turbines " + std::to_string(c.n_turbines) + " for a farm of " + std::to_string(n),
                     msg::sim_state_t::ERR_BAD_SCENARIO);
-    const std::string spec = scenario_spec_for_id(c.scenario_id, c.wd_deg);
+    const bool by_spec = c.scenario_spec_len > 0;  // the message check bounded it
+    const std::string spec =
+        by_spec ? std::string(reinterpret_cast<const char *>(c.scenario_spec), static_cast<size_t>(c.scenario_spec_len))
+                : scenario_spec_for_id(c.scenario_id, c.wd_deg);
     Scenario scenario;
     std::string error;
     if (spec.empty() || !parse_scenario(spec, InflowState{c.ws_mps, c.wd_deg, c.ti}, &scenario, &error))
-      return refuse(spec.empty() ? "unknown scenario " + std::to_string(c.scenario_id) : error,
+      return refuse(spec.empty()  ? "unknown scenario " + std::to_string(c.scenario_id)
+                    : by_spec     ? "scenario_spec '" + spec + "': " + error
+                                  : error,
                     msg::sim_state_t::ERR_BAD_SCENARIO);
     std::vector<double> yaw0(n, 0.0);
     for (int i = 0; i < c.n_turbines; ++i) yaw0[i] = c.yaw_offset_init_deg[i];

@@ -11,7 +11,7 @@ int8_t any_int8(Rng &rng) { return static_cast<int8_t>(static_cast<int64_t>(rng.
 void mutate_control(Rng &rng, msg::sim_control_t *c, int n_envs, int n_turbines) {
   const int n = 1 + static_cast<int>(rng.below(3));
   for (int k = 0; k < n; ++k) {
-    switch (rng.below(12)) {
+    switch (rng.below(13)) {
       case 0: mutate_header(rng, &c->header, n_envs); break;
       case 1: c->cmd = static_cast<int8_t>(rng.chance(0.5) ? rng.between(-1, 6) : any_int8(rng)); break;
       case 2: c->n_steps = nasty_int32(rng, 1, 1000); break;
@@ -39,6 +39,17 @@ void mutate_control(Rng &rng, msg::sim_control_t *c, int n_envs, int n_turbines)
         c->failure_t_start_s = nasty_double(rng, 0.0, 1e4);
         c->failure_duration_s = nasty_double(rng, 0.0, 1e3);
         c->failure_magnitude = nasty_double(rng, 0.0, 50.0);
+        break;
+      }
+      case 11: {  // a scenario spec: real ones, cut ones, garbage bytes, lengths past the array
+        const char *specs[] = {"wd-ramp:260:280:0:1000", "wd-wander:260:280", "ws-step:8:11:500,ti-step:0.05:0.1:500",
+                               "wd-ramp:260", "csv:/nonexistent.csv", "ws-step:10:1e400:5", "constant"};
+        const char *spec = specs[rng.below(7)];
+        int len = 0;
+        for (; spec[len] != 0 && len < 512; ++len) c->scenario_spec[len] = static_cast<int8_t>(spec[len]);
+        if (rng.chance(0.3)) c->scenario_spec[rng.below(512)] = any_int8(rng);
+        c->scenario_spec_len = rng.chance(0.7) ? len : nasty_int32(rng, 0, 512);
+        if (rng.chance(0.7)) c->scenario_id = 0;
         break;
       }
       case 9: c->n_turbines = rng.chance(0.6) ? static_cast<int32_t>(rng.between(-1, 4)) : nasty_int32(rng, 0, 128); break;

@@ -101,6 +101,8 @@ static const field_t sim_control_fields[] = {
     SCALAR(sim_control_t, KIND_F64, duration_s),
     SCALAR(sim_control_t, KIND_I32, n_turbines),
     ARRAY(sim_control_t, KIND_F64, yaw_offset_init_deg),
+    SCALAR(sim_control_t, KIND_I32, scenario_spec_len),
+    ARRAY(sim_control_t, KIND_I8, scenario_spec),
     SCALAR(sim_control_t, KIND_I8, failure_kind),
     SCALAR(sim_control_t, KIND_I32, failure_turbine),
     SCALAR(sim_control_t, KIND_F64, failure_t_start_s),

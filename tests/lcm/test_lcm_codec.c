@@ -237,6 +237,16 @@ static void test_check_simulator(void)
     EXPECT_CODE(wakesteer_check_sim_control(&s), WAKESTEER_CHECK_BAD_COUNT);
     s.n_turbines = 1, s.yaw_offset_init_deg[0] = 190.0;
     EXPECT_CODE(wakesteer_check_sim_control(&s), WAKESTEER_CHECK_OUT_OF_RANGE);
+    s.yaw_offset_init_deg[0] = 0.0; /* a scenario spec: bounded, printable, with scenario 0 only */
+    memcpy(s.scenario_spec, "wd-ramp:260:280:0:1000", 22), s.scenario_spec_len = 22;
+    EXPECT_CODE(wakesteer_check_sim_control(&s), OK);
+    s.scenario_spec_len = WAKESTEER_MSGS_SIM_CONTROL_T_MAX_SCENARIO_SPEC + 1;
+    EXPECT_CODE(wakesteer_check_sim_control(&s), WAKESTEER_CHECK_BAD_COUNT);
+    s.scenario_spec_len = 23; /* the byte after the spec is 0: not printable */
+    EXPECT_CODE(wakesteer_check_sim_control(&s), WAKESTEER_CHECK_OUT_OF_RANGE);
+    s.scenario_spec_len = 22, s.scenario_id = 1;
+    EXPECT_CODE(wakesteer_check_sim_control(&s), WAKESTEER_CHECK_BAD_ENUM);
+    s.scenario_spec_len = 0, s.scenario_id = 0;
     s.yaw_offset_init_deg[0] = 0.0, s.header.env_id = WAKESTEER_MSGS_HEADER_T_ENV_ALL;
     EXPECT_CODE(wakesteer_check_sim_control(&s), WAKESTEER_CHECK_BAD_HEADER); /* ENV_ALL: CLOSE only */
     s.cmd = WAKESTEER_MSGS_SIM_CONTROL_T_CMD_CLOSE;
@@ -423,8 +433,8 @@ static void test_flow_snapshot_codec(void)
 
 int main(void)
 {
-    /* Every per-turbine array has the same MAX_TURBINES, and it is the arrays' length; the one
-     * other array, flow_snapshot_t.ws_mps, has MAX_POINTS. */
+    /* Every per-turbine array has the same MAX_TURBINES, and it is the arrays' length; the two
+     * others: flow_snapshot_t.ws_mps has MAX_POINTS, sim_control_t.scenario_spec MAX_SCENARIO_SPEC. */
     CHECK(WAKESTEER_MSGS_YAW_COMMAND_T_MAX_TURBINES == MAX_T);
     CHECK(WAKESTEER_MSGS_YAW_RATE_ACTION_T_MAX_TURBINES == MAX_T);
     CHECK(WAKESTEER_MSGS_SIM_CONTROL_T_MAX_TURBINES == MAX_T);
@@ -432,8 +442,13 @@ int main(void)
     CHECK(n_msg_types == 10); /* a new type needs its checks below */
     for (int i = 0; i < n_msg_types; ++i) {
         const int is_flow = strcmp(msg_types[i].name, "flow_snapshot_t") == 0;
-        for (int k = 0; k < msg_types[i].n_fields; ++k)
-            CHECK(msg_types[i].fields[k].len == 0 || msg_types[i].fields[k].len == (is_flow ? MAX_P : MAX_T));
+        for (int k = 0; k < msg_types[i].n_fields; ++k) {
+            const field_t *f = &msg_types[i].fields[k];
+            if (strcmp(f->name, "scenario_spec") == 0)
+                CHECK(f->len == WAKESTEER_MSGS_SIM_CONTROL_T_MAX_SCENARIO_SPEC);
+            else
+                CHECK(f->len == 0 || f->len == (is_flow ? MAX_P : MAX_T));
+        }
     }
 
     for (int i = 0; i < n_msg_types; ++i) test_codec(&msg_types[i]);

@@ -43,6 +43,32 @@ def test_idealised_mpc_beats_greedy_in_closed_loop(build_dir):
     assert fixed["yaw_deg_max_abs"] == pytest.approx(20.0, abs=0.01)
 
 
+def test_eval_follows_a_time_varying_scenario(build_dir):
+    """eval --scenario: the simulator's inflow follows the spec (a wd ramp through the wake-aligned
+    270 and a ws step), the idealised MPC follows the true inflow it is handed, greedy's yaw stays
+    0; the result names the scenario and gives the yaw travel; a bad spec is one clear error."""
+    _need_namespace()
+    common = ["--wd", "265", "--burn-in", "120", "--duration", "360", "--seed", "2", "--traces",
+              "--scenario", "wd-ramp:262:278:120:480,ws-step:10:9:300"]
+    greedy = _eval(build_dir, 7905, "--controller", "greedy", *common)
+    mpc = _eval(build_dir, 7906, "--controller", "mpc-ideal", *common)
+    assert greedy["scenario"] == mpc["scenario"] == "wd-ramp:262:278:120:480,ws-step:10:9:300"
+    truth = [t for t in mpc["cases"][0]["trace"]["true_inflow"] if t is not None]
+    assert truth[0][1] == pytest.approx(262.0, abs=0.3) and truth[-1][1] == pytest.approx(278.0, abs=0.1)  # 125 s, 480 s
+    assert {round(t[0], 6) for t in truth} == {10.0, 9.0}
+    used = [s["wd_deg"] for s in mpc["cases"][0]["mpc_inflow"]]
+    assert min(used) < 266 and max(used) > 274  # each solve took the inflow of its time
+    # the nacelles' travel: greedy follows the 16 deg the wind turns in the 355 s measured (5 s to
+    # 360 s after the burn-in; each turbine once), the MPC steers on top of it
+    assert greedy["cases"][0]["yaw_travel_deg_per_h"] == pytest.approx(16.0 * 355 / 360 * 3600 / 355, rel=0.1)
+    assert mpc["cases"][0]["yaw_travel_deg_per_h"] > 1.2 * greedy["cases"][0]["yaw_travel_deg_per_h"]
+    env = dict(os.environ, LCM_DEFAULT_URL="udpm://239.255.76.67:7907?ttl=0", WAKESTEER_BUILD_DIR=str(build_dir))
+    bad = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "eval.py"), "--controller",
+                          "greedy", "--duration", "60", "--scenario", "wd-ramp:260"], capture_output=True,
+                         text=True, env=env, timeout=120)
+    assert bad.returncode != 0 and "wd-ramp:260" in bad.stderr, bad.stderr
+
+
 @pytest.fixture
 def controller(build_dir, request):
     _need_namespace()

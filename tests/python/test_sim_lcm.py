@@ -338,3 +338,40 @@ def test_truth_only_with_the_measurements_replies_name(peer):
     assert truth_t == [0.0, 20.0, 35.0, 60.0]
     meas = [m for m in peer.got["meas"] if m.header.env_id == 0]
     assert len(meas) == 13 and meas[-1].header.t_s == 60.0
+
+
+def test_a_reset_carries_a_scenario_spec(peer):
+    """CMD_RESET with scenario_spec: the inflow follows it (a wd ramp of 20 deg over 60 s from its
+    base, a ws step); a spec the simulator cannot parse, one with a scenario id beside it and one
+    with bytes that are not printable are refused (ERR_BAD_SCENARIO / a failed check) and the log
+    names the spec; the simulator keeps serving."""
+    from wakesteer.trainer.protocol import scenario_spec_field
+
+    def spec(text):
+        n, data = scenario_spec_field(text)
+        return {"scenario_spec_len": n, "scenario_spec": data}
+    seq = peer.control(sim_control_t.CMD_RESET, seed=3, **spec("wd-ramp:260:280:0:60,ws-step:10:8:30"))
+    assert peer.reply_to(seq).state == sim_state_t.STATE_READY
+    assert peer.step_answering(12).state == sim_state_t.STATE_READY  # 60 s
+    truth = [t for t in peer.got["truth"] if t.header.env_id == 0]
+    by_t = {round(t.header.t_s, 6): t for t in truth}
+    assert by_t[0.0].wd_deg == pytest.approx(260.0) and by_t[60.0].wd_deg == pytest.approx(280.0)
+    assert by_t[30.0].wd_deg == pytest.approx(270.0)
+    assert by_t[25.0].ws_mps == pytest.approx(10.0) and by_t[30.0].ws_mps == pytest.approx(8.0)
+    bad = peer.control(sim_control_t.CMD_RESET, env_id=1, **spec("wd-ramp:260"))
+    assert peer.reply_to(bad).error == sim_state_t.ERR_BAD_SCENARIO
+    both = peer.control(sim_control_t.CMD_RESET, env_id=1, scenario_id=1, **spec("wd-wander:260:280"))
+    assert peer.reply_to(both).state == sim_state_t.STATE_ERROR
+    garbage = spec("constant")
+    garbage["scenario_spec"][2] = 7  # a control character inside the spec
+    seq_g = peer.control(sim_control_t.CMD_RESET, env_id=1, **garbage)
+    assert peer.reply_to(seq_g).state == sim_state_t.STATE_ERROR
+    ok = peer.control(sim_control_t.CMD_RESET, env_id=1, episode=2, **spec("wd-wander:265:275"))
+    assert peer.reply_to(ok).state == sim_state_t.STATE_READY
+    with pytest.raises(ValueError, match="at most 512"):
+        scenario_spec_field("constant," * 100)
+    with pytest.raises(ValueError, match="printable"):
+        scenario_spec_field("wd-ramp:260:280:0:60\n")
+    peer.control(sim_control_t.CMD_CLOSE, env_id=-1)
+    assert peer.proc.wait(timeout=10) == 0
+    assert "scenario_spec 'wd-ramp:260'" in peer.proc.stderr.read()

@@ -39,7 +39,11 @@ def main(argv=None) -> int:
     ap.add_argument("--ti", type=float, default=0.07)
     ap.add_argument("--burn-in", type=float, default=300.0)
     ap.add_argument("--duration", type=float, default=1000.0)
-    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--seed", type=int, default=1, help="the simulator's seed (turbulence, a wander's path)")
+    ap.add_argument("--scenario", default="", metavar="SPEC",
+                    help="time-varying inflow in wakesteer-sim's --scenario syntax, e.g. wd-ramp:260:280:300:1300, "
+                         "wd-wander:260:280, ws-step:8:11:800, ti-step:0.05:0.1:800, joined with ','; the clock "
+                         "starts at the burn-in's start; --wd, --ws, --ti are its base (default: constant inflow)")
     ap.add_argument("--model", default="niayifar-jimenez", help="the MPC's wake model")
     ap.add_argument("--traces", action="store_true", help="add the 5 s traces and the MPC's inflow per solve")
     ap.add_argument("--json", help="write the result here (it is printed as well)")
@@ -65,7 +69,8 @@ def main(argv=None) -> int:
     result = closed_loop.run_cases(args.controller, args.wd or [270.0], ws_mps=args.ws, ti=args.ti, seed=args.seed,
                                    burn_in_s=args.burn_in, duration_s=args.duration, model=args.model,
                                    policy=args.policy, yaw=args.yaw, traces=args.traces, timeout_s=args.timeout,
-                                   share_url=args.share_url, attach=args.attach, lcm_log=args.lcm_log)
+                                   share_url=args.share_url, attach=args.attach, lcm_log=args.lcm_log,
+                                   scenario=args.scenario)
     emit(result, args.json)
     return 0
 

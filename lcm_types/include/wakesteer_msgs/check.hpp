@@ -158,6 +158,11 @@ int sim_control(const M& m)
     default: return WAKESTEER_CHECK_BAD_ENUM;
     }
     if (m.scenario_id < 0) return WAKESTEER_CHECK_BAD_ENUM;
+    WAKESTEER_CHECK_RETURN(count(m.scenario_spec_len, 0, extent(m.scenario_spec)));
+    if (m.scenario_spec_len > 0 && m.scenario_id != WAKESTEER_MSGS_SIM_CONTROL_T_SCENARIO_CONSTANT)
+        return WAKESTEER_CHECK_BAD_ENUM;  // a spec and a scenario id: which one?
+    for (std::int32_t i = 0; i < m.scenario_spec_len; ++i)
+        if (m.scenario_spec[i] < 32 || m.scenario_spec[i] > 126) return WAKESTEER_CHECK_OUT_OF_RANGE;
     WAKESTEER_CHECK_RETURN(speed(m.ws_mps));
     WAKESTEER_CHECK_RETURN(direction(m.wd_deg));
     WAKESTEER_CHECK_RETURN(intensity(m.ti));
