@@ -31,7 +31,8 @@ which is the scenario's nominal ws (10 m/s: constant and wd-wander scenarios kee
 
 Episodes (defaults, all constructor arguments): ws 10 m/s, TI 7 %, wind direction drawn uniformly
 in [260, 280] deg per episode (scenario "constant", simulator scenario 0), or scenario "wander"
-(simulator scenario 1: wd wanders 260-280 around 270; the draw is then unused); burn-in 300 s of
+(simulator scenario 1: wd wanders 260-280 around 270; the draw is then unused), or a simulator spec,
+or a weighted mix of these drawn per episode (scenarios.py); burn-in 300 s of
 greedy control (the controller's --start-after is episode time; burn-in happens inside reset and
 gives no transitions), then `episode_s` = 3600 s of agent control (60 SAC-MPC or 360 SAC-RL steps),
 ended by truncation (never termination). Autoreset is Gymnasium's SAME_STEP: a finished env is
@@ -39,7 +40,7 @@ reset within the same step(); its last observation and info are in infos["final_
 infos["final_info"] (masks "_final_obs" / "_final_info"), as SyncVectorEnv does.
 
 reset(options=...) accepts, for evaluation: "wd_deg" (scalar or one per env: fixed directions),
-"sim_seed" (scalar or per env), "scenario" ("constant" | "wander"); the constructor's
+"sim_seed" (scalar or per env), "scenario" (as the constructor's, e.g. "constant"); the constructor's
 reset_options are the defaults (autoresets use them too). The simulator pools its turbulence boxes
 by sim_seed mod 4 (built once per process, about a second each), so the first resets are slower.
 
@@ -48,7 +49,8 @@ LCM socket dropped under load: left out of the reward's mean; a lost decision me
 replaced by the latest one that came, counted in env.n_dropped_meas), v30_count (turbine 5 s samples of the
 step with |gamma| > 30 deg), turbine_samples, power_w (N_T, mean per turbine over the step),
 farm_power_w, yaw_deg (N_T, at the step's end), true_ws_mps / true_wd_deg / true_ti (the simulator's
-inflow_truth_t at the decision measurement: what an estimate should match), and for sac-mpc
+inflow_truth_t at the decision measurement: what an estimate should match), episode_wd_deg and
+scenario (the episode's draw and its scenario entry; reset's infos have them too), and for sac-mpc
 est_wd_deg / est_ws_mps / est_ti (the estimate sent), for sac-rl yaw_rate_deg_s (N_T).
 """
 from __future__ import annotations
@@ -69,12 +71,13 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import obs as obsmod
+from . import scenarios
 from .protocol import ProtocolClient
 from .simbus import private_lcm_url, start_sim_and_controller, worker_env_ids  # noqa: F401  (private_lcm_url: part of the env's API)
 
 DT_S = 5.0
 MODES = {"sac-mpc": ("mpc-estimate", 60.0), "sac-rl": ("rl-direct", 10.0)}
-SCENARIOS = {"constant": 0, "wander": 1}
+SCENARIOS = scenarios.SIM_SCENARIO_IDS  # the named ones; [farm] scenario may mix them with specs
 _instances = itertools.count()
 
 
@@ -134,6 +137,7 @@ class _EnvSlot:
         self.rng = np.random.default_rng()
         self.ws_nominal = 10.0
         self.p_ref_w = 1.0
+        self.scenario = "constant"    # the episode's scenario entry (scenarios.py)
 
 
 class WakeFarmVecEnv(VectorEnv):
@@ -153,8 +157,8 @@ class WakeFarmVecEnv(VectorEnv):
                  reward_offset: float = 0.0, share_url: bool = False):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {sorted(MODES)}")
-        if scenario not in SCENARIOS:
-            raise ValueError(f"scenario must be one of {sorted(SCENARIOS)}")
+        self.scenario_mix = scenarios.parse_mix(scenario)  # ValueError: a clear one-line reason
+        self.scenario_p = scenarios.probabilities(self.scenario_mix)
         if not 1 <= num_envs <= 256:
             raise ValueError("num_envs must be in 1 .. 256")
         worker_env_ids(num_envs, sim_workers)  # ValueError unless 1 <= sim_workers <= num_envs
@@ -360,11 +364,20 @@ class WakeFarmVecEnv(VectorEnv):
         """Make sure the controller listens: reset every env and wait for its status answer to the
         t = 0 measurement (not a decision point, as burn-in > 0); repeat with a new episode if not.
         Returns the farm's turbines."""
-        constant = SCENARIOS["constant"]
+        constant = scenarios.SIM_SCENARIO_IDS["constant"]
         replies = self._bus.handshake(range(self.num_envs), lambda e, _attempt: self._reset_cmd(e, 0, 270.0, constant))
         return replies[0].n_turbines
 
-    def _reset_cmd(self, e: int, seed: int, wd: float, scenario_id: int) -> int:
+    def _draw_scenario(self, slot, override: Optional[str]) -> "scenarios.Entry":
+        """The episode's scenario: reset(options={"scenario": ...})'s, else one of the mix, drawn
+        from the env's own stream only when the mix has more than one entry."""
+        mix, p = (scenarios.parse_mix(override), None) if override else (self.scenario_mix, self.scenario_p)
+        if len(mix) == 1:
+            return mix[0]
+        p = p or scenarios.probabilities(mix)
+        return mix[int(slot.rng.choice(len(mix), p=p))]
+
+    def _reset_cmd(self, e: int, seed: int, wd: float, scenario_id: int, spec: str = "") -> int:
         s = self._slots[e]
         s.episode += 1
         s.meas, s.truth, s.decision = [], None, None
@@ -373,7 +386,8 @@ class WakeFarmVecEnv(VectorEnv):
         self._bus.episodes[e] = s.episode
         sc = self._m["sim_control_t"]
         return self._control(e, sc.CMD_RESET, seed=int(seed), scenario_id=int(scenario_id), ws_mps=self.ws_mps,
-                             wd_deg=float(wd), ti=self.ti, duration_s=self.duration_s, n_turbines=0)
+                             wd_deg=float(wd), ti=self.ti, duration_s=self.duration_s, n_turbines=0,
+                             **({"scenario_spec": spec} if spec else {}))
 
     def close_extras(self, **kwargs):
         self.close()
@@ -421,13 +435,14 @@ class WakeFarmVecEnv(VectorEnv):
             s = self._slots[e]
             wd = float(s.rng.uniform(*self.wd_range_deg))
             sim_seed = int(s.rng.integers(0, 2**31 - 1))
-            scen = options.get("scenario", self.scenario)
-            wd = float(per("wd_deg", e)) if per("wd_deg", e) is not None else (270.0 if scen == "wander" else wd)
+            entry = self._draw_scenario(s, options.get("scenario"))
+            wd = float(per("wd_deg", e)) if per("wd_deg", e) is not None else (270.0 if entry.name == "wander" else wd)
             sim_seed = int(per("sim_seed", e)) if per("sim_seed", e) is not None else sim_seed
             s.ws_nominal = self.ws_mps
             s.p_ref_w = self._wake.turbine_power_ct(self.ws_mps)[0]
             s.wd_episode, s.sim_seed = wd, sim_seed
-            seqs[e] = self._reset_cmd(e, sim_seed, wd, SCENARIOS[scen])
+            s.scenario = entry.name
+            seqs[e] = self._reset_cmd(e, sim_seed, wd, entry.scenario_id, entry.spec)
         self._await(seqs, "reset")  # the reset's t = 0 measurement stays: the controller steps it too
         sc = self._m["sim_control_t"]
         done = 0
@@ -441,7 +456,8 @@ class WakeFarmVecEnv(VectorEnv):
             self._take_decision(e, replies[e])
             self._obs[e] = self._observe(s)
             self._needs_reset[e] = False
-            infos[e] = {"t_s": s.decision[1], "episode_wd_deg": s.wd_episode, "sim_seed": s.sim_seed}
+            infos[e] = {"t_s": s.decision[1], "episode_wd_deg": s.wd_episode, "sim_seed": s.sim_seed,
+                        "scenario": s.scenario}
         return infos
 
     def _take_decision(self, e: int, reply) -> None:
@@ -535,7 +551,8 @@ class WakeFarmVecEnv(VectorEnv):
                     "turbine_samples": int(yaw.size), "power_w": p.mean(axis=0), "farm_power_w": float(p.mean(axis=0).sum()),
                     "yaw_deg": yaw[-1].copy(),
                     "true_ws_mps": dtruth.ws_mps if dtruth else np.nan, "true_wd_deg": dtruth.wd_deg if dtruth else np.nan,
-                    "true_ti": dtruth.ti if dtruth else np.nan, **sent[e]}
+                    "true_ti": dtruth.ti if dtruth else np.nan, "episode_wd_deg": s.wd_episode,
+                    "scenario": s.scenario, **sent[e]}
             step_infos[e] = info
             truncs[e] = replies[e].state == st.STATE_DONE
             if truncs[e]:

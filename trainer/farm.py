@@ -29,6 +29,7 @@ import numpy as np
 
 from . import closed_loop
 from . import config as config_mod
+from . import scenarios
 from . import obs as obsmod
 from . import procstat
 
@@ -38,7 +39,9 @@ FARM_DEFAULTS = {
         "ti": 0.07,
         "wd_min_deg": 260.0,        # per-episode wind direction, uniform in [min, max] ("constant")
         "wd_max_deg": 280.0,
-        "scenario": "constant",     # "constant" (one wd per episode) | "wander" (260-280 around 270)
+        "scenario": "constant",     # "constant" (one wd per episode) | "wander" (260-280 around 270) |
+                                    # a simulator spec | a weighted mix "constant@2;wd-ramp:260:280:300:3900"
+                                    # drawn per episode (scenarios.py)
         "episode_s": 3600.0,        # agent control per episode (60 SAC-MPC / 360 SAC-RL steps)
         "burn_in_s": 300.0,         # greedy before the agent acts; no transitions
         "model": "niayifar-jimenez",
@@ -84,8 +87,10 @@ def load_config(path=None, overrides=()) -> dict:
         raise config_mod.ConfigError(f"config: farm.wd_action = {f['wd_action']!r}: 'absolute' or 'relative'")
     if not 0.0 < f["wd_relative_deg"] <= 45.0:
         raise config_mod.ConfigError("config: farm.wd_relative_deg must be in (0, 45]")
-    if f["scenario"] not in ("constant", "wander"):
-        raise config_mod.ConfigError(f"config: farm.scenario = {f['scenario']!r}: 'constant' or 'wander'")
+    try:
+        scenarios.parse_mix(f["scenario"])
+    except ValueError as err:
+        raise config_mod.ConfigError(f"config: farm.scenario: {err}") from None
     if not f["wd_min_deg"] <= f["wd_max_deg"]:
         raise config_mod.ConfigError("config: farm.wd_min_deg > farm.wd_max_deg")
     try:

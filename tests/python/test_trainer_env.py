@@ -297,3 +297,38 @@ def test_reward_offset_shifts_every_reward():
             out[offset] = [float(env.step(np.zeros((1, 3), np.float32))[1][0]) for _ in range(3)]
     assert all(0.3 < r < 1.2 for r in out[0.0])
     np.testing.assert_allclose(out[0.6], np.array(out[0.0]) - 0.6, rtol=0, atol=1e-12)
+
+
+def test_scenario_mix_draws_per_episode():
+    """[farm] scenario as a weighted mix: each episode draws one entry from the env's own stream; a
+    spec entry reaches the simulator with the drawn wd as base (its inflow moves as the spec says),
+    a constant one keeps the drawn wd; a bad mix or spec is a clear error."""
+    _needs_lcm()
+    from wakesteer.trainer import scenarios
+    from wakesteer.trainer.env import WakeFarmVecEnv
+    mix = scenarios.parse_mix("constant@3; wd-ramp:250:290:0:400 ;wander")
+    assert [(e.name, e.scenario_id, e.spec) for e in mix] == [
+        ("constant", 0, ""), ("wd-ramp:250:290:0:400", 0, "wd-ramp:250:290:0:400"), ("wander", 1, "")]
+    assert scenarios.probabilities(mix) == pytest.approx([0.6, 0.2, 0.2])
+    for bad, why in (("", "empty"), ("constant@0", "> 0"), ("constant@x", "not a number"),
+                     ("wd-ramp:260:\x07280:0:60", "printable"), ("gusty", "not constant"),
+                     ("wd-ramp:260:280:0:60,wd-jump:3", "'wd-jump:3' is not")):
+        with pytest.raises(ValueError, match=why):
+            scenarios.parse_mix(bad)
+    seen = {}
+    with WakeFarmVecEnv(2, "sac-mpc", episode_s=60.0, burn_in_s=60.0,
+                        scenario="constant;wd-ramp:250:290:0:400", **FAST) as env:
+        env.reset(seed=11)
+        for _ in range(6):  # one step an episode: every step ends one and draws the next
+            _, _, _, trunc, info = env.step(np.zeros((2, 3), np.float32))
+            assert trunc.all()
+            for e in range(2):
+                fin = {k: v[e] for k, v in info["final_info"].items() if not k.startswith("_")}
+                seen.setdefault(fin["scenario"], []).append((fin["episode_wd_deg"], fin["true_wd_deg"]))
+    assert set(seen) == {"constant", "wd-ramp:250:290:0:400"}, seen
+    assert all(abs(w - t) < 1e-9 for w, t in seen["constant"])
+    # the truth of the step's decision (t = 60 s, the burn-in's end) on the spec's ramp, whatever the draw
+    assert all(t == pytest.approx(250.0 + 40.0 * 60.0 / 400.0) for _, t in seen["wd-ramp:250:290:0:400"])
+    with pytest.raises(RuntimeError, match="wd-ramp:1"):  # the kind is known, its numbers are not
+        with WakeFarmVecEnv(1, "sac-mpc", episode_s=60.0, burn_in_s=60.0, scenario="wd-ramp:1", **FAST) as env:
+            env.reset(seed=1)
