@@ -56,6 +56,32 @@ def _assert_positive(report, keys):
         assert isinstance(report[key], (int, float)) and report[key] > 0, (key, report[key])
 
 
+# ------------------------------------------------------------------------------- benchmark
+
+def test_benchmark_on_two_scenarios(tmp_path):
+    """benchmark with the reference and the idealised MPC on a wd ramp and a TI step, one seed:
+    one JSON line, greedy's gain 0 by construction, the MPC ahead of it with no V30, the greedy
+    nacelles following the ramp's 20 deg, the table and the figure written; a controller it does
+    not know is one clear error before anything runs."""
+    _need_private_url()
+    md, png = tmp_path / "b.md", tmp_path / "b.png"
+    rep = _one_json_line(_launch("benchmark", "--controllers", "mpc-ideal", "--scenarios", "wd-ramp,ti-step",
+                                 "--seeds", "2", "--no-progress", "--markdown", str(md), "--figure", str(png)))
+    _assert_all_finite({k: v for k, v in rep.items() if k != "runs"})
+    assert rep["controllers"] == ["greedy", "mpc-ideal"] and len(rep["runs"]) == 4
+    s = rep["summary"]
+    assert s["greedy"]["wd-ramp"]["gain_pct"]["mean"] == 0.0
+    assert 5.0 < s["mpc-ideal"]["wd-ramp"]["gain_pct"]["mean"] < 40.0
+    assert 5.0 < s["mpc-ideal"]["ti-step"]["gain_pct"]["mean"] < 40.0
+    assert s["mpc-ideal"]["ti-step"]["v30_pct"]["mean"] == 0.0
+    # greedy turns with the wind: 20 deg over the 1000 s (72 deg/h), measured from 5 s in
+    assert s["greedy"]["wd-ramp"]["yaw_travel_deg_per_h"]["mean"] == pytest.approx(72.0, rel=0.02)
+    assert "| MPC, true inflow (idealised) |" in md.read_text()
+    assert png.read_bytes()[:8] == PNG_MAGIC
+    bad = _launch("benchmark", "--controllers", "mpc-oracle", "--no-progress")
+    assert bad.returncode != 0 and "mpc-oracle" in bad.stderr and not bad.stdout
+
+
 # ------------------------------------------------------------------------------- estimate-sweep
 
 def test_estimate_sweep_on_a_two_case_grid(tmp_path):
