@@ -15,7 +15,9 @@ constexpr struct {
   const char *name;
 } kModes[] = {{Mode::kGreedy, "greedy"},           {Mode::kFixed, "fixed"},         {Mode::kMpcIdeal, "mpc-ideal"},
               {Mode::kMpcEstimate, "mpc-estimate"}, {Mode::kMpcPolicy, "mpc-policy"}, {Mode::kRlDirect, "rl-direct"},
-              {Mode::kRlPolicy, "rl-policy"}};
+              {Mode::kRlPolicy, "rl-policy"},      {Mode::kMpcMeasured, "mpc-measured"}, {Mode::kLut, "lut"}};
+
+double wrap180_deg(double x) { return x - 360.0 * std::floor((x + 180.0) / 360.0); }
 
 SafetyConfig safety_config(const ControlConfig &c) {
   SafetyConfig s;
@@ -71,6 +73,21 @@ ControlCore::ControlCore(const ControlConfig &config)
     cfg_.mpc.yaw_rate_max_deg_s = cfg_.yaw_rate_max_deg_s;
     mpc_ = std::make_unique<Mpc>(cfg_.mpc, cfg_.x_m, cfg_.y_m);
   }
+  if (cfg_.mode == Mode::kLut) {
+    std::string why;
+    if (!cfg_.yaw_table) throw std::invalid_argument("control: the lut mode needs a yaw table");
+    if (!yaw_table_fits(*cfg_.yaw_table, cfg_.x_m, cfg_.y_m, &why)) throw std::invalid_argument("control: " + why);
+    lut_yaw_.assign(n_, 0.0);
+  }
+  if (cfg_.mode == Mode::kMpcMeasured || cfg_.mode == Mode::kLut) {
+    cfg_.estimator.dt_s = cfg_.dt_s;
+    lw_turbine turbine;
+    lw_turbine_dtu10mw(&turbine);  // the wake cone's diameter: the farm's turbines (as the MPC's model)
+    cfg_.estimator.diameter_m = turbine.diameter_m;
+    estimator_ = std::make_unique<InflowEstimator>(cfg_.estimator, cfg_.x_m, cfg_.y_m);
+  }
+  ws_usable_.assign(n_, 1);
+  wd_usable_.assign(n_, 1);
   if (cfg_.plausibility) {
     cfg_.plausibility_config.dt_s = cfg_.dt_s;
     cfg_.plausibility_config.yaw_rate_max_deg_s = cfg_.yaw_rate_max_deg_s;
@@ -104,7 +121,50 @@ void ControlCore::reset(const double *yaw_deg) {
   have_plan_ = have_rl_target_ = false;
   episode_started_ = false;
   if (obs_window_) obs_window_->clear();
+  if (estimator_) estimator_->clear();
+  have_lut_ = false;
   std::fill(prev_action_.begin(), prev_action_.end(), 0.0f);
+}
+
+bool ControlCore::lut_decision_due(double t_s) const {
+  return cfg_.mode == Mode::kLut && t_s >= cfg_.start_after_s &&
+         (!have_lut_ || t_s - t_lut_s_ >= cfg_.mpc_period_s - 1e-9);
+}
+
+// The estimator takes the raw readings with the faulted ones masked: a replaced value (the power
+// curve's wind, the healthy median) would feed the estimate with itself.
+void ControlCore::push_estimator_sample(const ControlInput &raw) {
+  for (int i = 0; i < n_; ++i) {
+    const uint32_t fault = monitor_ && raw.heading_deg && raw.power_w ? monitor_->fault(i) : 0u;
+    const int32_t status = raw.status ? raw.status[i] : 0;
+    ws_usable_[i] = !(fault & (kFaultWsBad | kFaultSilent)) && !(status & kReportedWsFault);
+    wd_usable_[i] = !(fault & (kFaultWdBias | kFaultSilent)) && !(status & kReportedWdFault);
+  }
+  estimator_->push(raw.ws_mps, raw.wd_deg, ws_usable_.data(), wd_usable_.data());
+}
+
+// The table's input moves only when the filtered wd (ws) leaves the hysteresis band around it; the
+// set point stands between decisions (the safety layer ramps to it), greedy after two periods
+// without an estimate.
+void ControlCore::propose_from_table(const ControlInput &in, ControlOutput *o) {
+  if (lut_decision_due(in.t_s)) {
+    Inflow est{};
+    if (estimator_->update(out_of_service_.data(), &est)) {
+      if (!have_lut_ || std::fabs(wrap180_deg(est.wd_deg - lut_wd_deg_)) > cfg_.lut_hysteresis_deg) lut_wd_deg_ = est.wd_deg;
+      if (!have_lut_ || std::fabs(est.ws_mps - lut_ws_mps_) > cfg_.lut_hysteresis_mps) lut_ws_mps_ = est.ws_mps;
+      cfg_.yaw_table->lookup(lut_wd_deg_, lut_ws_mps_, lut_yaw_.data());
+      have_lut_ = true;
+      t_lut_s_ = in.t_s;
+    } else {
+      o->fallback_flags |= kFallbackInflowStale;
+    }
+  }
+  if (have_lut_ && in.t_s - t_lut_s_ < 2.0 * cfg_.mpc_period_s) {
+    std::copy(lut_yaw_.begin(), lut_yaw_.end(), proposed_.begin());
+  } else {
+    o->mode = kCmdGreedy;
+    o->fallback_flags |= kFallbackGreedy;
+  }
 }
 
 bool ControlCore::solve_due(double t_s) const {
@@ -246,6 +306,7 @@ const double *ControlCore::step(const ControlInput &raw, ControlOutput *out) {
   in.wd_deg = wd_clean_.data();
   if (mpc_) mpc_->push_history(in.yaw_deg);  // what the turbines really did
   if (obs_window_) obs_window_->push(in.ws_mps, in.wd_deg, in.yaw_deg);  // every measurement, burn-in too
+  if (estimator_) push_estimator_sample(raw);                            // likewise
   std::fill(proposed_.begin(), proposed_.end(), 0.0);
   const bool acting = in.t_s >= cfg_.start_after_s;
   if (acting && farm_greedy && cfg_.mode != Mode::kGreedy) {
@@ -267,6 +328,8 @@ const double *ControlCore::step(const ControlInput &raw, ControlOutput *out) {
         if (have_inflow) remember_action();
         if (have_inflow && wd_relative_) wd = wrap360_deg(farm_wd_reference(obs_.data(), n_) + wd);
         inflow = {ws, wd, ti};
+      } else if (cfg_.mode == Mode::kMpcMeasured) {  // the turbines' own measurements
+        have_inflow = estimator_->update(out_of_service_.data(), &inflow);
       }
       if (have_inflow) {
         had_plan_before_ = have_plan_;
@@ -285,6 +348,9 @@ const double *ControlCore::step(const ControlInput &raw, ControlOutput *out) {
       }
     }
     propose_from_plan(in.t_s, &o);
+  } else if (acting && cfg_.mode == Mode::kLut) {
+    o.mode = kCmdFixed;  // a scheduled set point (yaw_command_t has no mode of its own for it)
+    propose_from_table(in, &o);
   } else if (acting && is_rl(cfg_.mode)) {
     o.mode = kCmdRl;
     if (rl_decision_due(in.t_s)) {

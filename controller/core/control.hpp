@@ -1,7 +1,9 @@
 // One env's control law: from a farm measurement (plus the inflow or action its mode needs) to the
 // yaw command, through the safety layer. Modes (issue 4): greedy, fixed, mpc-ideal (inflow = truth),
 // mpc-estimate (inflow = the trainer's estimate), mpc-policy (inflow = the embedded C policy),
-// rl-direct (yaw rates from the trainer), rl-policy (yaw rates from the embedded C policy).
+// rl-direct (yaw rates from the trainer), rl-policy (yaw rates from the embedded C policy); issue 16:
+// mpc-measured (inflow = a classical estimate from the turbines' measurements, inflow_estimator.hpp),
+// lut (a steady yaw table scheduled on the filtered measured wd, with hysteresis, yaw_table.hpp).
 // Pure C++, no LCM, no clock: the process layer decodes, waits and publishes. All memory is
 // allocated by the constructor; step() allocates nothing (a test counts).
 #ifndef WAKESTEER_CTRL_CONTROL_HPP
@@ -12,18 +14,22 @@
 #include <string>
 #include <vector>
 
+#include "inflow_estimator.hpp"
 #include "mpc.hpp"
 #include "observation.hpp"
 #include "plausibility.hpp"
 #include "policy.h"
 #include "safety.hpp"
+#include "yaw_table.hpp"
 
 namespace ctrl {
 
-enum class Mode { kGreedy, kFixed, kMpcIdeal, kMpcEstimate, kMpcPolicy, kRlDirect, kRlPolicy };
+enum class Mode { kGreedy, kFixed, kMpcIdeal, kMpcEstimate, kMpcPolicy, kRlDirect, kRlPolicy, kMpcMeasured, kLut };
 bool parse_mode(const std::string &name, Mode *out);
 const char *mode_name(Mode mode);
-inline bool is_mpc(Mode m) { return m == Mode::kMpcIdeal || m == Mode::kMpcEstimate || m == Mode::kMpcPolicy; }
+inline bool is_mpc(Mode m) {
+  return m == Mode::kMpcIdeal || m == Mode::kMpcEstimate || m == Mode::kMpcPolicy || m == Mode::kMpcMeasured;
+}
 inline bool is_rl(Mode m) { return m == Mode::kRlDirect || m == Mode::kRlPolicy; }
 
 // The same values as yaw_command_t.MODE_* and controller_status_t.FALLBACK_* (the process layer
@@ -54,6 +60,10 @@ struct ControlConfig {
   const policy_t *policy = nullptr;             // kMpcPolicy, kRlPolicy (raw-observation policy)
   bool plausibility = true;                     // check the measurements and react (issue 7)
   PlausibilityConfig plausibility_config;       // its dt and rate are set from the above
+  InflowEstimatorConfig estimator;              // kMpcMeasured, kLut (its dt is set from the above)
+  const YawTable *yaw_table = nullptr;          // kLut; must fit the layout
+  double lut_hysteresis_deg = 1.0;              // kLut: the table's wd input moves only by more
+  double lut_hysteresis_mps = 0.5;              //   than this (field campaigns: 1-2 deg); ws likewise
 };
 
 // Everything step() reads. Pointers to n_turbines values each; truth/estimate/rates as their
@@ -89,7 +99,8 @@ struct ControlOutput {
 //   tripped                  out of service in the wake model (no power, no wake) and left out;
 //                            the others are steered for the farm that is left; trainer-driven
 //                            modes: greedy for the farm
-//   anemometer / vane fault  the embedded policies (mpc-policy, rl-policy) see the wind speed from
+//   anemometer / vane fault  mpc-measured and lut leave the faulted sensor out of their estimate;
+//                            the embedded policies (mpc-policy, rl-policy) see the wind speed from
 //                            the turbine's power curve (or its last good value) and the healthy
 //                            vanes' median instead; trainer-driven modes (mpc-estimate, rl-direct)
 //                            cannot clean the trainer's input: greedy for the farm; modes that read
@@ -119,6 +130,11 @@ class ControlCore {
   void observation(const ControlInput &in, float *obs_out) const;
   const ObsLayout &obs_layout() const { return obs_layout_; }
   const PlausibilityMonitor *monitor() const { return monitor_.get(); }
+  const InflowEstimator *estimator() const { return estimator_.get(); }  // kMpcMeasured, kLut
+  // kLut: a table decision is due (the filtered wd is read every mpc_period_s), and the table's
+  // present input (after the hysteresis).
+  bool lut_decision_due(double t_s) const;
+  double lut_wd_deg() const { return lut_wd_deg_; }
 
  private:
   ControlConfig cfg_;
@@ -142,6 +158,13 @@ class ControlCore {
   std::unique_ptr<ObsWindow> obs_window_;  // the embedded policy's rolling means (policy modes)
   bool wd_relative_ = false;               // mpc-policy: the wd action is relative to the measured wd
   void remember_action();
+  std::unique_ptr<InflowEstimator> estimator_;
+  std::vector<unsigned char> ws_usable_, wd_usable_;
+  bool have_lut_ = false;
+  double t_lut_s_ = 0.0, lut_wd_deg_ = 0.0, lut_ws_mps_ = 0.0;
+  std::vector<double> lut_yaw_;
+  void push_estimator_sample(const ControlInput &raw);
+  void propose_from_table(const ControlInput &in, ControlOutput *o);
   void propose_from_plan(double t_s, ControlOutput *o);
   const double *finish(ControlOutput *o, ControlOutput *out);
 };

@@ -24,3 +24,8 @@ add_executable(test_ctrl_observation test_observation.cpp)
 target_link_libraries(test_ctrl_observation PRIVATE wakesteer_ctrl_core)
 wakesteer_strict(test_ctrl_observation)
 add_test(NAME ctrl_observation COMMAND test_ctrl_observation)
+
+add_executable(test_ctrl_estimator test_estimator.cpp)
+target_link_libraries(test_ctrl_estimator PRIVATE wakesteer_ctrl_core)
+wakesteer_strict(test_ctrl_estimator)
+add_test(NAME ctrl_estimator COMMAND test_ctrl_estimator)

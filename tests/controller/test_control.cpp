@@ -1,11 +1,14 @@
 // The control law of every mode (controller/core/control.hpp): greedy, fixed, the MPC's plan
 // streamed between solves, hold-then-greedy without inflow, RL rates, the safety layer last, a
 // policy-driven mode, and no heap allocation in the loop (10^4 steps; NLopt's own allocations
-// inside a solve are counted apart).
+// inside a solve are counted apart); issue 16: mpc-measured (the MPC on the core's own estimate) and
+// lut (the table on the filtered wd, its hysteresis, the rate limit).
 #define _GNU_SOURCE 1
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "control.hpp"
@@ -202,6 +205,95 @@ void test_policy_mode() {
   CHECK(!out.solved && (out.fallback_flags & ctrl::kFallbackInflowStale));
 }
 
+// A 3 x 3 table over 260-280 deg: T0 +10 .. -10, T1 +5 .. -5, T2 0 (linear in between).
+const char *kTable = R"({"format":"wakesteer-yaw-table","version":1,"layout":{"x_m":[0,891.5,1783],"y_m":[0,0,0]},
+  "wd_deg":[260,270,280],"ws_mps":[10],"yaw_deg":[[[10,5,0],[0,0,0],[-10,-5,0]]]})";
+
+void test_mpc_measured_solves_on_its_estimate() {
+  ctrl::ControlConfig c;
+  c.mode = ctrl::Mode::kMpcMeasured;
+  c.start_after_s = 60;
+  ctrl::ControlCore core(c);
+  Farm3 f;
+  core.reset(f.yaw);
+  ctrl::ControlOutput out, first;
+  const double *cmd = nullptr;
+  double wd_sum = 0.0, ws_sum = 0.0;
+  for (int k = 0; k < 30; ++k) {  // one minute of burn-in, the first solve at k = 12
+    ctrl::ControlInput in = f.measured(k);
+    for (int i = 0; i < 3; ++i) f.wd[i] = 265.0 + 0.8 * std::sin(0.23 * k + 1.7 * i);
+    in.inflow_valid = true;  // a truth it must not read
+    in.inflow = {10, 275, 0.07};
+    if (k >= 1 && k <= 12) wd_sum += f.wd[0], ws_sum += f.ws[0];
+    cmd = core.step(in, &out);
+    if (k == 12) first = out;
+    f.follow(cmd);
+  }
+  CHECK(first.solved && first.solve.ok && first.mode == ctrl::kCmdMpc);
+  CHECK_NEAR(first.inflow.wd_deg, wd_sum / 12.0, 1e-9);  // T0's vane over the last minute
+  CHECK_NEAR(first.inflow.ws_mps, ws_sum / 12.0, 1e-9);
+  CHECK(first.inflow.ti >= c.estimator.ti_min && first.inflow.ti <= c.estimator.ti_max);
+  CHECK(core.estimator()->free_stream(0) && !core.estimator()->free_stream(1));
+  CHECK(cmd[0] < -5.0);  // wd 265: T0 steers to negative offsets (the truth's 275 would be positive)
+}
+
+void test_lut_hysteresis_and_rate() {
+  ctrl::YawTable table;
+  std::string why;
+  CHECK(ctrl::parse_yaw_table(kTable, &table, &why));
+  ctrl::ControlConfig c;
+  c.mode = ctrl::Mode::kLut;
+  c.yaw_table = &table;
+  c.start_after_s = 5;  // the estimate needs two samples (a TI)
+  ctrl::ControlCore core(c);
+  Farm3 f;
+  core.reset(f.yaw);
+  ctrl::ControlOutput out;
+  const double *cmd = nullptr;
+  auto run = [&](int k0, int k1, double wd) {
+    for (int k = k0; k < k1; ++k) {
+      for (int i = 0; i < 3; ++i) f.wd[i] = wd + (k % 2 ? 0.3 : -0.3), f.ws[i] = 10.0 + 0.2 * (k % 3);
+      cmd = core.step(f.input(5.0 * k), &out);
+      f.follow(cmd);
+    }
+  };
+  run(0, 2, 266.0);
+  CHECK(out.mode == ctrl::kCmdFixed);
+  CHECK_NEAR(cmd[0], 2.5, 1e-12);  // towards the table's +4 at the rate limit
+  CHECK(out.fallback_flags & ctrl::kFallbackRateClipped);
+  run(2, 60, 266.0);
+  CHECK_NEAR(core.lut_wd_deg(), 266.0, 1e-9);  // the samples alternate +/-0.3 about 266
+  CHECK_NEAR(cmd[0], 4.0, 1e-9);
+  CHECK_NEAR(cmd[1], 2.0, 1e-9);
+  CHECK(cmd[2] == 0.0);
+  const double held = core.lut_wd_deg();
+  run(60, 180, 267.0);  // the filtered wd creeps to 267: within the 1 deg band, the input stays
+  CHECK(core.lut_wd_deg() == held);
+  CHECK_NEAR(cmd[0], 4.0, 1e-9);
+  run(180, 240, 268.0);  // beyond the band: the input jumps to the filtered wd
+  CHECK(core.lut_wd_deg() > held + 1.0 && core.lut_wd_deg() < 268.0 + 1e-9);
+  CHECK_NEAR(cmd[0], 10.0 - core.lut_wd_deg() + 260.0, 1e-9);
+  // A table that does not fit the farm, or none: refused at construction.
+  bool refused = false;
+  try {
+    ctrl::ControlConfig d = c;
+    d.yaw_table = nullptr;
+    ctrl::ControlCore bad(d);
+  } catch (const std::invalid_argument &) {
+    refused = true;
+  }
+  CHECK(refused);
+  refused = false;
+  try {
+    ctrl::ControlConfig d = c;
+    d.x_m = {0.0, 900.0, 1800.0};
+    ctrl::ControlCore bad(d);
+  } catch (const std::invalid_argument &e) {
+    refused = std::string(e.what()).find("not where") != std::string::npos;
+  }
+  CHECK(refused);
+}
+
 void test_no_allocation_in_the_loop() {
   ctrl::ControlConfig fixed;
   fixed.mode = ctrl::Mode::kFixed;
@@ -223,15 +315,26 @@ void test_no_allocation_in_the_loop() {
   ctrl::ControlConfig pol;
   pol.mode = ctrl::Mode::kMpcPolicy;
   pol.policy = &storage.policy;
-  ctrl::ControlCore a(fixed), b(rl), m(mpc), q(pol);
+  ctrl::ControlConfig measured;
+  measured.mode = ctrl::Mode::kMpcMeasured;
+  ctrl::YawTable table;
+  std::string why;
+  CHECK(ctrl::parse_yaw_table(kTable, &table, &why));
+  ctrl::ControlConfig lut;
+  lut.mode = ctrl::Mode::kLut;
+  lut.yaw_table = &table;
+  ctrl::ControlCore a(fixed), b(rl), m(mpc), q(pol), e(measured), t(lut);
+
   CHECK(q.obs_layout().window_steps == 12 && q.obs_layout().prev_action);
   Farm3 f;
   a.reset(f.yaw);
   b.reset(f.yaw);
   m.reset(f.yaw);
   q.reset(f.yaw);
+  e.reset(f.yaw);
+  t.reset(f.yaw);
   const double rates[3] = {0.1, -0.1, 0.0};
-  long loop_allocs = 0, solve_allocs = 0, solves = 0;
+  long loop_allocs = 0, solve_allocs = 0, solves = 0, lut_allocs = 0;
   ctrl::ControlOutput out;
   for (int k = 0; k < 10000; ++k) {
     ctrl::ControlInput in = f.measured(k);  // the plausibility checks run too
@@ -247,6 +350,20 @@ void test_no_allocation_in_the_loop() {
     m.step(in, &out);
     q.step(in, &out);  // its solves fall on the same steps as m's
     g_counting = 0;
+    // mpc-measured's solves lag one step (its first estimate needs two samples): counted apart.
+    const long before = g_allocations;
+    const bool due_e = e.solve_due(in.t_s);
+    g_counting = 1;
+    e.step(in, &out);
+    g_counting = 0;
+    const long e_allocs = g_allocations - before;
+    g_allocations = before;
+    if (due_e) solve_allocs += e_allocs, ++solves;
+    else loop_allocs += e_allocs;
+    g_counting = 1;
+    t.step(in, &out);  // the table allocates never, decisions included
+    g_counting = 0;
+    lut_allocs += g_allocations - before;
     if (due) {
       solve_allocs += g_allocations;
       ++solves;
@@ -258,6 +375,7 @@ void test_no_allocation_in_the_loop() {
               "inside NLopt's DIRECT)\n",
               loop_allocs, solves, static_cast<double>(solve_allocs) / static_cast<double>(solves));
   CHECK(loop_allocs == 0);
+  CHECK(lut_allocs == 0);
   CHECK(solves > 100);
 }
 
@@ -368,6 +486,8 @@ int main() {
   test_reaction_stuck_is_held_slow_is_commanded();
   test_reaction_silent_holds_the_last_command();
   test_reaction_trainer_mode_goes_greedy();
+  test_mpc_measured_solves_on_its_estimate();
+  test_lut_hysteresis_and_rate();
   test_no_allocation_in_the_loop();
   return TEST_RESULT();
 }

@@ -1,0 +1,75 @@
+// A classical inflow estimate from the turbines' own measurements (issue 16, mode mpc-measured; the
+// lut mode's filtered wind direction): no trainer, no truth.
+//   free stream  the turbines no other in-service turbine's wake reaches at the current wd
+//                estimate (a cone: half width wake_half_width_D + wake_spread * distance); at least
+//                the most upstream one
+//   wd           the free-stream vanes' circular mean over window_s, then an EMA over decisions
+//   ws           the free-stream anemometers' mean over window_s, then the EMA. The simulator's
+//                anemometer reads the rotor-averaged wind along the ambient flow (PyWake's WS_eff,
+//                before the cos(yaw) projection), so no cos(yaw) correction is applied
+//   TI           std / mean of each free-stream anemometer's samples over ti_window_s, averaged
+//                over them, clipped to [ti_min, ti_max], then the EMA
+// Faulted sensors (the plausibility monitor's findings, the measurement's own fault bits) are left
+// out sample by sample; with no usable free-stream vane the wd comes from every usable vane, with no
+// usable free-stream anemometer ws and TI stay where the estimate was. Pure C++, no LCM: memory at construction, push() and update() allocate
+// nothing; every loop is bounded by the turbine count and the window.
+#ifndef WAKESTEER_CTRL_INFLOW_ESTIMATOR_HPP
+#define WAKESTEER_CTRL_INFLOW_ESTIMATOR_HPP
+
+#include <vector>
+
+#include "mpc.hpp"
+
+namespace ctrl {
+
+struct InflowEstimatorConfig {
+  double dt_s = 5.0;              // measurement period
+  double window_s = 60.0;         // rolling means of ws and wd (the observation's window)
+  double ti_window_s = 600.0;     // the std of ws: a minute holds too little of the turbulence's energy
+  double ema_weight = 0.3;        // per decision: new = old + w (window mean - old); measured: within
+                                  // 0.2 % of the idealised MPC where one 5 s sample costs 2.3 %
+  double ti_min = 0.02, ti_max = 0.25;  // plausible ambient TI
+  double ws_min_mps = 1.0;        // below this no TI (and no estimate) is made
+  double diameter_m = 178.3;      // rotor diameter (DTU 10 MW), for the wake cone
+  double wake_half_width_D = 1.0; // wake cone half width at the rotor [D]
+  double wake_spread = 0.1;       // its growth per unit of downstream distance (about 6 deg)
+
+  bool wd_from_all_vanes = false; // wd from every usable vane, not only the free-stream ones
+};
+
+class InflowEstimator {
+ public:
+  InflowEstimator(const InflowEstimatorConfig &config, const std::vector<double> &x_m, const std::vector<double> &y_m);
+  int n_turbines() const { return n_; }
+  const InflowEstimatorConfig &config() const { return cfg_; }
+  void clear();  // a new episode: samples and the EMA forgotten
+  // One measurement, n values each; ws_ok / wd_ok: 1 where the sensor is usable (null: all).
+  void push(const double *ws_mps, const double *wd_deg, const unsigned char *ws_ok, const unsigned char *wd_ok);
+  // A decision: the window statistics of the free-stream turbines folded into the EMA (the first
+  // decision takes them as they are). out_of_service: n flags of turbines that shed no wake (null:
+  // none). False (estimate unchanged) when no usable free-stream sample is held.
+  bool update(const unsigned char *out_of_service, Inflow *out);
+  bool has_estimate() const { return have_ema_; }
+  const Inflow &estimate() const { return ema_; }
+  const Inflow &window_mean() const { return window_; }  // of the latest update, before the EMA
+  bool free_stream(int i) const { return free_[i] != 0; }
+  int window_steps() const { return k_; }
+  int ti_window_steps() const { return k_ti_; }
+
+ private:
+  InflowEstimatorConfig cfg_;
+  int n_, k_, k_ti_, cap_;
+  int count_ = 0, head_ = 0;  // head_: the slot the next push writes
+  std::vector<double> x_m_, y_m_, ws_, wd_;  // [slot * n + turbine]
+  std::vector<unsigned char> ws_ok_, wd_ok_, free_;
+  bool have_ema_ = false;
+  Inflow ema_{0.0, 0.0, 0.0}, window_{0.0, 0.0, 0.0};
+  int slot(int age) const;  // age 0: the newest sample
+  bool mean_wd_deg(bool free_only, double *out) const;
+  void find_free_stream(double wd_deg, const unsigned char *out_of_service);
+  bool ws_stats(double *ws_mean_mps, double *ti) const;
+};
+
+}  // namespace ctrl
+
+#endif
