@@ -23,6 +23,12 @@ void push_row(ctrl::InflowEstimator &e, int k, double dwd = 0.0, const unsigned 
   e.push(ws, wd, ws_ok, nullptr);
 }
 
+double s_last_minute() {
+  double s = 0;
+  for (int k = 188; k < 200; ++k) s += ws0(k);
+  return s / 12.0;
+}
+
 void test_window_means_ti_and_free_stream() {
   ctrl::InflowEstimatorConfig c;  // 60 s window, 600 s for TI, dt 5 s
   ctrl::InflowEstimator e(c, kRowX, kRowY);
@@ -40,6 +46,13 @@ void test_window_means_ti_and_free_stream() {
   CHECK_NEAR(est.ti, sd / mean, 1e-12);      // std / mean over ten minutes
   CHECK(est.ti > 0.04 && est.ti < 0.06);     // the wave's 0.7 / sqrt(2) / 10
   CHECK_NEAR(est.wd_deg, 268.0, 1e-9);       // the waked vanes (280, 281) are not read
+  ctrl::InflowEstimatorConfig all = c;  // --estimate-wd all: every usable vane
+  all.wd_from_all_vanes = true;
+  ctrl::InflowEstimator a(all, kRowX, kRowY);
+  for (int k = 0; k < 200; ++k) push_row(a, k);
+  CHECK(a.update(nullptr, &est));
+  CHECK_NEAR(est.wd_deg, (268.0 + 280.0 + 281.0) / 3.0, 1e-9);
+  CHECK_NEAR(est.ws_mps, s_last_minute(), 1e-12);  // the ws still from the free stream alone
 }
 
 void test_ema_over_decisions_and_wrap() {
