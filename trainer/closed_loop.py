@@ -5,7 +5,11 @@ the burn-in, then the controller for `duration_s`; per case the mean farm and tu
 the duration, V30 (% of turbine 5 s samples with |yaw| > 30 deg), the largest |yaw| and the
 simulator's late commands. With traces: every 5 s sample of the duration (t, yaw and power per
 turbine, the true inflow) and the inflow each MPC solve used (truth, the trainer's estimate or the
-C policy's, from controller_status_t) — what the figures plot.
+C policy's, from controller_status_t) — what the figures plot. The MPC modes report in any case
+`estimate_abs_error`: the mean |inflow the MPC used - truth| over the solves after the burn-in (wd
+wrapped), per quantity, over all cases and per case — the truth for mpc-ideal (0), the controller's
+own estimate for mpc-measured, the policy's for mpc-policy. lut reads the shipped table
+(models/lut/row3.json, the controller's default) or the one given.
 
 `run_cases` is used by `tools/wakesteer eval` (tools/experiments/eval.py), by the trainer's periodic evaluation
 (farm.py: the exported policy in the controller's C path, mpc-policy / rl-policy, against greedy on
@@ -33,7 +37,26 @@ from .simbus import SimBus, private_lcm_url
 DT_S = 5.0
 FAILURE_KINDS = ("anemometer-stuck", "anemometer-noisy", "anemometer-garbage", "vane-bias", "yaw-stuck",
                  "yaw-slow", "trip", "silent")
-CONTROLLERS = ("greedy", "fixed", "mpc-ideal", "mpc-policy", "rl-policy")
+CONTROLLERS = ("greedy", "fixed", "mpc-ideal", "mpc-measured", "mpc-policy", "rl-policy", "lut")
+MPC_CONTROLLERS = ("mpc-ideal", "mpc-measured", "mpc-policy")  # they report estimate_abs_error
+
+
+def _wrap180(x: float) -> float:
+    return (x + 180.0) % 360.0 - 180.0
+
+
+def estimate_errors(solves) -> dict:
+    """Mean |estimate - truth| of the MPC's inflow over solves [{"ws_mps", "wd_deg", "ti", "true": (ws, wd, ti)}]
+    (as trainer/farm.py's for SAC-MPC, the wd difference wrapped); None where no solve had its truth."""
+    err = {"wd_deg": [], "ws_mps": [], "ti": []}
+    for s in solves:
+        if s.get("true") is None:
+            continue
+        ws, wd, ti = s["true"]
+        err["ws_mps"].append(abs(s["ws_mps"] - ws))
+        err["wd_deg"].append(abs(_wrap180(s["wd_deg"] - wd)))
+        err["ti"].append(abs(s["ti"] - ti))
+    return {k: (sum(v) / len(v) if v else None) for k, v in err.items()}
 
 
 def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0, ti: float = 0.07,
@@ -42,7 +65,8 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
               traces: bool = False, timeout_s: float = 600.0, url: Optional[str] = None,
               share_url: bool = False, attach: Optional[int] = None, lcm_log: Optional[str] = None,
               on_ready: Optional[Callable[[], None]] = None, tool: str = "wakesteer eval",
-              failures: Sequence[dict] = (), controller_args: Sequence[str] = ()) -> dict:
+              failures: Sequence[dict] = (), controller_args: Sequence[str] = (),
+              lut: Optional[str] = None) -> dict:
     """Evaluate `controller` at each wind direction (one simulator env each, the same seed).
     on_ready is called once the simulator and the controller answer, before the first step (e.g.
     a barrier that makes experiments run at the same time).
@@ -77,6 +101,9 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
     meas = {i: [] for i in range(len(wds))}
     truth = {i: {} for i in range(len(wds))}
     status = {i: [] for i in range(len(wds))}
+    solves = {i: [] for i in range(len(wds))}  # env -> [(episode, t_s, ws, wd, ti)] at each new solve
+    solves_seen = {}  # env -> the n_solves of its last status
+    with_truth = traces or controller in MPC_CONTROLLERS
     last_status = {}  # env -> the newest controller_status_t (its rejection counters)
     fault_seen = {i: {} for i in range(len(wds))}     # env -> {(turbine, fault name): first t_s}
     fallback_seen = {i: {} for i in range(len(wds))}  # env -> {fallback name: first t_s}
@@ -98,6 +125,9 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
             last_status[e] = m
             if traces:
                 status[e].append(m)
+            if m.n_solves > 0 and m.n_solves != solves_seen.get(e):
+                solves[e].append((m.header.episode, m.header.t_s, m.mpc_ws_mps, m.mpc_wd_deg, m.mpc_ti))
+            solves_seen[e] = m.n_solves
             if m.header.episode == bus.episodes.get(e):
                 for bit, name in fallbacks.items():
                     if m.fallback_flags & bit:
@@ -109,7 +139,7 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
 
     bus.subscribe(channels.MEAS, farm_measurements_t, on_meas)
     bus.subscribe(channels.CTRL_STATUS, controller_status_t, on_status)
-    if traces:
+    if with_truth:
         bus.subscribe(channels.TRUTH, inflow_truth_t, on_truth)
     common = ["--envs", str(len(wds)), "--run-id", str(run_id)]
     ctrl_args = ["--mode", controller, "--start-after", repr(float(burn_in_s)), "--model", model, *controller_args]
@@ -117,6 +147,8 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
         ctrl_args += ["--yaw", yaw]
     if policy:
         ctrl_args += ["--policy", str(policy)]
+    if lut:
+        ctrl_args += ["--lut", str(lut)]
     t_wall = time.time()
     recorder = None
     try:
@@ -134,6 +166,7 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
         for e in range(len(wds)):  # what came before the handshake's episode is not the run
             meas[e] = [m for m in meas[e] if m.header.episode == bus.episodes[e]]
             status[e] = [s for s in status[e] if s.header.episode == bus.episodes[e]]
+            solves[e] = [s for s in solves[e] if s[0] == bus.episodes[e]]
         if failures:
             injected = [bus.control(e, sim_control_t.CMD_FAILURE, failure_turbine=int(f["turbine"]),
                                     failure_kind=getattr(sim_control_t, "FAILURE_" + f["kind"].upper().replace("-", "_")),
@@ -165,7 +198,7 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
         finally:
             if recorder:
                 recorder.stop()
-    cases = []
+    cases, all_used = [], []
     for e, wd in enumerate(wds):
         ms = [m for m in meas[e] if m.header.t_s > burn_in_s + 1e-9]
         if not ms:
@@ -182,6 +215,12 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
                 "rejected": {"sim_cmds": int(final[e].n_rejected_cmds),
                              "ctrl_meas": int(last_status[e].n_rejected_meas) if e in last_status else None,
                              "ctrl_truth": int(last_status[e].n_rejected_truth) if e in last_status else None}}
+        # one entry per solve after the burn-in: the inflow the MPC used from then on, and the truth
+        used = [{"t_s": t, "ws_mps": ws_e, "wd_deg": wd_e, "ti": ti_e, "true": truth[e].get(round(t, 6))}
+                for _, t, ws_e, wd_e, ti_e in solves[e] if t > burn_in_s - 1e-9]
+        all_used += used
+        if controller in MPC_CONTROLLERS:
+            case["estimate_abs_error"] = estimate_errors(used)
         if traces:
             case["trace"] = {
                 "t_s": [m.header.t_s for m in ms],
@@ -189,15 +228,13 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
                 "power_w": [list(m.power_w[:n]) for m in ms],
                 "true_inflow": [truth[e].get(round(m.header.t_s, 6)) for m in ms],  # (ws, wd, TI)
             }
-            solves, last = [], None
-            for s in status[e]:  # one entry per solve: the inflow the MPC used from then on
-                if s.header.t_s > burn_in_s - 1e-9 and s.n_solves != last and s.n_solves > 0:
-                    solves.append({"t_s": s.header.t_s, "ws_mps": s.mpc_ws_mps, "wd_deg": s.mpc_wd_deg,
-                                   "ti": s.mpc_ti, "true": truth[e].get(round(s.header.t_s, 6))})
-                last = s.n_solves
-            case["mpc_inflow"] = solves
+            case["mpc_inflow"] = used
         cases.append(case)
+    extra = {}
+    if controller in MPC_CONTROLLERS:
+        extra["estimate_abs_error"] = estimate_errors(all_used)
     return {"controller": controller, "model": model, "seed": int(seed), "burn_in_s": burn_in_s, "run_id": run_id,
+            **extra,
             "lcm_retransmits": bus.n_retransmits, "lcm_bad_messages": bus.bad.as_dict(),
             "duration_s": duration_s, "policy": str(policy) if policy else None,
             "wall_s": round(time.time() - t_wall, 2), "cases": cases}

@@ -295,6 +295,7 @@ class Controller {
     s.inflow_source = cc_.mode == Mode::kMpcIdeal      ? msg::controller_status_t::INFLOW_TRUTH
                       : cc_.mode == Mode::kMpcEstimate ? msg::controller_status_t::INFLOW_ESTIMATE
                       : cc_.mode == Mode::kMpcPolicy   ? msg::controller_status_t::INFLOW_POLICY
+                      : cc_.mode == Mode::kMpcMeasured ? msg::controller_status_t::INFLOW_MEASURED
                                                        : msg::controller_status_t::INFLOW_NONE;
     s.fallback_flags = flags;
     s.cmd_seq = std::max<int64_t>(0, e.cmd_seq);
@@ -490,8 +491,16 @@ long LcmController::n_rejected() const { return impl_->controller.n_rejected(); 
 const char *controller_usage() {
   return "usage: wakesteer-controller [options]\n"
          "The supervisory controller: answers every farm_measurements_t of its run with a yaw_command_t.\n"
-         "  --mode M          greedy | fixed | mpc-ideal | mpc-estimate | mpc-policy | rl-direct | rl-policy\n"
+         "  --mode M          greedy | fixed | mpc-ideal | mpc-estimate | mpc-policy | rl-direct | rl-policy |\n"
+         "                    mpc-measured (the MPC fed an estimate from the turbines' own measurements) |\n"
+         "                    lut (a steady yaw table on the filtered measured wd, with hysteresis)\n"
          "  --yaw LIST        fixed offsets [deg] for --mode fixed\n"
+         "  --lut FILE        yaw table for --mode lut (tools/wakesteer lut build; default: the shipped\n"
+         "                    models/lut/row3.json of the source tree it was built from)\n"
+         "  --lut-hysteresis DEG  the table's wd input moves only when the filtered wd leaves this band (1)\n"
+         "  --estimate-window S, --estimate-ti-window S, --estimate-ema W, --estimate-wd free-stream|all\n"
+         "                    mpc-measured / lut's estimate: ws and wd means over S (60), TI over S (600),\n"
+         "                    EMA weight a decision (0.3), the vanes the wd is read from (free-stream)\n"
          "  --policy FILE     policy file (WSPOLICY) for mpc-policy / rl-policy; default: the compiled-in one\n"
          "  --envs N          envs served (default 1)      --run-id ID   run id (default 0)\n"
          "  --layout L        'x,y;x,y;...' [m] (default the paper's row; must match the simulator's)\n"
@@ -532,6 +541,23 @@ bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::
       }
     } else if (arg == "--policy") {
       if (!value(&o->policy_path)) return false;
+    } else if (arg == "--lut") {
+      if (!value(&o->lut_path)) return false;
+    } else if (arg == "--lut-hysteresis") {
+      if (!number(&o->lut_hysteresis_deg, 0, 30)) return false;
+    } else if (arg == "--estimate-window") {
+      if (!number(&o->estimator.window_s, 1, 3600)) return false;
+    } else if (arg == "--estimate-ti-window") {
+      if (!number(&o->estimator.ti_window_s, 1, 3600)) return false;
+    } else if (arg == "--estimate-ema") {
+      if (!number(&o->estimator.ema_weight, 0.01, 1)) return false;
+    } else if (arg == "--estimate-wd") {
+      if (!value(&text)) return false;
+      if (text != "free-stream" && text != "all") {
+        *error = "--estimate-wd: '" + text + "' is neither free-stream nor all";
+        return false;
+      }
+      o->estimator.wd_from_all_vanes = text == "all";
     } else if (arg == "--rl-period") {
       if (!number(&o->rl_period_s, 1, 3600)) return false;
     } else if (arg == "--solve-budget-ms") {
@@ -608,6 +634,8 @@ ControlConfig control_config(const ControllerOptions &options) {
   cc.start_after_s = options.start_after_s;
   cc.plausibility = options.plausibility;
   cc.yaw_limit_deg = options.yaw_limit_deg;
+  cc.estimator = options.estimator;
+  cc.lut_hysteresis_deg = options.lut_hysteresis_deg;
   return cc;
 }
 
@@ -637,6 +665,15 @@ int run_controller(const ControllerOptions &options) {
       }
     }
     if (cc.mode == Mode::kRlPolicy && !options.yaw_limit_given) cc.yaw_limit_deg = cc.policy->yaw_limit_deg;
+  }
+  static YawTable table;  // read once, before the loop: a bad file is one line and exit 2
+  if (cc.mode == Mode::kLut) {
+    std::string why;
+    if (!load_yaw_table(options.lut_path, &table, &why) || !yaw_table_fits(table, cc.x_m, cc.y_m, &why)) {
+      std::fprintf(stderr, "wakesteer-controller: --lut: %s\n", why.c_str());
+      return 2;
+    }
+    cc.yaw_table = &table;
   }
   lcm::LCM lcm;
   if (!lcm.good()) {

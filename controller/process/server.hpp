@@ -19,6 +19,10 @@
 
 #include "control.hpp"
 
+#ifndef WAKESTEER_DEFAULT_LUT
+#define WAKESTEER_DEFAULT_LUT "models/lut/row3.json"
+#endif
+
 namespace lcm {
 class LCM;
 }
@@ -44,6 +48,9 @@ struct ControllerOptions {
   double solve_budget_ms = 1000.0;
   bool status_every_step = true;  // --status events: a status only when something happened
   std::string policy_path;
+  InflowEstimatorConfig estimator;  // mpc-measured, lut: --estimate-* (windows, EMA weight, vanes)
+  double lut_hysteresis_deg = 1.0;
+  std::string lut_path = WAKESTEER_DEFAULT_LUT;  // --mode lut: the yaw table (the shipped one by default)
   bool help = false;
 };
 

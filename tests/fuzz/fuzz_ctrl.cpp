@@ -31,7 +31,8 @@ const double kYawLimitsDeg[] = {33.0, 10.0, 90.0, 25.0};
 
 std::vector<const char *> modes_of(Handler h) {
   switch (h) {
-    case Handler::kMeas: return {"greedy", "fixed", "mpc-ideal", "mpc-estimate", "mpc-policy", "rl-direct", "rl-policy"};
+    case Handler::kMeas:
+      return {"greedy", "fixed", "mpc-ideal", "mpc-estimate", "mpc-policy", "rl-direct", "rl-policy", "mpc-measured", "lut"};
     case Handler::kTruth: return {"mpc-ideal"};
     case Handler::kEstimate: return {"mpc-estimate", "mpc-estimate", "mpc-policy", "greedy"};
     case Handler::kRates: return {"rl-direct", "rl-direct", "rl-policy"};
@@ -62,6 +63,7 @@ class CtrlRig {
   Rng rng_;
   Report &r_;
   std::unique_ptr<policy_storage_t> policy_;
+  ctrl::YawTable table_;  // lut: read once a session, before its controller
   ctrl::ControllerOptions options_;
   ctrl::ControlConfig config_;
   std::unique_ptr<lcm::LCM> lcm_;
@@ -101,6 +103,11 @@ class CtrlRig {
       options_.fixed_yaw_deg.push_back(rng_.uniform(-options_.yaw_limit_deg, options_.yaw_limit_deg));
     config_ = ctrl::control_config(options_);
     if (config_.mode == ctrl::Mode::kMpcPolicy || config_.mode == ctrl::Mode::kRlPolicy) make_policy();
+    if (config_.mode == ctrl::Mode::kLut) {  // the shipped table (the controller's default)
+      std::string why;
+      if (!ctrl::load_yaw_table(options_.lut_path, &table_, &why)) r_.violation("%s", why.c_str());
+      config_.yaw_table = &table_;
+    }
     waits_for_input_ = config_.mode == ctrl::Mode::kMpcEstimate || config_.mode == ctrl::Mode::kRlDirect;
     closing_allowed_ = false;
     for (Plant &p : plant_) p = Plant{};

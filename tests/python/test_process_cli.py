@@ -40,6 +40,7 @@ CONTROLLER_CASES = [
     (["--meas-timeout", "-1"], "--meas-timeout"), (["--meas-timeout", "abc"], "--meas-timeout"),
     (["--mode", "mpc-policy", "--policy", "/nonexistent"], "/nonexistent"), (["--mode", "rl-policy"], "--policy"),
     (["--status", "never"], "--status"), (["--status"], "--status"),
+    (["--mode", "lut", "--lut", "/nonexistent"], "/nonexistent"), (["--lut"], "--lut"),
 ]
 
 

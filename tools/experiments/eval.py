@@ -5,7 +5,9 @@ Starts wakesteer-sim (one env per wind direction) and wakesteer-controller, rese
 its constant inflow, lets the controller act after the burn-in (greedy before), steps through
 burn-in + duration and writes per case: mean farm and turbine power over the duration, V30 (% of
 turbine 5 s steps with |yaw| > 30 deg), the largest |yaw| and the simulator's deadline misses;
-with --traces also every 5 s sample (yaw, power, true inflow) and the inflow of every MPC solve.
+with --traces also every 5 s sample (yaw, power, true inflow) and the inflow of every MPC solve;
+the MPC modes also the mean |inflow used - truth| (estimate_abs_error). mpc-measured: the MPC fed the
+controller's own estimate from the turbines' measurements; lut: the steady yaw table (--lut FILE).
 Must run inside an LCM namespace (tools/wakesteer eval makes one) or with LCM_DEFAULT_URL set.
 --lcm-log FILE records every message of the run (lcm-logger) for `tools/wakesteer replay FILE`.
 --attach RUN_ID starts no process: it drives a simulator and a controller started with
@@ -34,6 +36,8 @@ def main(argv=None) -> int:
     ap.add_argument("--policy", help="policy file for mpc-policy / rl-policy (default: the shipped one, "
                                      "models/sac-mpc|sac-rl/policy.bin; 'builtin': the controller's compiled-in one)")
     ap.add_argument("--yaw", help="fixed offsets, e.g. 25,20,0 (--controller fixed)")
+    ap.add_argument("--lut", help="yaw table for --controller lut (default: the shipped models/lut/row3.json; "
+                                  "tools/wakesteer lut build makes one)")
     ap.add_argument("--wd", type=float, action="append", help="wind direction [deg]; repeat for more cases")
     ap.add_argument("--ws", type=float, default=10.0)
     ap.add_argument("--ti", type=float, default=0.07)
@@ -62,10 +66,13 @@ def main(argv=None) -> int:
         args.policy = None
     elif args.policy and not pathlib.Path(args.policy).is_file():
         ap.error(f"--policy {args.policy}: no such file")
+    if args.lut and not pathlib.Path(args.lut).is_file():
+        ap.error(f"--lut {args.lut}: no such file")
     result = closed_loop.run_cases(args.controller, args.wd or [270.0], ws_mps=args.ws, ti=args.ti, seed=args.seed,
                                    burn_in_s=args.burn_in, duration_s=args.duration, model=args.model,
                                    policy=args.policy, yaw=args.yaw, traces=args.traces, timeout_s=args.timeout,
-                                   share_url=args.share_url, attach=args.attach, lcm_log=args.lcm_log)
+                                   share_url=args.share_url, attach=args.attach, lcm_log=args.lcm_log,
+                                   lut=args.lut)
     emit(result, args.json)
     return 0
 

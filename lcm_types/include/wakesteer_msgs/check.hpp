@@ -188,7 +188,7 @@ int controller_status(const M& m)
     WAKESTEER_CHECK_RETURN(header(m.header));
     if (m.mode < WAKESTEER_MSGS_YAW_COMMAND_T_MODE_GREEDY || m.mode > WAKESTEER_MSGS_YAW_COMMAND_T_MODE_HOLD ||
         m.inflow_source < WAKESTEER_MSGS_CONTROLLER_STATUS_T_INFLOW_NONE ||
-        m.inflow_source > WAKESTEER_MSGS_CONTROLLER_STATUS_T_INFLOW_POLICY)
+        m.inflow_source > WAKESTEER_MSGS_CONTROLLER_STATUS_T_INFLOW_MEASURED)
         return WAKESTEER_CHECK_BAD_ENUM;
     WAKESTEER_CHECK_RETURN(flags(m.fallback_flags, WAKESTEER_MSGS_CONTROLLER_STATUS_T_FALLBACK_MASK));
     if (m.last_reject_reason < WAKESTEER_CHECK_OK || m.last_reject_reason > WAKESTEER_CHECK_NULL)

@@ -1,0 +1,74 @@
+"""Issue 16's controller modes closed loop on the paper's case (wd 265, short): mpc-measured (the MPC
+fed the controller's own estimate from the turbines' measurements, its errors against the truth
+reported) and lut (the shipped yaw table on the filtered measured wd); both gain over greedy. And
+a yaw table the controller cannot use is refused in one line before the loop starts."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from conftest import REPO_ROOT
+
+COMMON = ["--wd", "265", "--burn-in", "300", "--duration", "400", "--seed", "3"]
+
+
+def _need_namespace():
+    if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
+        pytest.skip("needs the private LCM namespace of `tools/wakesteer test`")
+
+
+def _eval(build_dir, port, *args):
+    env = dict(os.environ, LCM_DEFAULT_URL=f"udpm://239.255.76.67:{port}?ttl=0", WAKESTEER_BUILD_DIR=str(build_dir))
+    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "eval.py"), *args],
+                          capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+@pytest.fixture(scope="module")
+def greedy(build_dir):
+    _need_namespace()
+    return _eval(build_dir, 7941, "--controller", "greedy", *COMMON)["cases"][0]
+
+
+def test_mpc_measured_gains_and_reports_its_estimate_errors(build_dir, greedy):
+    res = _eval(build_dir, 7942, "--controller", "mpc-measured", *COMMON)
+    case = res["cases"][0]
+    gain = case["mean_farm_power_w"] / greedy["mean_farm_power_w"] - 1
+    assert gain > 0.10, gain  # the idealised MPC gains about +20 % here
+    assert 5.0 < case["yaw_deg_max_abs"] <= 33.0 + 1e-9
+    err = res["estimate_abs_error"]
+    assert err == case["estimate_abs_error"]
+    # Of the free-stream turbine's vane and anemometer over a minute (the truth: 265 deg, 10 m/s, 0.07).
+    assert 0.0 < err["wd_deg"] < 2.0, err
+    assert 0.0 < err["ws_mps"] < 1.0, err
+    assert 0.0 <= err["ti"] < 0.05, err
+    assert "inflow_stale" not in case["fallbacks"], case["fallbacks"]
+
+
+def test_lut_gains_with_the_shipped_table(build_dir, greedy):
+    table = json.loads((REPO_ROOT / "models" / "lut" / "row3.json").read_text())
+    assert table["format"] == "wakesteer-yaw-table" and table["model"] == "niayifar-jimenez"
+    case = _eval(build_dir, 7943, "--controller", "lut", *COMMON)["cases"][0]
+    gain = case["mean_farm_power_w"] / greedy["mean_farm_power_w"] - 1
+    assert gain > 0.05, gain
+    assert 5.0 < case["yaw_deg_max_abs"] <= 33.0 + 1e-9
+    assert "estimate_abs_error" not in case
+
+
+@pytest.mark.parametrize("text,mentions", [
+    ("{not json", "not a JSON object"),
+    ('{"format": "wakesteer-yaw-table", "version": 1}', "'layout' is missing"),
+    ('{"format":"wakesteer-yaw-table","version":1,"layout":{"x_m":[0,500],"y_m":[0,0]},"wd_deg":[0],"ws_mps":[10],'
+     '"yaw_deg":[[[0,0]]]}', "2 turbines"),
+])
+def test_a_bad_table_is_one_clear_error(build_dir, tmp_path, text, mentions):
+    path = tmp_path / "table.json"
+    path.write_text(text)
+    binary = build_dir / "controller" / "process" / "wakesteer-controller"
+    proc = subprocess.run([str(binary), "--mode", "lut", "--lut", str(path)], capture_output=True, text=True, timeout=60)
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert proc.returncode == 2 and proc.stdout == "", proc.stderr
+    assert len(lines) == 1 and lines[0].startswith("wakesteer-controller: --lut: ") and mentions in lines[0], lines
