@@ -72,3 +72,28 @@ def test_a_bad_table_is_one_clear_error(build_dir, tmp_path, text, mentions):
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert proc.returncode == 2 and proc.stdout == "", proc.stderr
     assert len(lines) == 1 and lines[0].startswith("wakesteer-controller: --lut: ") and mentions in lines[0], lines
+
+
+def test_lut_build_writes_a_table_the_controller_runs(build_dir, tmp_path, greedy):
+    out = tmp_path / "sector.json"
+    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "lut.py"), "build",
+                           "--wd", "255:286:5", "--out", str(out)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    printed = json.loads(proc.stdout.strip().splitlines()[-1])
+    table = json.loads(out.read_text())
+    assert table["format"] == "wakesteer-yaw-table" and table["version"] == 1 and table["wd_deg"][0] == 255.0
+    assert table["command"].startswith("tools/wakesteer lut build") and table["git_revision"]
+    rows = dict(zip(table["wd_deg"], table["yaw_deg"][0]))
+    # The row is symmetric about 270: mirrored set points at 265 and 275, the last turbine greedy.
+    assert rows[265.0][0] < -10 and rows[265.0] == [-v if v else 0.0 for v in rows[275.0]] and rows[265.0][2] == 0.0
+    gain = printed["gain"]["steady_model_vs_greedy"]["10"]
+    assert gain["at_wd_pct"]["265"] > 20.0 and gain == table["gain"]["steady_model_vs_greedy"]["10"]
+    case = _eval(build_dir, 7944, "--controller", "lut", "--lut", str(out), *COMMON)["cases"][0]
+    assert case["mean_farm_power_w"] > 1.05 * greedy["mean_farm_power_w"]
+
+
+def test_lut_build_refuses_bad_axes(tmp_path):
+    for args in (["--wd", "0:400:1"], ["--wd", "270,260"], ["--ws", "-1"], ["--bound", "0"]):
+        proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "lut.py"), "build", *args,
+                               "--out", str(tmp_path / "t.json")], capture_output=True, text=True, timeout=60)
+        assert proc.returncode != 0 and "lut build:" in proc.stderr and not (tmp_path / "t.json").exists(), (args, proc.stderr)
