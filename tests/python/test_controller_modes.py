@@ -97,3 +97,13 @@ def test_lut_build_refuses_bad_axes(tmp_path):
         proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "lut.py"), "build", *args,
                                "--out", str(tmp_path / "t.json")], capture_output=True, text=True, timeout=60)
         assert proc.returncode != 0 and "lut build:" in proc.stderr and not (tmp_path / "t.json").exists(), (args, proc.stderr)
+
+
+def test_eval_takes_a_list_of_wind_directions(build_dir):
+    _need_namespace()
+    res = _eval(build_dir, 7945, "--controller", "greedy", "--wd", "265,270", "--wd", "275", "--burn-in", "0",
+                "--duration", "60")
+    assert [c["wd_deg"] for c in res["cases"]] == [265.0, 270.0, 275.0]
+    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "eval.py"), "--controller",
+                           "greedy", "--wd", "265,x"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "--wd" in proc.stderr and "265,x" in proc.stderr

@@ -27,6 +27,13 @@ REPO = pathlib.Path(__file__).resolve().parents[2]
 SHIPPED = {"mpc-policy": "sac-mpc", "rl-policy": "sac-rl"}
 
 
+def wd_list(text: str) -> list:
+    try:
+        return [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number or a comma list of numbers: {text!r}") from None
+
+
 def main(argv=None) -> int:
     from wakesteer.trainer import closed_loop
     ap = argparse.ArgumentParser(prog="wakesteer eval", description=__doc__.split("\n\n")[0],
@@ -38,7 +45,8 @@ def main(argv=None) -> int:
     ap.add_argument("--yaw", help="fixed offsets, e.g. 25,20,0 (--controller fixed)")
     ap.add_argument("--lut", help="yaw table for --controller lut (default: the shipped models/lut/row3.json; "
                                   "tools/wakesteer lut build makes one)")
-    ap.add_argument("--wd", type=float, action="append", help="wind direction [deg]; repeat for more cases")
+    ap.add_argument("--wd", type=wd_list, action="append",
+                    help="wind direction [deg], or a comma list (265,270,275); repeat for more cases")
     ap.add_argument("--ws", type=float, default=10.0)
     ap.add_argument("--ti", type=float, default=0.07)
     ap.add_argument("--burn-in", type=float, default=300.0)
@@ -68,7 +76,8 @@ def main(argv=None) -> int:
         ap.error(f"--policy {args.policy}: no such file")
     if args.lut and not pathlib.Path(args.lut).is_file():
         ap.error(f"--lut {args.lut}: no such file")
-    result = closed_loop.run_cases(args.controller, args.wd or [270.0], ws_mps=args.ws, ti=args.ti, seed=args.seed,
+    wds = [w for group in args.wd for w in group] if args.wd else [270.0]
+    result = closed_loop.run_cases(args.controller, wds, ws_mps=args.ws, ti=args.ti, seed=args.seed,
                                    burn_in_s=args.burn_in, duration_s=args.duration, model=args.model,
                                    policy=args.policy, yaw=args.yaw, traces=args.traces, timeout_s=args.timeout,
                                    share_url=args.share_url, attach=args.attach, lcm_log=args.lcm_log,
