@@ -61,7 +61,7 @@ def main(argv=None) -> int:
     from wakesteer.trainer import closed_loop
     ap = argparse.ArgumentParser(prog="wakesteer failures", description=__doc__.split("\n\n")[0],
                                  epilog=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--controller", default="mpc-ideal", choices=["greedy", "mpc-ideal", "mpc-policy", "rl-policy"])
+    ap.add_argument("--controller", default="mpc-ideal", choices=["greedy", "mpc-ideal", "mpc-measured", "mpc-policy", "rl-policy", "lut"])
     ap.add_argument("--policy", help="policy file (mpc-policy / rl-policy; default the shipped one)")
     ap.add_argument("--wd", type=float, action="append", help="wind direction [deg] (repeat; default 265, 275)")
     ap.add_argument("--seed", type=int, default=1)
