@@ -2,6 +2,8 @@
 add_library(libwake SHARED
   src/config.cpp
   src/turbine.cpp
+  src/turbine_csv.cpp
+  src/catalog.cpp
   src/farm.cpp
   src/delay.cpp)
 add_library(libwake::libwake ALIAS libwake)

@@ -45,6 +45,7 @@ const char *mode_name(Mode mode) {
 ControlCore::ControlCore(const ControlConfig &config)
     : cfg_(config), n_(static_cast<int>(config.x_m.size())), safety_(safety_config(config), std::max(1, n_)) {
   if (n_ < 1 || config.y_m.size() != config.x_m.size()) throw std::invalid_argument("control: bad layout");
+  if (cfg_.turbine.diameter_m <= 0.0) lw_turbine_dtu10mw(&cfg_.turbine);
   if (cfg_.mode == Mode::kFixed && static_cast<int>(cfg_.fixed_yaw_deg.size()) != n_)
     throw std::invalid_argument("control: fixed mode needs one offset per turbine");
   int obs_dim = 3 * n_;
@@ -69,14 +70,13 @@ ControlCore::ControlCore(const ControlConfig &config)
     cfg_.mpc.dt_s = cfg_.dt_s;
     cfg_.mpc.yaw_limit_deg = cfg_.yaw_limit_deg;
     cfg_.mpc.yaw_rate_max_deg_s = cfg_.yaw_rate_max_deg_s;
+    cfg_.mpc.turbine = cfg_.turbine;
     mpc_ = std::make_unique<Mpc>(cfg_.mpc, cfg_.x_m, cfg_.y_m);
   }
   if (cfg_.plausibility) {
     cfg_.plausibility_config.dt_s = cfg_.dt_s;
     cfg_.plausibility_config.yaw_rate_max_deg_s = cfg_.yaw_rate_max_deg_s;
-    lw_turbine turbine;
-    lw_turbine_dtu10mw(&turbine);  // the farm's turbines (as the MPC's model)
-    monitor_ = std::make_unique<PlausibilityMonitor>(cfg_.plausibility_config, turbine, n_);
+    monitor_ = std::make_unique<PlausibilityMonitor>(cfg_.plausibility_config, cfg_.turbine, n_);
   }
   for (auto *v : {&model_yaw_, &ws_clean_, &wd_clean_, &ws_last_good_, &wd_last_good_}) v->assign(n_, 0.0);
   frozen_.assign(n_, 0);

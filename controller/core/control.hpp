@@ -44,6 +44,8 @@ struct ControlConfig {
   std::vector<double> fixed_yaw_deg;            // kFixed
   std::vector<double> x_m{0.0, 891.5, 1783.0};  // layout (the MPC's model)
   std::vector<double> y_m{0.0, 0.0, 0.0};
+  lw_turbine turbine{};                         // the farm's turbines (the MPC's model and the
+                                                // plausibility checks); DTU 10 MW when diameter_m == 0
   MpcConfig mpc;                                // model, horizon, dt, budget
   double dt_s = 5.0;                            // command period (the simulator's step)
   double mpc_period_s = 60.0;                   // MPC re-solve period (the paper's loop)

@@ -35,8 +35,8 @@ Mpc::Mpc(const MpcConfig &config, const std::vector<double> &x_m, const std::vec
   lw_model_config model;
   if (lw_model_config_by_name(cfg_.model.c_str(), &model) != LW_OK)
     throw std::invalid_argument("unknown wake model '" + cfg_.model + "'");
-  lw_turbine turbine;
-  lw_turbine_dtu10mw(&turbine);
+  lw_turbine turbine = cfg_.turbine;
+  if (turbine.diameter_m <= 0.0) lw_turbine_dtu10mw(&turbine);
   lw_status status;
   wake_ = lw_context_create(n_, &turbine, &model, &status);
   if (!wake_ || lw_set_layout(wake_, n_, x_m.data(), y_m.data()) != LW_OK)

@@ -25,6 +25,7 @@ struct MpcConfig {
   int evals_per_turbine = 40;              // DIRECT's budget for one turbine's (o1, o2)
   int max_turbines = 128;
   int max_history_steps = 256;             // yaw history kept (>= the largest delay in steps)
+  lw_turbine turbine{};                    // the farm's turbine type; DTU 10 MW when diameter_m == 0
 };
 
 struct Inflow {

@@ -12,6 +12,7 @@
 
 #include "control.hpp"
 #include "wakesteer/cli_parse.hpp"
+#include "wakesteer/farm_spec.hpp"
 #include "wakesteer_msgs/channels.h"
 #include "wakesteer_msgs/check.hpp"
 #include "wakesteer_msgs/controller_status_t.hpp"
@@ -26,6 +27,7 @@ namespace ctrl {
 namespace {
 
 namespace msg = wakesteer_msgs;
+static_assert(wakesteer::cli::kMaxTurbines == msg::farm_measurements_t::MAX_TURBINES, "--layout limit");
 // LCM queues at most this many undelivered messages a subscription (its default is 30, fewer than
 // one burst of 30+ envs' measurements: the rest would be dropped while the process is busy).
 constexpr int kLcmQueueCapacity = 4096;
@@ -494,7 +496,10 @@ const char *controller_usage() {
          "  --yaw LIST        fixed offsets [deg] for --mode fixed\n"
          "  --policy FILE     policy file (WSPOLICY) for mpc-policy / rl-policy; default: the compiled-in one\n"
          "  --envs N          envs served (default 1)      --run-id ID   run id (default 0)\n"
-         "  --layout L        'x,y;x,y;...' [m] (default the paper's row; must match the simulator's)\n"
+         "  --turbine T       dtu10mw (default) | v80 | PATH:D=<m>:hub=<m> (a CSV ws_mps,power_w,ct): the\n"
+         "                    MPC's model and the plausibility checks (must match the simulator's)\n"
+         "  --layout L        row3 (default) | grid4x4 | hornsrev1 | 'x,y;x,y;...' [m] | a CSV (x_m,y_m):\n"
+         "                    as the simulator's --layout (must match it)\n"
          "  --model NAME      the MPC's libwake model (default niayifar-jimenez)\n"
          "  --dt S            step of the simulator and the MPC (default 5)\n"
          "  --period S        MPC re-solve period (default 60)   --rl-period S  SAC-RL decisions (10)\n"
@@ -515,6 +520,7 @@ const char *controller_usage() {
 
 bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::string *error) {
   wakesteer::cli::ArgReader args(argc, argv, error);
+  std::string turbine_spec, layout_spec;  // resolved after the loop: the layout needs the turbine's D
   while (args.next()) {
     const std::string &arg = args.arg();
     auto value = [&](std::string *v) { return args.value(v); };
@@ -553,7 +559,9 @@ bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::
         return false;
       }
     } else if (arg == "--layout") {
-      if (!value(&text) || !wakesteer::cli::parse_layout(text, &o->x_m, &o->y_m, error)) return false;
+      if (!value(&layout_spec)) return false;
+    } else if (arg == "--turbine") {
+      if (!value(&turbine_spec)) return false;
     } else if (arg == "--model") {
       if (!value(&o->model)) return false;
       lw_model_config c;
@@ -583,6 +591,7 @@ bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::
     }
   }
   if (o->help) return true;
+  if (!wakesteer::cli::resolve_farm(turbine_spec, layout_spec, &o->turbine, &o->x_m, &o->y_m, error)) return false;
   if (o->mode == "fixed" && o->fixed_yaw_deg.size() != o->x_m.size()) {
     *error = "--mode fixed needs --yaw with one offset per turbine";
     return false;
@@ -601,6 +610,7 @@ ControlConfig control_config(const ControllerOptions &options) {
   cc.fixed_yaw_deg = options.fixed_yaw_deg;
   cc.x_m = options.x_m;
   cc.y_m = options.y_m;
+  cc.turbine = options.turbine;
   cc.mpc.model = options.model;
   cc.dt_s = options.dt_s;
   cc.mpc_period_s = options.period_s;

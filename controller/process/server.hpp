@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "control.hpp"
+#include "libwake/libwake.h"
 
 namespace lcm {
 class LCM;
@@ -29,6 +30,7 @@ struct ControllerOptions {
   std::string mode = "greedy";
   std::vector<double> fixed_yaw_deg;
   std::vector<double> x_m{0.0, 891.5, 1783.0}, y_m{0.0, 0.0, 0.0};
+  lw_turbine turbine{};  // --turbine (DTU 10 MW when diameter_m == 0)
   std::string model = "niayifar-jimenez";
   int n_envs = 1;
   int64_t run_id = 0;

@@ -1,8 +1,5 @@
 // Turbine model: tabulated power and thrust, yawed as PyWake's SimpleYawModel.
-#include <cerrno>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <cstring>
 
 #include "libwake/libwake.h"
@@ -37,68 +34,6 @@ extern "C" void lw_turbine_dtu10mw(lw_turbine *turbine_out) {
     turbine_out->power_w[r] = kDtuPower[r];
     turbine_out->ct[r] = kDtuCt[r];
   }
-}
-
-extern "C" lw_status lw_turbine_load_csv(const char *path, double diameter_m, double hub_height_m,
-                                         lw_turbine *turbine_out) {
-  if (!path || !turbine_out) return LW_ERR_ARGUMENT;
-  if (!std::isfinite(diameter_m) || !std::isfinite(hub_height_m)) return LW_ERR_NONFINITE;
-  if (diameter_m <= 0 || hub_height_m <= 0) return LW_ERR_RANGE;
-  std::FILE *file = std::fopen(path, "r");
-  if (!file) return LW_ERR_IO;
-  lw_turbine t;
-  std::memset(&t, 0, sizeof(t));
-  t.diameter_m = diameter_m;
-  t.hub_height_m = hub_height_m;
-  char line[512];
-  bool header_seen = false;
-  lw_status status = LW_OK;
-  int line_count = 0;
-  // Bounded: at most LW_MAX_TABLE_ROWS data rows plus a bounded number of other lines.
-  while (status == LW_OK && line_count < 4 * LW_MAX_TABLE_ROWS + 64 &&
-         std::fgets(line, sizeof(line), file)) {
-    ++line_count;
-    if (line[0] == '#' || line[0] == '\n' || line[0] == '\r' || line[0] == '\0') continue;
-    if (!header_seen) {  // the first non-comment line names the columns
-      header_seen = true;
-      continue;
-    }
-    if (t.n_rows >= LW_MAX_TABLE_ROWS) {
-      status = LW_ERR_CAPACITY;
-      break;
-    }
-    double v[3];
-    char *cursor = line;
-    for (int c = 0; c < 3 && status == LW_OK; ++c) {
-      char *end = nullptr;
-      errno = 0;
-      v[c] = std::strtod(cursor, &end);
-      if (end == cursor || errno == ERANGE) status = LW_ERR_IO;
-      cursor = end;
-      while (*cursor == ' ' || *cursor == '\t') ++cursor;
-      if (c < 2) {
-        if (*cursor != ',') status = LW_ERR_IO;
-        else ++cursor;
-      }
-    }
-    if (status != LW_OK) break;
-    if (!std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2])) {
-      status = LW_ERR_NONFINITE;
-      break;
-    }
-    if (v[0] < 0 || v[1] < 0 || v[2] < 0 || (t.n_rows > 0 && v[0] <= t.ws_mps[t.n_rows - 1])) {
-      status = LW_ERR_RANGE;  // ws must ascend strictly; power and Ct non-negative
-      break;
-    }
-    t.ws_mps[t.n_rows] = v[0];
-    t.power_w[t.n_rows] = v[1];
-    t.ct[t.n_rows] = v[2];
-    ++t.n_rows;
-  }
-  std::fclose(file);
-  if (status == LW_OK && t.n_rows < 2) status = LW_ERR_IO;
-  if (status == LW_OK) *turbine_out = t;
-  return status;
 }
 
 extern "C" void lw_turbine_power_ct(const lw_turbine *turbine, double ws_mps, double yaw_deg,

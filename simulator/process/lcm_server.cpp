@@ -20,6 +20,10 @@
 #include "wakesteer_msgs/sim_control_t.hpp"
 #include "wakesteer_msgs/sim_state_t.hpp"
 #include "wakesteer_msgs/yaw_command_t.hpp"
+#include "wakesteer/farm_spec.hpp"
+
+// --layout's limit is the messages' array size.
+static_assert(wakesteer::cli::kMaxTurbines == wakesteer_msgs::farm_measurements_t::MAX_TURBINES, "--layout limit");
 
 namespace sim {
 

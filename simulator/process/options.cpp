@@ -3,18 +3,22 @@
 #include <cmath>
 
 #include "wakesteer/cli_parse.hpp"
+#include "wakesteer/farm_spec.hpp"
 
 namespace sim {
-using wakesteer::cli::parse_layout;
 using wakesteer::cli::to_double;
 using wakesteer::cli::to_list;
 
 const char *sim_usage() {
   return "usage: wakesteer-sim [--standalone] [options]\n"
-         "A dynamic-wake-meandering farm (DTU 10 MW turbines). Without --standalone it serves N farms\n"
+         "A dynamic-wake-meandering farm. Without --standalone it serves N farms\n"
          "over LCM (lockstep or paced); with it, runs one farm and prints statistics as JSON.\n"
          "Farm:\n"
-         "  --layout L        'x,y;x,y;...' [m] or a CSV file (x_m,y_m); default the paper's row at 5 D\n"
+         "  --turbine T       dtu10mw (default) | v80 | a CSV table (ws_mps,power_w,ct) with its rotor\n"
+         "                    diameter and hub height [m]: PATH:D=<m>:hub=<m>\n"
+         "  --layout L        row3 (default: the paper's 3 at 5 D) | grid4x4 (5 D x 4 D) | hornsrev1 (80\n"
+         "                    V80 positions) | 'x,y;x,y;...' [m] | a CSV file (x_m,y_m); 1..128 turbines,\n"
+         "                    none closer than 1 D; row3 and grid4x4 in the turbine's diameters\n"
          "  --dt S            output step [s] (default 5)\n"
          "  --power-lag S     first-order power lag [s] (default 0: none)\n"
          "  --no-added-turbulence      leave out the wake-added small-scale turbulence\n"
@@ -50,6 +54,7 @@ const char *sim_usage() {
 bool parse_sim_options(int argc, char **argv, SimOptions *o, std::string *error) {
   wakesteer::cli::ArgReader args(argc, argv, error);
   int envs_given = 0;  // --envs N, applied after the loop: --env-ids sets the count too
+  std::string turbine_spec, layout_spec;  // resolved after the loop: the layout needs the turbine's D
   while (args.next()) {
     const std::string &arg = args.arg();
     auto value = [&](std::string *v) { return args.value(v); };
@@ -61,7 +66,9 @@ bool parse_sim_options(int argc, char **argv, SimOptions *o, std::string *error)
     } else if (arg == "--standalone") {
       o->standalone = true;
     } else if (arg == "--layout") {
-      if (!value(&text) || !parse_layout(text, &o->farm.x_m, &o->farm.y_m, error)) return false;
+      if (!value(&layout_spec)) return false;
+    } else if (arg == "--turbine") {
+      if (!value(&turbine_spec)) return false;
     } else if (arg == "--dt") {
       if (!number(&o->farm.dt_s, 0.05, 60.0)) return false;
     } else if (arg == "--power-lag") {
@@ -160,6 +167,8 @@ bool parse_sim_options(int argc, char **argv, SimOptions *o, std::string *error)
       return false;
     }
   }
+  if (!wakesteer::cli::resolve_farm(turbine_spec, layout_spec, &o->farm.turbine, &o->farm.x_m, &o->farm.y_m, error))
+    return false;
   if (envs_given && o->worker && envs_given != o->n_envs) {
     *error = "--envs " + std::to_string(envs_given) + " disagrees with --env-ids (" + std::to_string(o->n_envs) +
              " envs)";

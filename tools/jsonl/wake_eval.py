@@ -2,12 +2,15 @@
 """wake-eval: evaluate farms with libwake, one JSON line in, one JSON line out.
 
 Input line:  {"x_m": [...], "y_m": [...], "ws_mps": 10, "wd_deg": 270, "ti": 0.07,
-              "yaw_deg": [...], "model": "bastankhah-jimenez"}
-             (yaw_deg defaults to zeros, model to niayifar-jimenez, the MPC's default)
+              "yaw_deg": [...], "model": "bastankhah-jimenez", "turbine": "v80"}
+             (yaw_deg defaults to zeros, model to niayifar-jimenez, the MPC's default, turbine to
+             dtu10mw; a turbine is a name, dtu10mw or v80, or a CSV table ws_mps,power_w,ct with its
+             rotor diameter and hub height in metres: "PATH:D=80:hub=70")
 Output line: {"power_w": [...], "ws_eff_mps": [...], "ct": [...], "ti_eff": [...]}
              ws_eff_mps is PyWake's WS_eff: the effective hub wind speed before the cos(yaw) projection.
 A bad line gets {"error": "..."} on its own output line and the next line is read; a key not named
-above is an error too (the turbine is always the DTU 10 MW: a "turbine" key is refused, not ignored).
+above is an error too, and so is a layout with two turbines closer than one rotor diameter (or at
+the same position), a turbine file that cannot be read (the error names its file and line).
 """
 from __future__ import annotations
 
@@ -18,7 +21,9 @@ import sys
 
 MAX_TURBINES = 1024
 DEFAULT_MODEL = "niayifar-jimenez"
-INPUT_KEYS = ("x_m", "y_m", "ws_mps", "wd_deg", "ti", "yaw_deg", "model")
+DEFAULT_TURBINE = "dtu10mw"
+INPUT_KEYS = ("x_m", "y_m", "ws_mps", "wd_deg", "ti", "yaw_deg", "model", "turbine")
+MAX_CACHED_MODELS = 16  # (model, turbine) contexts kept; a stream of distinct CSV paths stays bounded
 
 
 class BadInput(ValueError):
@@ -89,8 +94,11 @@ def parse_case(line: str, known_models: list) -> dict:
     model = obj.get("model", DEFAULT_MODEL)
     if not isinstance(model, str) or model not in known_models:
         raise BadInput(f"unknown model {model!r} (known: {', '.join(known_models)})")
+    turbine = obj.get("turbine", DEFAULT_TURBINE)
+    if not isinstance(turbine, str) or not turbine:
+        raise BadInput("'turbine' must be a name or a CSV path PATH:D=<m>:hub=<m>")
     return {
-        "x_m": x, "y_m": y, "yaw_deg": yaw, "model": model,
+        "x_m": x, "y_m": y, "yaw_deg": yaw, "model": model, "turbine": turbine,
         "ws_mps": _number(obj, "ws_mps", 0.0, 100.0),
         "wd_deg": _number(obj, "wd_deg", -3600.0, 3600.0),
         "ti": _number(obj, "ti", 0.0, 1.0),
@@ -104,7 +112,7 @@ def main(argv=None) -> int:
         epilog=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.parse_args(argv)
 
-    from wakesteer.libwake import LibwakeError, WakeModel, model_names  # after --help: needs the library
+    from wakesteer.libwake import LibwakeError, WakeModel, model_names, validate_layout  # after --help
     known = model_names()
     models: dict = {}
     out = sys.stdout
@@ -113,9 +121,13 @@ def main(argv=None) -> int:
             continue
         try:
             case = parse_case(line, known)
-            wm = models.get(case["model"])
+            key = (case["model"], case["turbine"])
+            wm = models.get(key)
             if wm is None:
-                wm = models[case["model"]] = WakeModel(case["model"], max_turbines=MAX_TURBINES)
+                if len(models) >= MAX_CACHED_MODELS:
+                    models.clear()
+                wm = models[key] = WakeModel(case["model"], max_turbines=MAX_TURBINES, turbine=case["turbine"])
+            validate_layout(case["x_m"], case["y_m"], wm.diameter_m, MAX_TURBINES)
             wm.set_layout(case["x_m"], case["y_m"])
             r = wm.evaluate(case["ws_mps"], case["wd_deg"], case["ti"], case["yaw_deg"])
             reply = {"power_w": r.power_w.tolist(), "ws_eff_mps": r.ws_eff_mps.tolist(),

@@ -1,5 +1,6 @@
 // Command-line value parsing shared by the WakeSteer processes (simulator, controller): numbers,
-// comma-separated lists and turbine layouts, each with one clear error line. Header-only.
+// comma-separated lists, each with one clear error line (layouts and turbines: farm_spec.hpp).
+// Header-only.
 #ifndef WAKESTEER_CLI_PARSE_HPP
 #define WAKESTEER_CLI_PARSE_HPP
 
@@ -8,7 +9,6 @@
 #include <cstdio>
 #include <cstdint>
 #include <cstdlib>
-#include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -38,49 +38,6 @@ inline bool to_list(const std::string &text, std::vector<double> *out) {
     out->push_back(v);
   }
   return !out->empty();
-}
-
-// "x,y;x,y;..." [m], or a CSV file with a header line and x_m,y_m rows; 1 .. 128 turbines.
-inline bool parse_layout(const std::string &text, std::vector<double> *x, std::vector<double> *y,
-                         std::string *error) {
-  x->clear();
-  y->clear();
-  std::string body = text;
-  if (text.find(';') == std::string::npos && text.find(',') == std::string::npos) {
-    std::ifstream in(text);
-    if (!in) {
-      *error = "--layout: cannot read file '" + text + "'";
-      return false;
-    }
-    std::string line, joined;
-    bool header = true;
-    while (std::getline(in, line)) {
-      if (line.empty() || line[0] == '#') continue;
-      if (header) {
-        header = false;
-        continue;
-      }
-      joined += line + ";";
-    }
-    body = joined;
-  }
-  std::stringstream ss(body);
-  std::string pair;
-  while (std::getline(ss, pair, ';')) {
-    if (pair.empty()) continue;
-    std::vector<double> xy;
-    if (!to_list(pair, &xy) || xy.size() != 2) {
-      *error = "--layout: '" + pair + "' is not 'x_m,y_m'";
-      return false;
-    }
-    x->push_back(xy[0]);
-    y->push_back(xy[1]);
-  }
-  if (x->empty() || x->size() > 128) {
-    *error = "--layout: 1 to 128 turbines";
-    return false;
-  }
-  return true;
 }
 
 // Walks argv: the flag at the cursor, its value, or its value as a number within bounds; each

@@ -123,13 +123,47 @@ typedef struct lw_turbine {
 /* DTU 10 MW as PyWake 2.6 tabulates it (incl. its 6 % loss; D 178.3 m, hub 119 m). */
 void lw_turbine_dtu10mw(lw_turbine *turbine_out);
 /* A turbine from a CSV file shaped like tests/data/dtu10mw_pywake.csv: lines starting with '#'
- * are comments, one header line, then rows "ws_m_s,power_W,ct" with ws strictly ascending. */
+ * are comments, one header line naming the columns ws..., power..., ct... (e.g. ws_mps,power_w,ct),
+ * then rows of three numbers with ws strictly ascending and ws, power, ct >= 0. */
 lw_status lw_turbine_load_csv(const char *path, double diameter_m, double hub_height_m,
                               lw_turbine *turbine_out);
+/* The named turbines (NULL-terminated, static storage): "dtu10mw" (above), "v80" (the Vestas V80
+ * 2 MW of Horns Rev 1 as PyWake 2.6.20 tabulates it: D 80 m, hub 70 m, linear, end values held). */
+const char *const *lw_turbine_names(void);
+/* A named turbine; LW_ERR_ARGUMENT for a name not in lw_turbine_names(). */
+lw_status lw_turbine_by_name(const char *name, lw_turbine *turbine_out);
+/* A turbine as the processes' --turbine and wake-eval's "turbine" give it: a name, or a CSV table
+ * (lw_turbine_load_csv's format: header ws_mps,power_w,ct) with its rotor diameter and hub height
+ * in metres, "PATH:D=<m>:hub=<m>" (e.g. "my_turbine.csv:D=80:hub=70"). On failure, error (when
+ * not NULL, error_size bytes) holds one line; for the table it names the file and the line. */
+lw_status lw_turbine_from_spec(const char *spec, lw_turbine *turbine_out, char *error, size_t error_size);
 /* Yawed operation (PyWake's SimpleYawModel): P = P_tab(ws cos yaw), Ct = Ct_tab(ws cos yaw) cos^2 yaw,
  * linear interpolation, clamped to the table ends. Either output may be NULL. */
 void lw_turbine_power_ct(const lw_turbine *turbine, double ws_mps, double yaw_deg, double *power_w,
                          double *ct);
+
+/* ---------------------------------------------------------------------------------------------
+ * Layouts
+ * ------------------------------------------------------------------------------------------- */
+/* The named layouts (NULL-terminated, static storage): "row3" (the paper's 3 turbines 5 D apart
+ * along x), "grid4x4" (16 turbines, 5 D along x, 4 D along y; turbine i at column i % 4, row i / 4),
+ * both in rotor diameters diameter_m; "hornsrev1" (the 80 published positions of Horns Rev 1 in
+ * metres, min x = min y = 0; meant for the "v80" turbine). */
+const char *const *lw_layout_names(void);
+/* A named layout into x_m, y_m (capacity values each); LW_ERR_ARGUMENT for an unknown name,
+ * LW_ERR_CAPACITY when it has more than capacity turbines. */
+lw_status lw_layout_by_name(const char *name, double diameter_m, int capacity, int *n_out, double *x_m,
+                            double *y_m);
+/* A layout as the processes' --layout takes it: a name above, "x,y;x,y;..." [m], or a CSV file
+ * (header x_m,y_m, then one "x,y" row a turbine, '#' comments) — then checked as lw_layout_validate()
+ * does with min_spacing_m = diameter_m. On failure error holds one line (a file's names the line). */
+lw_status lw_layout_from_spec(const char *spec, double diameter_m, int capacity, int *n_out, double *x_m,
+                              double *y_m, char *error, size_t error_size);
+/* 1 .. capacity turbines, finite positions, none at another's position, none closer than
+ * min_spacing_m to another (the processes use one rotor diameter). LW_OK, or an error status with
+ * one line in error (when not NULL). */
+lw_status lw_layout_validate(int n_turbines, const double *x_m, const double *y_m, double min_spacing_m,
+                             int capacity, char *error, size_t error_size);
 
 /* ---------------------------------------------------------------------------------------------
  * Farm context

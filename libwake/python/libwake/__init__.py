@@ -6,6 +6,14 @@
     r = wm.evaluate(ws_mps=10, wd_deg=270, ti=0.07, yaw_deg=[20, 15, 0])
     r.power_w, r.ws_eff_mps, r.ct, r.ti_eff      # numpy arrays, one value per turbine
 
+Turbines and layouts by name or specification, as the processes' --turbine and --layout take them
+(libwake is the one place that knows them):
+
+    WakeModel(turbine="v80")                       # or "dtu10mw" (default), or "my.csv:D=80:hub=70"
+    x, y = layout("hornsrev1")                     # or "row3", "grid4x4" (in the turbine's diameters),
+    x, y = layout("grid4x4", turbine="v80")        # "x,y;x,y;..." [m], a CSV file (x_m,y_m)
+    turbine_names(), layout_names()
+
 The shared library is the one wakesteer.paths names ($LIBWAKE_LIBRARY, the build tree, or the
 installed package's lib/); used on its own (the C++ SDK installs this file under
 share/libwake/python), $LIBWAKE_LIBRARY or the system's library path. Errors of the C library are
@@ -22,9 +30,13 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-__all__ = ["WakeModel", "FarmResult", "LibwakeError", "model_names", "load_library"]
+__all__ = ["WakeModel", "FarmResult", "LibwakeError", "model_names", "load_library", "turbine_names",
+           "layout_names", "turbine_table", "layout", "validate_layout", "MAX_PROCESS_TURBINES"]
 
 _LW_MAX_TABLE_ROWS = 512
+# The processes' limit (their messages' MAX_TURBINES; common/include/wakesteer/farm_spec.hpp).
+MAX_PROCESS_TURBINES = 128
+_ERROR_BYTES = 512
 
 
 class LibwakeError(RuntimeError):
@@ -114,6 +126,14 @@ def load_library() -> ctypes.CDLL:
         "lw_turbine_dtu10mw": (None, [ctypes.POINTER(_Turbine)]),
         "lw_turbine_load_csv": (ctypes.c_int, [ctypes.c_char_p, ctypes.c_double, ctypes.c_double,
                                                ctypes.POINTER(_Turbine)]),
+        "lw_turbine_names": (ctypes.POINTER(ctypes.c_char_p), []),
+        "lw_layout_names": (ctypes.POINTER(ctypes.c_char_p), []),
+        "lw_turbine_from_spec": (ctypes.c_int, [ctypes.c_char_p, ctypes.POINTER(_Turbine), ctypes.c_char_p,
+                                                ctypes.c_size_t]),
+        "lw_layout_from_spec": (ctypes.c_int, [ctypes.c_char_p, ctypes.c_double, ctypes.c_int, _IP, _DP, _DP,
+                                               ctypes.c_char_p, ctypes.c_size_t]),
+        "lw_layout_validate": (ctypes.c_int, [ctypes.c_int, _DP, _DP, ctypes.c_double, ctypes.c_int,
+                                              ctypes.c_char_p, ctypes.c_size_t]),
         "lw_turbine_power_ct": (None, [ctypes.POINTER(_Turbine), ctypes.c_double, ctypes.c_double, _DP, _DP]),
         "lw_context_create": (ctypes.c_void_p, [ctypes.c_int, ctypes.POINTER(_Turbine),
                                                 ctypes.POINTER(_ModelConfig), _IP]),
@@ -156,14 +176,68 @@ def _ptr(arr: np.ndarray, ctype=ctypes.c_double):
     return arr.ctypes.data_as(ctypes.POINTER(ctype))
 
 
-def model_names() -> list:
-    """The named model configurations the library knows."""
-    names = load_library().lw_model_config_names()
+def _names(array) -> list:
     out, i = [], 0
-    while names[i] is not None:
-        out.append(names[i].decode())
+    while array[i] is not None:
+        out.append(array[i].decode())
         i += 1
     return out
+
+
+def model_names() -> list:
+    """The named model configurations the library knows."""
+    return _names(load_library().lw_model_config_names())
+
+
+def turbine_names() -> list:
+    """The named turbines ("dtu10mw", "v80")."""
+    return _names(load_library().lw_turbine_names())
+
+
+def layout_names() -> list:
+    """The named layouts ("row3", "grid4x4", "hornsrev1")."""
+    return _names(load_library().lw_layout_names())
+
+
+def _check_spec(status: int, error, call: str) -> None:
+    if status != 0:
+        raise LibwakeError(status, error.value.decode(errors="replace"), call)
+
+
+def _load_turbine(spec: str) -> _Turbine:
+    turbine, error = _Turbine(), ctypes.create_string_buffer(_ERROR_BYTES)
+    _check_spec(load_library().lw_turbine_from_spec(str(spec).encode(), ctypes.byref(turbine), error, _ERROR_BYTES),
+                error, "turbine")
+    return turbine
+
+
+def turbine_table(spec: str = "dtu10mw") -> dict:
+    """A turbine (name or PATH:D=<m>:hub=<m>) as a dict: diameter_m, hub_height_m, ws_mps, power_w, ct."""
+    t = _load_turbine(spec)
+    n = t.n_rows
+    return {"diameter_m": t.diameter_m, "hub_height_m": t.hub_height_m, "ws_mps": np.array(t.ws_mps[:n]),
+            "power_w": np.array(t.power_w[:n]), "ct": np.array(t.ct[:n])}
+
+
+def layout(spec: str, turbine: str = "dtu10mw", diameter_m: Optional[float] = None,
+           capacity: int = MAX_PROCESS_TURBINES):
+    """(x_m, y_m) of a layout as the processes' --layout takes it, checked as they check it (no two
+    turbines within one rotor diameter, 1 .. capacity turbines); names in the turbine's diameters."""
+    d = float(diameter_m) if diameter_m is not None else _load_turbine(turbine).diameter_m
+    x, y = np.empty(int(capacity)), np.empty(int(capacity))
+    n, error = ctypes.c_int(0), ctypes.create_string_buffer(_ERROR_BYTES)
+    _check_spec(load_library().lw_layout_from_spec(str(spec).encode(), d, int(capacity), ctypes.byref(n), _ptr(x),
+                                                   _ptr(y), error, _ERROR_BYTES), error, "layout")
+    return x[:n.value].copy(), y[:n.value].copy()
+
+
+def validate_layout(x_m, y_m, min_spacing_m: float, capacity: int = MAX_PROCESS_TURBINES) -> None:
+    """LibwakeError unless 1 .. capacity turbines, finite, none within min_spacing_m of another."""
+    x = _as_doubles(x_m, "x_m")
+    y = _as_doubles(y_m, "y_m", x.size)
+    error = ctypes.create_string_buffer(_ERROR_BYTES)
+    _check_spec(load_library().lw_layout_validate(x.size, _ptr(x), _ptr(y), float(min_spacing_m), int(capacity),
+                                                  error, _ERROR_BYTES), error, "layout")
 
 
 @dataclass
@@ -179,7 +253,9 @@ class WakeModel:
 
     def __init__(self, model: str = "niayifar-jimenez", max_turbines: int = 128,
                  turbine_csv: Optional[str] = None, diameter_m: float = 178.3,
-                 hub_height_m: float = 119.0):
+                 hub_height_m: float = 119.0, turbine: Optional[str] = None):
+        """turbine: a name or PATH:D=<m>:hub=<m> (turbine_names()); turbine_csv with diameter_m and
+        hub_height_m: the older way to give a CSV table. Neither: the DTU 10 MW."""
         lib = load_library()
         self._lib = lib
         self._config = _ModelConfig()
@@ -187,7 +263,11 @@ class WakeModel:
                f"model {model!r}")
         self.model = model
         self._turbine = _Turbine()
-        if turbine_csv is None:
+        if turbine is not None and turbine_csv is not None:
+            raise ValueError("give turbine or turbine_csv, not both")
+        if turbine is not None:
+            self._turbine = _load_turbine(turbine)
+        elif turbine_csv is None:
             lib.lw_turbine_dtu10mw(ctypes.byref(self._turbine))
         else:
             _check(lib.lw_turbine_load_csv(str(turbine_csv).encode(), diameter_m, hub_height_m,
