@@ -117,9 +117,38 @@ void test_out_of_service_and_frozen() {
   CHECK(j_back == j_all);
 }
 
+// The MPC's model is the farm's turbine type (--turbine): the hold cost of the V80 row is the V80's
+// steady farm power over the horizon (omega(0) = 1 to 1e-15), not the DTU 10 MW's.
+void test_turbine_type() {
+  ctrl::MpcConfig cfg;
+  CHECK(lw_turbine_by_name("v80", &cfg.turbine) == LW_OK);
+  const std::vector<double> x = {0.0, 400.0, 800.0}, y = {0.0, 0.0, 0.0};
+  ctrl::Mpc v80(cfg, x, y);
+  const double zero[3] = {0, 0, 0}, hold[6] = {0.5, 0.5, 0.5, 0.5, 0.5, 0.5};
+  double j = 0;
+  CHECK(v80.cost({10, 270, 0.07}, zero, hold, &j));
+  lw_model_config model;
+  CHECK(lw_model_config_by_name(cfg.model.c_str(), &model) == LW_OK);
+  lw_context *ctx = lw_context_create(3, &cfg.turbine, &model, nullptr);
+  CHECK(ctx && lw_set_layout(ctx, 3, x.data(), y.data()) == LW_OK);
+  double power_w[3] = {0, 0, 0};
+  const lw_inflow inflow{10, 270, 0.07};
+  const lw_farm_result result{nullptr, nullptr, nullptr, power_w};
+  CHECK(lw_evaluate(ctx, &inflow, zero, &result) == LW_OK);
+  lw_context_destroy(ctx);
+  CHECK_NEAR(power_w[0], 1341000.0, 1e-6);  // the V80's table at 10 m/s
+  const double j_steady = cfg.horizon_s * (power_w[0] + power_w[1] + power_w[2]);
+  std::printf("V80 row hold cost %.6f GJ, its steady power over the horizon %.6f GJ\n", j * 1e-9, j_steady * 1e-9);
+  CHECK(std::fabs(j / j_steady - 1.0) < 1e-12);
+  ctrl::Mpc dtu(ctrl::MpcConfig{}, x, y);  // diameter 0: the DTU 10 MW, whose power is another
+  double j_dtu = 0;
+  CHECK(dtu.cost({10, 270, 0.07}, zero, hold, &j_dtu) && j_dtu > 3.0 * j);
+}
+
 }  // namespace
 
 int main() {
+  test_turbine_type();
   test_out_of_service_and_frozen();
   test_basis_and_penalty();
   test_hold_cost_and_paper_optimum();

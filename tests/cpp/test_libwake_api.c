@@ -356,7 +356,45 @@ static void test_out_of_service(void) {
   lw_context_destroy(c);
 }
 
+/* Named turbines and layouts, and their specifications from C (the processes' --turbine, --layout). */
+static void test_names_and_specs(void) {
+  const char *const *turbines = lw_turbine_names();
+  const char *const *layouts = lw_layout_names();
+  CHECK(strcmp(turbines[0], "dtu10mw") == 0 && strcmp(turbines[1], "v80") == 0 && turbines[2] == NULL);
+  CHECK(strcmp(layouts[0], "row3") == 0 && strcmp(layouts[2], "hornsrev1") == 0 && layouts[3] == NULL);
+  lw_turbine t;
+  double p = 0.0, ct = 0.0;
+  CHECK(lw_turbine_by_name("v80", &t) == LW_OK && t.diameter_m == 80.0 && t.hub_height_m == 70.0 && t.n_rows == 23);
+  lw_turbine_power_ct(&t, 3.5, 0.0, &p, &ct);
+  CHECK_NEAR(p, 33300.0, 1e-9);
+  CHECK_NEAR(ct, 0.409, 1e-15);
+  lw_turbine_power_ct(&t, 26.0, 0.0, &p, &ct); /* PyWake holds the table's last row */
+  CHECK(p == 2e6 && ct == 0.053);
+  CHECK(lw_turbine_by_name("v90", &t) == LW_ERR_ARGUMENT);
+  char error[256] = "";
+  CHECK(lw_turbine_from_spec("v90", &t, error, sizeof error) == LW_ERR_ARGUMENT && strstr(error, "'v90'") != NULL);
+  CHECK(lw_turbine_from_spec("dtu10mw", &t, error, sizeof error) == LW_OK && t.diameter_m == 178.3);
+  double x[128], y[128];
+  int n = 0;
+  CHECK(lw_layout_by_name("row3", 178.3, 128, &n, x, y) == LW_OK && n == 3);
+  CHECK(x[0] == kRowX[0] && x[1] == kRowX[1] && x[2] == kRowX[2] && y[2] == 0.0);
+  CHECK(lw_layout_by_name("hornsrev1", 80.0, 128, &n, x, y) == LW_OK && n == 80);
+  CHECK(lw_layout_by_name("hornsrev1", 80.0, 79, &n, x, y) == LW_ERR_CAPACITY);
+  CHECK(lw_layout_by_name("grid4x4", 80.0, 128, &n, x, y) == LW_OK && n == 16 && x[5] == 400.0 && y[5] == 320.0);
+  CHECK(lw_layout_from_spec("0,0;0,500", 178.3, 128, &n, x, y, error, sizeof error) == LW_OK && n == 2 && y[1] == 500.0);
+  CHECK(lw_layout_from_spec("0,0;0,50", 178.3, 128, &n, x, y, error, sizeof error) == LW_ERR_RANGE);
+  CHECK(strstr(error, "closer than one rotor diameter") != NULL);
+  CHECK(lw_layout_from_spec("0,0;1,1;2000,0", 178.3, 2, &n, x, y, error, sizeof error) == LW_ERR_CAPACITY);
+  CHECK(lw_layout_from_spec("0,0", 178.3, 128, &n, x, y, NULL, 0) == LW_OK && n == 1); /* no error buffer */
+  CHECK(lw_layout_validate(0, x, y, 178.3, 128, error, sizeof error) == LW_ERR_ARGUMENT);
+  CHECK(lw_layout_validate(2, kRowX, kRowY, 892.0, 128, error, sizeof error) == LW_ERR_RANGE);
+  CHECK(lw_layout_validate(3, kRowX, kRowY, 891.5, 128, error, sizeof error) == LW_OK);
+  char tiny[8]; /* a message longer than the buffer is cut, still terminated */
+  CHECK(lw_layout_from_spec("row9", 178.3, 128, &n, x, y, tiny, sizeof tiny) != LW_OK && strlen(tiny) == 7);
+}
+
 int main(void) {
+  test_names_and_specs();
   test_out_of_service();
   test_arguments();
   test_turbine();

@@ -166,6 +166,22 @@ def test_bench_mpc():
     assert report["nlopt_heap_allocs_per_solve_3wt"] == pytest.approx(235, rel=0.1)
 
 
+def test_bench_mpc_farm():
+    """bench mpc --layout L --turbine T: one JSON line for that farm over the wind rose; 40 evaluations
+    a turbine; a bad farm is one clear error."""
+    report = _one_json_line(_launch("bench", "mpc", "--layout", "grid4x4", "--turbine", "v80", "--solves", "2"))
+    _assert_all_finite(report)
+    assert (report["layout"], report["turbine"], report["n_turbines"], report["solves"]) == ("grid4x4", "v80", 16, 2)
+    _assert_positive(report, ["solve_ms_median", "solve_ms_p99", "solve_ms_max", "cpu_ms_median", "cpu_ms_max"])
+    assert report["solve_ms_median"] <= report["solve_ms_p99"] <= report["solve_ms_max"]
+    assert report["evals_per_solve"] == 16 * 40
+    proc = _launch("bench", "mpc", "--layout", "0,0;10,0")
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.strip().splitlines()[-1] == (
+        "wakesteer-bench-mpc: --layout: layout '0,0;10,0': turbine 1 at (10, 0) is 10 m from turbine 0 at (0, 0), "
+        "closer than one rotor diameter (178.3 m)")
+
+
 def test_bench_train():
     """SAC-MPC on one env, one transition of random actions and one with updates, then its
     evaluation and baselines (the smallest run the flags allow, ~25 s)."""

@@ -62,3 +62,52 @@ def test_simulator_wrong_flag_values(build_dir, args, mentions):
 def test_controller_wrong_flag_values(build_dir, args, mentions):
     _one_clear_error(build_dir / "controller" / "process" / "wakesteer-controller", "wakesteer-controller", args,
                      mentions)
+
+
+# Bad farms (issue 15): {dir} is a scratch folder holding FILES; each error names the flag, and for a
+# file the file and its line, before the process touches LCM. Both processes parse them alike.
+FILES = {
+    "short.csv": "x_m,y_m\n0,0\n1000\n",
+    "word.csv": "x_m,y_m\n0,0\n1000,far\n",
+    "close.csv": "x_m,y_m\n0,0\n# the second\n150,0\n",
+    "dup.csv": "x_m,y_m\n0,0\n900,0\n900,0\n",
+    "empty.csv": "x_m,y_m\n",
+    "many.csv": "x_m,y_m\n" + "".join(f"{1000 * i},0\n" for i in range(129)),
+    "unsorted.csv": "ws_mps,power_w,ct\n3,0,0.8\n10,5e6,0.8\n9,5e6,0.8\n",
+    "negative.csv": "ws_mps,power_w,ct\n3,0,0.8\n10,-5e6,0.8\n",
+    "column.csv": "ws_mps,power_w,ct\n3,0,0.8\n10,5e6\n",
+}
+FARM_CASES = [
+    (["--layout", "0,0;100,0"], "closer than one rotor diameter (178.3 m)"),
+    (["--layout", "grid4x4", "--turbine", "v80", "--layout", "0,0;60,0"], "is 60 m from turbine 0 at (0, 0), closer than one rotor diameter (80 m)"),
+    (["--layout", "0,0;0,0"], "duplicates turbine 0"), (["--layout", "0,nan"], "--layout"),
+    (["--layout", ";"], "no turbine"), (["--layout", "{dir}/empty.csv"], "{dir}/empty.csv: no turbine"),
+    (["--layout", "{dir}/short.csv"], "{dir}/short.csv:3: 1 value"), (["--layout", "{dir}/word.csv"], "{dir}/word.csv:3:"),
+    (["--layout", "{dir}/close.csv"], "{dir}/close.csv:4:"), (["--layout", "{dir}/dup.csv"], "{dir}/dup.csv:4:"),
+    (["--layout", "{dir}/many.csv"], "{dir}/many.csv:130: more than the maximum of 128"),
+    (["--layout", "row5"], "row3, grid4x4, hornsrev1"), (["--turbine", "v90"], "unknown turbine 'v90'"),
+    (["--turbine"], "--turbine"), (["--turbine", "{dir}/unsorted.csv"], "needs its rotor diameter and hub height"),
+    (["--turbine", "{dir}/unsorted.csv:D=80:hub=70"], "{dir}/unsorted.csv:4: ws 9 m/s does not follow 10 m/s"),
+    (["--turbine", "{dir}/negative.csv:D=80:hub=70"], "{dir}/negative.csv:3: negative power"),
+    (["--turbine", "{dir}/column.csv:D=80:hub=70"], "{dir}/column.csv:3: 2 columns"),
+    (["--turbine", "{dir}/none.csv:D=80:hub=70"], "{dir}/none.csv: cannot read"),
+]
+
+
+@pytest.fixture(scope="module")
+def farm_files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("farms")
+    for name, text in FILES.items():
+        (d / name).write_text(text)
+    return d
+
+
+@pytest.mark.parametrize("process", ["simulator", "controller"])
+@pytest.mark.parametrize("args,mentions", FARM_CASES, ids=[" ".join(a) for a, _ in FARM_CASES])
+def test_bad_farm_is_one_clear_error(build_dir, farm_files, process, args, mentions):
+    binary = {"simulator": build_dir / "simulator" / "process" / "wakesteer-sim",
+              "controller": build_dir / "controller" / "process" / "wakesteer-controller"}[process]
+    flag = "--turbine" if "--turbine" in args[-2:] or args == ["--turbine"] else "--layout"
+    fill = [a.replace("{dir}", str(farm_files)) for a in args]
+    _one_clear_error(binary, binary.name, fill, mentions.replace("{dir}", str(farm_files)))
+    _one_clear_error(binary, binary.name, fill, flag + ":" if len(args) > 1 else flag)

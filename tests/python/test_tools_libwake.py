@@ -54,16 +54,46 @@ def test_wake_eval_matches_library_and_survives_bad_lines(build_dir):
 
 
 def test_wake_eval_refuses_unknown_keys_by_name(build_dir):
-    """A key the tool does not know is an error line naming it, not silently dropped (a "turbine"
-    key would otherwise give the DTU 10 MW's answer for another turbine); the next line is served."""
+    """A key the tool does not know is an error line naming it, not silently dropped, and so is a
+    turbine it does not know (never the DTU 10 MW's answer for another turbine); the next line is served."""
     good = {"x_m": [0, 891.5], "y_m": [0, 0], "ws_mps": 10, "wd_deg": 270, "ti": 0.07}
     out = _wake_eval([json.dumps({**good, "turbine": "iea-15mw"}),
                       json.dumps({**good, "yaw": [20, 0], "TI": 0.1}),
                       json.dumps(good)])
     assert len(out) == 3
-    assert set(out[0]) == {"error"} and "'turbine'" in out[0]["error"], out[0]
+    assert set(out[0]) == {"error"} and "unknown turbine 'iea-15mw'" in out[0]["error"], out[0]
     assert set(out[1]) == {"error"} and "'yaw'" in out[1]["error"] and "'TI'" in out[1]["error"], out[1]
     assert set(out[2]) == {"power_w", "ws_eff_mps", "ct", "ti_eff"} and len(out[2]["power_w"]) == 2
+
+
+def test_wake_eval_turbines(build_dir, test_data_dir, tmp_path):
+    """"turbine": "v80" (PyWake's answer, from tests/data/pywake_v80.json), the same table as a CSV
+    path with D and hub, the DTU 10 MW by default; bad farms and turbine files are error lines naming
+    what is wrong (the file and its line), and the tool goes on."""
+    case = next(c for c in json.loads((test_data_dir / "pywake_v80.json").read_text())["cases"]
+                if c["model"] == "niayifar-jimenez" and len(c["x_m"]) == 80)
+    line = {k: case[k] for k in ("x_m", "y_m", "ws_mps", "wd_deg", "ti", "yaw_deg", "model")}
+    csv = f"{test_data_dir / 'v80_pywake.csv'}:D=80:hub=70"
+    bad_table = tmp_path / "t.csv"
+    bad_table.write_text("ws_mps,power_w,ct\n3,0,0.8\n10,5e6,0.8\n9,5e6,0.8\n")
+    two = {"x_m": [0, 891.5], "y_m": [0, 0], "ws_mps": 10, "wd_deg": 270, "ti": 0.07}
+    out = _wake_eval([json.dumps({**line, "turbine": "v80"}), json.dumps({**line, "turbine": csv}),
+                      json.dumps({**two, "x_m": [0, 100]}), json.dumps({**two, "x_m": [0, 0]}),
+                      json.dumps({**two, "turbine": f"{bad_table}:D=80:hub=70"}),
+                      json.dumps({**two, "turbine": str(bad_table)}), json.dumps({**two, "turbine": 80}),
+                      json.dumps({**two, "turbine": "v80", "x_m": [0, 60]}),
+                      json.dumps(two), json.dumps({**two, "turbine": "dtu10mw"})])
+    assert len(out) == 10
+    ref = np.asarray(case["power_w"])
+    assert np.max(np.abs(np.asarray(out[0]["power_w"]) - ref) / np.maximum(ref, 1e3)) < 1e-13
+    assert out[1] == out[0]
+    assert "closer than one rotor diameter (178.3 m)" in out[2]["error"], out[2]
+    assert "duplicates turbine 0" in out[3]["error"], out[3]
+    assert f"{bad_table}:4: ws 9 m/s does not follow 10 m/s" in out[4]["error"], out[4]
+    assert "needs its rotor diameter and hub height" in out[5]["error"], out[5]
+    assert "'turbine' must be" in out[6]["error"], out[6]
+    assert "closer than one rotor diameter (80 m)" in out[7]["error"], out[7]
+    assert out[8] == out[9] and out[8]["power_w"][0] == pytest.approx(6849310.0)
 
 
 def test_steady_yaw_optimum_matches_pywake(build_dir):
