@@ -1,6 +1,7 @@
 """wakesteer-sim and wakesteer-controller given wrong flag values: each says so in exactly one line
 on stderr, naming the process and the flag, prints nothing on stdout, and exits non-zero before it
 touches LCM (a timeout here would mean it started serving instead)."""
+import json
 import subprocess
 
 import pytest
@@ -111,3 +112,23 @@ def test_bad_farm_is_one_clear_error(build_dir, farm_files, process, args, menti
     fill = [a.replace("{dir}", str(farm_files)) for a in args]
     _one_clear_error(binary, binary.name, fill, mentions.replace("{dir}", str(farm_files)))
     _one_clear_error(binary, binary.name, fill, flag + ":" if len(args) > 1 else flag)
+
+
+def _standalone_powers(build_dir, *farm):
+    proc = subprocess.run([str(build_dir / "simulator" / "process" / "wakesteer-sim"), "--standalone", *farm,
+                           "--no-turbulence", "--burn-in", "50", "--duration", "50"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.splitlines()[-1])["mean_turbine_power_w"]
+
+
+def test_simulator_farm_flags_take_effect(build_dir, test_data_dir):
+    """--turbine and --layout change the farm simulated: the V80 row (5 D of 80 m) makes the V80's
+    1.341 MW at 10 m/s in front, its CSV table the same farm to the digit, hornsrev1 80 turbines;
+    without the flags, the DTU 10 MW row of before."""
+    v80 = _standalone_powers(build_dir, "--layout", "row3", "--turbine", "v80")
+    assert len(v80) == 3 and v80[0] == pytest.approx(1341000.0) and v80[1] < 0.5 * v80[0]
+    assert _standalone_powers(build_dir, "--turbine", f"{test_data_dir / 'v80_pywake.csv'}:D=80:hub=70") == v80
+    assert _standalone_powers(build_dir) == _standalone_powers(build_dir, "--layout", "0,0;891.5,0;1783,0")
+    assert _standalone_powers(build_dir)[0] == pytest.approx(6849310.0)
+    assert len(_standalone_powers(build_dir, "--layout", "hornsrev1", "--turbine", "v80")) == 80
