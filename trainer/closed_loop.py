@@ -66,10 +66,13 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
               share_url: bool = False, attach: Optional[int] = None, lcm_log: Optional[str] = None,
               on_ready: Optional[Callable[[], None]] = None, tool: str = "wakesteer eval",
               failures: Sequence[dict] = (), controller_args: Sequence[str] = (),
-              scenario: str = "", lut: Optional[str] = None) -> dict:
+              scenario: str = "", lut: Optional[str] = None, layout: str = "", turbine: str = "") -> dict:
     """Evaluate `controller` at each wind direction (one simulator env each, the same seed).
     scenario: "" (constant inflow) or a spec in wakesteer-sim's --scenario syntax, the inflow of
     every case following it from its base (ws_mps, its wd, ti) and randomness (seed).
+    layout, turbine: the farm ("" the paper's row of DTU 10 MW), as the processes' --layout /
+    --turbine take them (a name such as grid4x4 / hornsrev1, 'x,y;...', a CSV; dtu10mw, v80,
+    PATH:D=<m>:hub=<m>); both processes get the same, and a bad one is their one-line error.
     on_ready is called once the simulator and the controller answer, before the first step (e.g.
     a barrier that makes experiments run at the same time).
     Raises SystemExit with one line on any failure (a process died, a refused reset, a timeout)."""
@@ -82,6 +85,8 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
     for f in failures:
         if f.get("kind") not in FAILURE_KINDS or not isinstance(f.get("turbine"), int):
             raise SystemExit(f"{tool}: a failure needs a kind ({', '.join(FAILURE_KINDS)}) and a turbine index: {f}")
+    farm_args = [*(["--layout", layout] if layout else []), *(["--turbine", turbine] if turbine else [])]
+    farm_named = {"layout": layout or "row3", "turbine": turbine or "dtu10mw"}
     try:
         spec_fields = {"scenario_spec": scenario} if scenario else {}
         if scenario:
@@ -165,7 +170,7 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
             recorder = Recorder(lcm_log, bus.url, tool)
             recorder.start({"run_id": run_id, "controller_args": [*common, *ctrl_args], "tool": tool})
         if attach is None:
-            bus.start_processes(len(wds), ctrl_args=ctrl_args)
+            bus.start_processes(len(wds), sim_args=farm_args, ctrl_args=[*ctrl_args, *farm_args])
         def reset(e: int, attempt: int) -> int:  # a new episode each try
             bus.episodes[e] = attempt + 1
             return bus.control(e, sim_control_t.CMD_RESET, seed=int(seed), scenario_id=0, ws_mps=float(ws_mps),
@@ -248,7 +253,7 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
     if controller in MPC_CONTROLLERS:
         extra["estimate_abs_error"] = estimate_errors(all_used)
     return {"controller": controller, "model": model, "seed": int(seed), "burn_in_s": burn_in_s, "run_id": run_id,
-            "scenario": scenario or "constant",
+            "scenario": scenario or "constant", **farm_named,
             **extra,
             "lcm_retransmits": bus.n_retransmits, "lcm_bad_messages": bus.bad.as_dict(),
             "duration_s": duration_s, "policy": str(policy) if policy else None,

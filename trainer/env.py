@@ -26,7 +26,7 @@ One agent step (all envs batched: every env's input and STEP command first, then
   * wait for each env's sim_state_t (ack_seq) and the step's measurements (WAKESTEER_MEAS).
 Reward = mean over the step's 5 s samples of sum_i P_i / (N_T * P(u_bar)) (minus reward_offset, 0 by
 default); P_i is the measured
-electrical power, P(u_bar) the DTU 10 MW power (libwake) at the episode's mean ambient wind speed,
+electrical power, P(u_bar) the turbine's power (libwake; DTU 10 MW unless `turbine`) at the episode's mean ambient wind speed,
 which is the scenario's nominal ws (10 m/s: constant and wd-wander scenarios keep the mean ws).
 
 Episodes (defaults, all constructor arguments): ws 10 m/s, TI 7 %, wind direction drawn uniformly
@@ -154,7 +154,7 @@ class WakeFarmVecEnv(VectorEnv):
                  attach_run_id: Optional[int] = None, sim_workers: int = 1,
                  obs_window_s: Optional[float] = None, obs_prev_action: bool = False,
                  inflow_ranges: Optional[dict] = None, wd_action: str = "absolute", wd_relative_deg: float = 5.0,
-                 reward_offset: float = 0.0, share_url: bool = False):
+                 reward_offset: float = 0.0, share_url: bool = False, layout: str = "", turbine: str = ""):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {sorted(MODES)}")
         self.scenario_mix = scenarios.parse_mix(scenario)  # ValueError: a clear one-line reason
@@ -212,7 +212,11 @@ class WakeFarmVecEnv(VectorEnv):
                        inflow_estimate_t=inflow_estimate_t, inflow_truth_t=inflow_truth_t,
                        sim_control_t=sim_control_t, sim_state_t=sim_state_t, yaw_rate_action_t=yaw_rate_action_t,
                        controller_status_t=controller_status_t)
-        self._wake = WakeModel()
+        # The farm: both processes get the same --layout / --turbine ("": the paper's row of DTU
+        # 10 MW); the turbine count comes from the simulator, the reward's P(u) from this turbine.
+        farm_args = [*(["--layout", layout] if layout else []), *(["--turbine", turbine] if turbine else [])]
+        self.layout, self.turbine = layout or "row3", turbine or "dtu10mw"
+        self._wake = WakeModel(turbine=turbine or None)
         # attach_run_id: join a simulator (--envs >= num_envs) and a controller (the mode's, with
         # --start-after = burn_in_s) already serving that run id on lcm_url / LCM_DEFAULT_URL;
         # nothing is started or closed, and episodes are numbered from the clock so that a
@@ -247,10 +251,10 @@ class WakeFarmVecEnv(VectorEnv):
             # the handshake: the processes leave the other 5 s samples' out (issue 12).
             start_sim_and_controller(
                 lambda argv, name: self._start(argv, penv, name), self.num_envs, self.run_id,
-                ["--truth", "replies", *extra_sim_args],
+                ["--truth", "replies", *farm_args, *extra_sim_args],
                 ["--mode", ctrl_mode, "--status", "events", "--start-after", repr(self.burn_in_s), "--model", model,
                  "--yaw-limit", repr(float(yaw_limit_deg)), "--input-timeout", repr(float(input_timeout_s)),
-                 *extra_controller_args], sim_workers=self.sim_workers, build=self._bdir)
+                 *farm_args, *extra_controller_args], sim_workers=self.sim_workers, build=self._bdir)
         try:
             if not self.attached:  # a running simulator announced its envs long ago: the handshake tells
                 self._bus.wait_idle(self.num_envs)

@@ -45,6 +45,8 @@ FARM_DEFAULTS = {
         "episode_s": 3600.0,        # agent control per episode (60 SAC-MPC / 360 SAC-RL steps)
         "burn_in_s": 300.0,         # greedy before the agent acts; no transitions
         "model": "niayifar-jimenez",
+        "layout": "row3",           # the farm (--layout: a name row3 | grid4x4 | hornsrev1, 'x,y;...' or a CSV)
+        "turbine": "dtu10mw",       # its turbine (--turbine: dtu10mw | v80 | PATH:D=<m>:hub=<m>)
         "yaw_limit_deg": 33.0,
         "sim_workers": 1,           # simulator processes the envs are split over (--env-ids blocks)
         "obs_window_s": 0.0,        # observation: rolling means over this many seconds of 5 s
@@ -127,7 +129,7 @@ def make_vec_env(cfg: dict):
                           yaw_limit_deg=f["yaw_limit_deg"], sim_workers=f["sim_workers"],
                           obs_window_s=obs_window_s(cfg), obs_prev_action=f["obs_prev_action"],
                           wd_action=f["wd_action"], wd_relative_deg=f["wd_relative_deg"],
-                          reward_offset=f["reward_offset"])
+                          reward_offset=f["reward_offset"], layout=f["layout"], turbine=f["turbine"])
 
 
 def obs_window_s(cfg: dict) -> float:
@@ -202,11 +204,20 @@ def _estimate_errors(res: dict) -> dict:
     return {k: (float(np.mean(v)) if v else None) for k, v in err.items()}
 
 
+def farm_kwargs(cfg: dict) -> dict:
+    """run_cases' layout / turbine of the config's farm ("" for the paper's defaults, so that the
+    processes' command lines and the cached baselines of earlier runs stay as they were)."""
+    f = cfg["farm"]
+    return {"layout": "" if f["layout"] == "row3" else f["layout"],
+            "turbine": "" if f["turbine"] == "dtu10mw" else f["turbine"]}
+
+
 def evaluate_baseline(cfg: dict, controller: str, run_dir=None) -> dict:
     """A baseline at the eval cases, cached in run_dir/eval/<controller>.json (same settings)."""
     e = cfg["eval"]
     settings = {"wds_deg": eval_wds(cfg), "ws_mps": e["ws_mps"], "ti": e["ti"], "seed": e["seed"],
-                "burn_in_s": e["burn_in_s"], "duration_s": e["duration_s"], "model": cfg["farm"]["model"]}
+                "burn_in_s": e["burn_in_s"], "duration_s": e["duration_s"], "model": cfg["farm"]["model"],
+                **{k: v for k, v in farm_kwargs(cfg).items() if v}}
     path = pathlib.Path(run_dir) / "eval" / f"{controller}.json" if run_dir else None
     if path and path.is_file():
         cached = json.loads(path.read_text())
@@ -214,7 +225,7 @@ def evaluate_baseline(cfg: dict, controller: str, run_dir=None) -> dict:
             return cached["result"]
     res = closed_loop.run_cases(controller, settings["wds_deg"], ws_mps=e["ws_mps"], ti=e["ti"], seed=e["seed"],
                                 burn_in_s=e["burn_in_s"], duration_s=e["duration_s"], model=settings["model"],
-                                traces=bool(e["traces"]), tool="wakesteer train")
+                                traces=bool(e["traces"]), tool="wakesteer train", **farm_kwargs(cfg))
     if path:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(".tmp")
@@ -231,7 +242,7 @@ def evaluate_policy(cfg: dict, actor, outdir, label: str = "") -> dict:
     return closed_loop.run_cases(POLICY_CONTROLLER[mode], eval_wds(cfg), ws_mps=e["ws_mps"], ti=e["ti"],
                                  seed=e["seed"], burn_in_s=e["burn_in_s"], duration_s=e["duration_s"],
                                  model=cfg["farm"]["model"], policy=info["policy_bin"], traces=bool(e["traces"]),
-                                 tool="wakesteer train")
+                                 tool="wakesteer train", **farm_kwargs(cfg))
 
 
 def export_trained(actor, cfg: dict, outdir, label: str = "", c_source: bool = True) -> dict:

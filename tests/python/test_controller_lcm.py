@@ -69,6 +69,25 @@ def test_eval_follows_a_time_varying_scenario(build_dir):
     assert bad.returncode != 0 and "wd-ramp:260" in bad.stderr, bad.stderr
 
 
+def test_eval_on_another_farm(build_dir):
+    """eval --layout grid4x4: 16 turbines in both processes, the idealised MPC ahead of greedy at
+    270 deg (four aligned rows); a policy made for the 3-turbine row is refused by name."""
+    _need_namespace()
+    common = ["--wd", "270", "--burn-in", "300", "--duration", "600", "--layout", "grid4x4"]
+    greedy = _eval(build_dir, 7908, "--controller", "greedy", *common)
+    mpc = _eval(build_dir, 7909, "--controller", "mpc-ideal", *common)
+    assert greedy["layout"] == "grid4x4" and greedy["turbine"] == "dtu10mw"
+    assert len(mpc["cases"][0]["mean_turbine_power_w"]) == 16
+    assert mpc["cases"][0]["mean_farm_power_w"] > 1.10 * greedy["cases"][0]["mean_farm_power_w"]  # 1000 s: +25 %
+    assert mpc["cases"][0]["deadline_misses"] == 0
+    env = dict(os.environ, LCM_DEFAULT_URL="udpm://239.255.76.67:7910?ttl=0", WAKESTEER_BUILD_DIR=str(build_dir))
+    policy = REPO_ROOT / "models" / "sac-mpc" / "policy.bin"
+    bad = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "eval.py"), "--controller",
+                          "mpc-policy", "--policy", str(policy), *common], capture_output=True, text=True,
+                         env=env, timeout=120)
+    assert bad.returncode != 0 and "16 turbines" in bad.stderr, bad.stderr[-2000:]
+
+
 @pytest.fixture
 def controller(build_dir, request):
     _need_namespace()

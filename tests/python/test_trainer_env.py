@@ -332,3 +332,17 @@ def test_scenario_mix_draws_per_episode():
     with pytest.raises(RuntimeError, match="wd-ramp:1"):  # the kind is known, its numbers are not
         with WakeFarmVecEnv(1, "sac-mpc", episode_s=60.0, burn_in_s=60.0, scenario="wd-ramp:1", **FAST) as env:
             env.reset(seed=1)
+
+
+def test_env_on_a_grid_of_v80():
+    """layout / turbine reach both processes: the observation and the action follow the farm (16
+    V80 at grid4x4: 48 observation values), the reward is normalised by the V80's power."""
+    _needs_lcm()
+    from wakesteer.trainer.env import WakeFarmVecEnv
+    with WakeFarmVecEnv(1, "sac-rl", episode_s=20.0, burn_in_s=60.0, layout="grid4x4", turbine="v80",
+                        **FAST) as env:
+        assert env.n_turbines == 16 and env.single_observation_space.shape == (48,)
+        assert env.single_action_space.shape == (16,)
+        env.reset(seed=3)
+        _, r, _, _, info = env.step(np.zeros((1, 16), np.float32))
+        assert info["power_w"].shape == (1, 16) and 0.3 < r[0] < 1.2  # the V80's 2 MW, not 10 MW

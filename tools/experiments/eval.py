@@ -52,6 +52,9 @@ def main(argv=None) -> int:
     ap.add_argument("--burn-in", type=float, default=300.0)
     ap.add_argument("--duration", type=float, default=1000.0)
     ap.add_argument("--seed", type=int, default=1, help="the simulator's seed (turbulence, a wander's path)")
+    ap.add_argument("--layout", default="", help="the farm: row3 (the paper's, default), grid4x4, hornsrev1, "
+                                                 "'x,y;x,y;...' [m] or a CSV of x_m,y_m")
+    ap.add_argument("--turbine", default="", help="dtu10mw (default), v80, or PATH:D=<m>:hub=<m> (a CSV table)")
     ap.add_argument("--scenario", default="", metavar="SPEC",
                     help="time-varying inflow in wakesteer-sim's --scenario syntax, e.g. wd-ramp:260:280:300:1300, "
                          "wd-wander:260:280, ws-step:8:11:800, ti-step:0.05:0.1:800, joined with ','; the clock "
@@ -85,7 +88,8 @@ def main(argv=None) -> int:
                                    burn_in_s=args.burn_in, duration_s=args.duration, model=args.model,
                                    policy=args.policy, yaw=args.yaw, traces=args.traces, timeout_s=args.timeout,
                                    share_url=args.share_url, attach=args.attach, lcm_log=args.lcm_log,
-                                   scenario=args.scenario, lut=args.lut)
+                                   scenario=args.scenario, lut=args.lut,
+                                   layout=args.layout, turbine=args.turbine)
     emit(result, args.json)
     return 0
 

@@ -144,7 +144,7 @@ def final_eval(algo: str, seed: int, root: pathlib.Path, overrides: list) -> dic
     ctrl = farm.POLICY_CONTROLLER[algo]
     paper = closed_loop.run_cases(ctrl, farm.eval_wds(cfg), ws_mps=e["ws_mps"], ti=e["ti"], seed=e["seed"],
                                   burn_in_s=e["burn_in_s"], duration_s=e["duration_s"], model=cfg["farm"]["model"],
-                                  policy=info["policy_bin"], traces=True, tool="wakesteer reproduce")
+                                  policy=info["policy_bin"], traces=True, tool="wakesteer reproduce", **farm.farm_kwargs(cfg))
     greedy = baseline(root, "greedy", cfg["eval"]["wds_deg"], e["seed"], cfg)
     result = {"algo": algo, "seed": seed, "env_steps": steps, "checkpoint": path.name, "policy": info,
               "paper_cases": {**farm._summary(paper, greedy), "estimate_abs_error": farm._estimate_errors(paper)},
@@ -153,7 +153,7 @@ def final_eval(algo: str, seed: int, root: pathlib.Path, overrides: list) -> dic
         wds = [float(w) for w in HELD_OUT_WDS.split(",")]
         r = closed_loop.run_cases(ctrl, wds, ws_mps=e["ws_mps"], ti=e["ti"], seed=s, burn_in_s=e["burn_in_s"],
                                   duration_s=e["duration_s"], model=cfg["farm"]["model"], policy=info["policy_bin"],
-                                  tool="wakesteer reproduce")
+                                  tool="wakesteer reproduce", **farm.farm_kwargs(cfg))
         result["held_out"][f"seed{s}"] = farm._summary(r, baseline(root, "greedy", HELD_OUT_WDS, s, cfg))
     out.mkdir(parents=True, exist_ok=True)
     (out / "paper_cases_traces.json").write_text(json.dumps(paper) + "\n")
@@ -162,7 +162,7 @@ def final_eval(algo: str, seed: int, root: pathlib.Path, overrides: list) -> dic
 
 
 def baseline(root: pathlib.Path, controller: str, wds: str, seed: int, cfg: dict, traces: bool = False) -> dict:
-    from wakesteer.trainer import closed_loop
+    from wakesteer.trainer import closed_loop, farm
     e = cfg["eval"]
     path = root / "baselines" / f"{controller}_wd{wds.replace(',', '-')}_seed{seed}.json"
     if path.is_file():
@@ -171,7 +171,7 @@ def baseline(root: pathlib.Path, controller: str, wds: str, seed: int, cfg: dict
             return r
     r = closed_loop.run_cases(controller, [float(w) for w in wds.split(",")], ws_mps=e["ws_mps"], ti=e["ti"], seed=seed,
                               burn_in_s=e["burn_in_s"], duration_s=e["duration_s"], model=cfg["farm"]["model"],
-                              traces=traces, tool="wakesteer reproduce")
+                              traces=traces, tool="wakesteer reproduce", **farm.farm_kwargs(cfg))
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(r) + "\n")
     return r
