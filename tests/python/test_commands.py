@@ -225,3 +225,17 @@ def test_bench_train():
     assert set(detail["peak_rss_mb"]) == {"trainer", "sim", "controller"}
     assert all(v > 0 for v in detail["peak_rss_mb"].values())
     assert profile["eval_s_each"] > 0 and profile["baselines_s"] > 0
+
+
+# ------------------------------------------------------------------------------- sim-figures
+
+def test_sim_figures_of_another_farm(tmp_path):
+    """sim-figures --layout: the flow picture of any farm (here 16 turbines under column-wise
+    yaw); a --yaw of the wrong length is one clear error."""
+    yaw = ",".join(["20", "15", "10", "0"] * 4)
+    proc = _launch("sim-figures", "--layout", "grid4x4", "--wd", "270", "--yaw", yaw, "--out", str(tmp_path))
+    rep = _one_json_line(proc)
+    assert rep["n_turbines"] == 16 and rep["mean_farm_power_w"] > 1e7
+    assert (tmp_path / "flow_grid4x4_wd270.png").read_bytes()[:8] == PNG_MAGIC
+    bad = _launch("sim-figures", "--layout", "grid4x4", "--yaw", "1,2,3", "--out", str(tmp_path))
+    assert bad.returncode != 0 and "3 values for 16 turbines" in bad.stderr

@@ -7,6 +7,9 @@
                      response stands out): rotor wind speeds of turbines 1 and 2 against the
                      advection times 5 D / U and 10 D / U
   summary.json       the numbers behind them
+With --layout L (a name such as grid4x4 or hornsrev1, 'x,y;...' or a CSV; --turbine T beside it) it
+draws that farm's hub-height flow instead, flow_<layout>_wd<wd>.png, at --wd with --yaw (one offset
+per turbine in layout order, or one for all; default 0: greedy).
 """
 from __future__ import annotations
 
@@ -34,6 +37,55 @@ def read_csv(path: pathlib.Path) -> dict:
     return {k: [float(r[k]) for r in rows] for k in rows[0]}
 
 
+def farm_flow(args) -> int:
+    """One instant (400 s) of a farm's hub-height flow under fixed yaw offsets."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from wakesteer.libwake import layout, turbine_table
+    try:
+        x_m, y_m = layout(args.layout, turbine=args.turbine)
+        diameter_m = turbine_table(args.turbine)["diameter_m"]
+        yaw = [float(v) for v in args.yaw.split(",")]
+    except ValueError as e:
+        raise SystemExit(f"wakesteer sim-figures: {e}") from None
+    n = len(x_m)
+    if len(yaw) not in (1, n):
+        raise SystemExit(f"wakesteer sim-figures: --yaw has {len(yaw)} values for {n} turbines")
+    yaw = yaw * n if len(yaw) == 1 else yaw
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        flow_csv = pathlib.Path(tmp) / "flow.csv"
+        stats = run_sim(args.binary, ["--layout", args.layout, "--turbine", args.turbine, "--wd", repr(args.wd),
+                                      "--hold-yaw", ",".join(map(repr, yaw)), "--burn-in", "300", "--duration", "100",
+                                      "--seed", str(args.seed), "--wake-margin", "6", "--flow", str(flow_csv)])
+        f = read_csv(flow_csv)
+    xs, ys = np.unique(f["x_m"]), np.unique(f["y_m"])
+    ws = np.array(f["ws_mps"]).reshape(len(xs), len(ys)).T
+    span = max(xs.max() - xs.min(), ys.max() - ys.min()) / diameter_m
+    fig, ax = plt.subplots(figsize=(10, 10 * (ys.max() - ys.min()) / max(xs.max() - xs.min(), 1.0) + 1.2))
+    im = ax.pcolormesh(xs / diameter_m, ys / diameter_m, ws, shading="auto", cmap="viridis", vmin=3, vmax=12)
+    flow_rad = np.arctan2(-np.cos(np.radians(args.wd)), -np.sin(np.radians(args.wd)))  # where the wind goes
+    for xi, yi, g in zip(x_m, y_m, yaw):
+        a = flow_rad + np.radians(g)  # the rotor's normal (offsets counter-clockwise positive)
+        dx, dy = -0.5 * np.sin(a), 0.5 * np.cos(a)
+        ax.plot([xi / diameter_m - dx, xi / diameter_m + dx], [yi / diameter_m - dy, yi / diameter_m + dy], "w-",
+                lw=max(0.8, 3.0 * 20.0 / max(span, 20.0)))
+    fig.colorbar(im, ax=ax, label="hub-height wind speed [m/s]", shrink=0.8)
+    ax.set(xlabel="x / D", ylabel="y / D", aspect="equal",
+           title=f"wakesteer-sim: {args.layout}, {n} x {args.turbine}, 10 m/s, TI 7 %, wd {args.wd:g} (t = 400 s)")
+    fig.tight_layout()
+    name = f"flow_{pathlib.Path(args.layout).stem if '/' in args.layout else args.layout}_wd{args.wd:g}.png"
+    fig.savefig(out / name, dpi=90)
+    plt.close(fig)
+    print(json.dumps({"figures": [str(out / name)], "n_turbines": n, "mean_farm_power_w": stats["mean_farm_power_w"],
+                      "wall_s": stats.get("wall_s")}))
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="wakesteer sim-figures", description=__doc__.split("\n\n")[0],
                                  epilog=__doc__.split("\n\n", 1)[1],
@@ -41,7 +93,13 @@ def main(argv=None) -> int:
     ap.add_argument("--binary", required=True, help="path of wakesteer-sim")
     ap.add_argument("--out", default="results/sim", help="output folder (default results/sim)")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--layout", help="draw this farm's flow (row3, grid4x4, hornsrev1, 'x,y;...' or a CSV)")
+    ap.add_argument("--turbine", default="dtu10mw", help="with --layout: dtu10mw, v80 or PATH:D=<m>:hub=<m>")
+    ap.add_argument("--wd", type=float, default=270.0, help="with --layout: the wind direction [deg]")
+    ap.add_argument("--yaw", default="0", help="with --layout: yaw offsets [deg], one per turbine or one for all")
     args = ap.parse_args(argv)
+    if args.layout:
+        return farm_flow(args)
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
