@@ -1,6 +1,6 @@
 # The controller's LCM layer and options, as a library: the process links it, and so does the
 # handler fuzz target (tests/fuzz), which drives it in-process over LCM's memq://.
-add_library(wakesteer_ctrl_server STATIC server.cpp)
+add_library(wakesteer_ctrl_server STATIC server.cpp options.cpp)
 target_include_directories(wakesteer_ctrl_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(wakesteer_ctrl_server PUBLIC wakesteer_ctrl_core wakesteer_lcm_cpp wakesteer_lcm_check
                                             PRIVATE wakesteer_common)
