@@ -5,7 +5,8 @@ add_library(libwake SHARED
   src/turbine_csv.cpp
   src/catalog.cpp
   src/farm.cpp
-  src/delay.cpp)
+  src/delay.cpp
+  src/reach.cpp)
 add_library(libwake::libwake ALIAS libwake)
 set_target_properties(libwake PROPERTIES
   OUTPUT_NAME wake                       # libwake.so

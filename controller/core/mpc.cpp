@@ -56,13 +56,19 @@ Mpc::Mpc(const MpcConfig &config, const std::vector<double> &x_m, const std::vec
   power_step_.assign(static_cast<size_t>(n_steps_) * n_, 0.0);
   eff_prev_.assign(n_, 0.0);
   position_.assign(n_, 0);
-  fixed_part_.assign(n_, 0.0);
   affected_.assign(n_, 0);
+  reach_.init(n_);
+  cone_.assign(static_cast<size_t>(n_) * n_, 0);
+  receiver_total_.assign(n_, 0.0);
+  varying_pos_.assign(static_cast<size_t>(n_) * n_, 0);
+  varying_count_.assign(n_, 0);
+  fixed_pos_.assign(n_, 0);
   frozen_.assign(n_, 0);
   out_of_service_.assign(n_, 0);
   const size_t entries = static_cast<size_t>(n_) * n_steps_;
   state_size_ = lw_delayed_state_size(wake_);
   prefix_state_.assign(entries * state_size_, 0.0);
+  scratch_state_.assign(state_size_, 0.0);
   state_of_.assign(entries, 0);
   j_row_.assign(entries, 0);
   same_as_previous_.assign(entries, 0);
@@ -71,6 +77,11 @@ Mpc::Mpc(const MpcConfig &config, const std::vector<double> &x_m, const std::vec
   memo_term_.assign(entries * kMemo, 0.0);
   memo_count_.assign(entries, 0);
   memo_next_.assign(entries, 0);
+  // Where the power does not drop with wind speed, less yaw never costs power (greedy_optimum).
+  const lw_turbine *table = lw_context_turbine(wake_);
+  int rising = 0;
+  while (rising + 1 < table->n_rows && table->power_w[rising + 1] >= table->power_w[rising]) ++rising;
+  power_monotone_to_mps_ = rising + 1 == table->n_rows ? std::numeric_limits<double>::infinity() : table->ws_mps[rising];
   // Plain DIRECT, not DIRECT-L: with 40 evaluations DIRECT-L's local bias keeps the upstream
   // turbine in a worse basin at wd 270 (-0.2 to -0.5 % J, measured), for +0.08 % at wd 265.
   nlopt_opt opt = nlopt_create(NLOPT_GN_DIRECT, 2);
@@ -140,40 +151,6 @@ void Mpc::fill_trajectory(int i) {
     traj_[static_cast<size_t>(max_delay_ + k) * n_ + i] = yaw0_[i] + psi_deg(o_[2 * i], o_[2 * i + 1], k * cfg_.dt_s);
 }
 
-// Sum_k P_i(k) omega(gamma_i(k)) over the horizon. Turbine i's power at step k depends only on its
-// own yaw then and on each upstream turbine's yaw d_ji steps earlier; where those inputs equal the
-// previous step's (before the ramps arrive, after they have settled) the power is reused.
-double Mpc::receiver_sum(int i, double *power_out, double *omega_out) {
-  const double *base = &traj_[0];
-  const int total_steps = max_delay_ + n_steps_ + 1;
-  double sum = 0.0, power = 0.0;
-  bool have_previous = false;
-  // Only the turbines propagated before i (and i) enter its power.
-  const int pos_i = position_[i];
-  for (int k = 1; k <= n_steps_; ++k) {
-    const int row = max_delay_ + k;
-    bool same = have_previous;
-    for (int p = 0; p <= pos_i; ++p) {
-      const int j = order_[p];
-      const int d = j == i ? 0 : delay_steps_[static_cast<size_t>(j) * n_ + i];
-      const double yaw = base[static_cast<size_t>(std::max(0, row - d)) * n_ + j];
-      if (!have_previous || yaw != eff_prev_[j]) same = false;
-      eff_prev_[j] = yaw;
-    }
-    if (!same) {
-      if (lw_evaluate_delayed_turbine(wake_, reinterpret_cast<const lw_inflow *>(&inflow_), base, total_steps, row,
-                                      delay_steps_.data(), i, &power) != LW_OK)
-        power = 0.0;
-      have_previous = true;
-    }
-    const double w = omega(base[static_cast<size_t>(row) * n_ + i]);
-    if (power_out) power_out[static_cast<size_t>(i) * n_steps_ + (k - 1)] = power;
-    if (omega_out) omega_out[static_cast<size_t>(i) * n_steps_ + (k - 1)] = w;
-    sum += power * w;
-  }
-  return sum;
-}
-
 bool Mpc::cost(const Inflow &inflow, const double *yaw0_deg, const double *o, double *j_out, CostDetail *detail) {
   if (!j_out || !prepare(inflow, yaw0_deg, o)) return false;
   if (detail) {
@@ -199,106 +176,7 @@ void Mpc::o1_bounds(int j, double *lo, double *hi) const {
 }
 
 bool Mpc::begin_turbine(const Inflow &inflow, const double *yaw0_deg, const double *o, int j) {
-  if (j < 0 || j >= n_ || !prepare(inflow, yaw0_deg, o)) return false;
-  current_j_ = j;
-  // Receivers whose power can depend on turbine j: j itself and every turbine downstream of it.
-  for (int i = 0; i < n_; ++i) affected_[i] = i == j || delay_steps_[static_cast<size_t>(j) * n_ + i] > 0;
-  for (int p = position_[j] + 1; p < n_; ++p) affected_[order_[p]] = 1;  // later in the propagation order
-  for (int i = 0; i < n_; ++i) {
-    fixed_part_[i] = affected_[i] ? 0.0 : receiver_sum(i, nullptr, nullptr);
-    if (affected_[i] && !prepare_receiver(i)) {
-      current_j_ = -1;
-      return false;
-    }
-  }
-  return true;
-}
-
-// Receiver i sees turbine t (at position p <= its own) at trajectory row k - d_ti, itself at row k.
-// The turbines before j in the order are propagated once here, per step, and saved; a step whose
-// delayed yaws of those turbines repeat the previous step's shares its saved state.
-bool Mpc::prepare_receiver(int i) {
-  const int j = current_j_, pos_i = position_[i], pos_j = position_[j];
-  const double *base = &traj_[0];
-  const int total_steps = max_delay_ + n_steps_ + 1;
-  auto delay = [this, i](int t) { return t == i ? 0 : delay_steps_[static_cast<size_t>(t) * n_ + i]; };
-  auto yaw_at = [this, base](int row, int t) { return base[static_cast<size_t>(row) * n_ + t]; };
-  for (int k = 1; k <= n_steps_; ++k) {
-    const size_t e = static_cast<size_t>(i) * n_steps_ + (k - 1);
-    const int row = max_delay_ + k;  // >= max_delay_ + 1 > every delay: no clamping at row 0
-    bool prefix_same = k > 1, rest_same = k > 1;
-    for (int p = 0; k > 1 && p <= pos_i; ++p) {
-      const int t = order_[p];
-      if (t == j || yaw_at(row - delay(t), t) == yaw_at(row - 1 - delay(t), t)) continue;
-      (p < pos_j ? prefix_same : rest_same) = false;
-    }
-    j_row_[e] = row - delay(j);
-    same_as_previous_[e] = prefix_same && rest_same;
-    omega_fixed_[e] = i == j ? 0.0 : omega(yaw_at(row, i));
-    memo_count_[e] = 0;
-    memo_next_[e] = 0;
-    if (prefix_same) {
-      state_of_[e] = state_of_[e - 1];
-    } else {
-      state_of_[e] = static_cast<int>(e);
-      if (lw_delayed_save_prefix(wake_, reinterpret_cast<const lw_inflow *>(&inflow_), base, total_steps, row,
-                                 delay_steps_.data(), i, pos_j, &prefix_state_[e * state_size_]) != LW_OK)
-        return false;
-    }
-  }
-  return true;
-}
-
-// receiver_sum(i) with j's trajectory the only input that changed since prepare_receiver(i): a step
-// whose j-yaw repeats the previous step's (and whose other inputs do) reuses its term, a step whose
-// j-yaw was seen before in this sub-problem takes it from the memo, the rest resume the saved state.
-// The same terms P omega, summed in the same order, as receiver_sum().
-double Mpc::affected_sum(int i) {
-  const int j = current_j_;
-  const double *base = &traj_[0];
-  const int total_steps = max_delay_ + n_steps_ + 1;
-  double sum = 0.0, term = 0.0, yaw_previous = 0.0;
-  for (int k = 1; k <= n_steps_; ++k) {
-    const size_t e = static_cast<size_t>(i) * n_steps_ + (k - 1);
-    const double yaw_j = base[static_cast<size_t>(j_row_[e]) * n_ + j];
-    if (!(k > 1 && same_as_previous_[e] && yaw_j == yaw_previous)) {
-      double *memo_yaw = &memo_yaw_[e * kMemo], *memo_term = &memo_term_[e * kMemo];
-      int hit = -1;
-      for (int m = 0; m < memo_count_[e]; ++m)
-        if (memo_yaw[m] == yaw_j) hit = m;
-      if (hit >= 0) {
-        term = memo_term[hit];
-      } else {
-        double power = 0.0;
-        if (lw_delayed_resume_turbine(wake_, reinterpret_cast<const lw_inflow *>(&inflow_), base, total_steps,
-                                      max_delay_ + k, delay_steps_.data(), i,
-                                      &prefix_state_[static_cast<size_t>(state_of_[e]) * state_size_],
-                                      &power) != LW_OK)
-          power = 0.0;
-        // Receiver j's own yaw is yaw_j; the others' is fixed.
-        term = power * (i == j ? omega(yaw_j) : omega_fixed_[e]);
-        const int slot = memo_next_[e];  // round robin: the oldest goes
-        memo_yaw[slot] = yaw_j;
-        memo_term[slot] = term;
-        memo_next_[e] = static_cast<unsigned char>((slot + 1) % kMemo);
-        if (memo_count_[e] < kMemo) ++memo_count_[e];
-      }
-    }
-    yaw_previous = yaw_j;
-    sum += term;
-  }
-  return sum;
-}
-
-double Mpc::turbine_objective(int j, double o1, double o2) {
-  if (j < 0) j = current_j_;
-  if (j < 0 || j != current_j_) return std::numeric_limits<double>::quiet_NaN();
-  o_[2 * j] = o1;
-  o_[2 * j + 1] = o2;
-  fill_trajectory(j);
-  double sum = 0.0;
-  for (int i = 0; i < n_; ++i) sum += affected_[i] ? affected_sum(i) : fixed_part_[i];
-  return cfg_.dt_s * sum;
+  return j >= 0 && j < n_ && prepare(inflow, yaw0_deg, o) && prepare_reach() && begin_subproblem(j);
 }
 
 Mpc::Solve Mpc::solve(const Inflow &inflow, const double *yaw0_deg) {
@@ -310,42 +188,80 @@ Mpc::Solve Mpc::solve(const Inflow &inflow, const double *yaw0_deg) {
   }
   std::vector<double> &o = plan_o_;
   std::fill(o.begin(), o.end(), 0.5);  // hold
-  if (!cost(inflow, yaw0_deg, o.data(), &result.j_hold)) return result;
-  nlopt_opt opt = static_cast<nlopt_opt>(opt_);
+  if (!prepare(inflow, yaw0_deg, o.data()) || !prepare_reach()) return result;
+  auto total = [this]() {  // J = dt sum_i sum_k P_i omega_i (paper Eq. 5), receivers in index order
+    double sum = 0.0;
+    for (int i = 0; i < n_; ++i) sum += receiver_total_[i];
+    return cfg_.dt_s * sum;
+  };
+  result.j_hold = total();
   int evaluations = 0;
-  std::pair<Mpc *, int *> data{this, &evaluations};
   // Back to front: the most downstream turbine first, each with the others at their current plan.
-  const std::vector<int> order = order_;
   for (int p = n_ - 1; p >= 0; --p) {
-    const int j = order[p];
+    const int j = order_[p];
     if (frozen_[j]) continue;  // held at its yaw0 (o = 0.5, 0.5)
-    if (!begin_turbine(inflow, yaw0_deg, o.data(), j)) return result;
-    double lb[2], ub[2];
-    o1_bounds(j, &lb[0], &ub[0]);
-    lb[1] = 0.0;
-    ub[1] = 1.0;
-    double x[2] = {std::clamp(o[2 * j], lb[0], ub[0]), o[2 * j + 1]};
-    const double hold = turbine_objective(j, x[0], x[1]);
-    if (ub[0] - lb[0] > 1e-12) {
-      nlopt_set_lower_bounds(opt, lb);
-      nlopt_set_upper_bounds(opt, ub);
-      nlopt_set_max_objective(opt, objective_callback, &data);
-      nlopt_set_maxeval(opt, cfg_.evals_per_turbine);
-      double best = 0.0;
-      const nlopt_result rc = nlopt_optimize(opt, x, &best);
-      if (rc < 0 || best * 1e9 < hold) {  // keep the current plan unless DIRECT found better
-        x[0] = std::clamp(o[2 * j], lb[0], ub[0]);
-        x[1] = o[2 * j + 1];
-      }
-    }
+    double x[2];
+    if (!optimise_turbine(j, x, &evaluations)) return result;
     o[2 * j] = x[0];
     o[2 * j + 1] = x[1];
   }
   result.evaluations = evaluations;
-  result.ok = cost(inflow, yaw0_deg, o.data(), &result.j_opt);
+  result.j_opt = total();  // the receivers' sums at the final plan (the incremental bookkeeping)
+  result.ok = true;
   std::copy(yaw0_deg, yaw0_deg + n_, plan_yaw0_.begin());  // the plan starts from here
   have_plan_ = true;
   return result;
+}
+
+bool Mpc::hold_is_optimal(int j) const {
+  // P_tab(U cos gamma) omega(gamma) does not increase with |gamma| (omega is log-concave and
+  // symmetric) where the table's power does not drop with speed: at yaw0 = 0 holding is best, and
+  // the search would keep the plan. (A misaligned turbine is still searched: turning it to 0 at
+  // once, its exact optimum, changes the landscape of the turbines upstream, and DIRECT's 40
+  // evaluations there found a 4.6 % worse plan on one of 40 row cases; its search is cheap.)
+  return yaw0_[j] == 0.0 && inflow_.ws_mps <= power_monotone_to_mps_;
+}
+
+bool Mpc::optimise_turbine(int j, double *x, int *evaluations) {
+  double lb[2], ub[2];
+  o1_bounds(j, &lb[0], &ub[0]);
+  lb[1] = 0.0;
+  ub[1] = 1.0;
+  x[0] = std::clamp(o_[2 * j], lb[0], ub[0]);
+  x[1] = o_[2 * j + 1];
+  const double start[2] = {x[0], x[1]};  // the plan's (the objective overwrites o_ while it runs)
+  const bool alone = reach_.size(j) == 1;  // its wake reaches no one: its own power only
+  if (out_of_service_[j] || (alone && hold_is_optimal(j))) {
+    if (x[0] == o_[2 * j] && x[1] == o_[2 * j + 1]) return true;  // plan and sums unchanged
+    o_[2 * j] = x[0];
+    o_[2 * j + 1] = x[1];
+    fill_trajectory(j);
+    return receiver_sum_reach(j, &receiver_total_[j]);
+  }
+  if (!begin_subproblem(j)) return false;
+  const double hold = turbine_objective(j, x[0], x[1]);
+  if (ub[0] - lb[0] > 1e-12) {
+    nlopt_opt opt = static_cast<nlopt_opt>(opt_);
+    std::pair<Mpc *, int *> data{this, evaluations};
+    nlopt_set_lower_bounds(opt, lb);
+    nlopt_set_upper_bounds(opt, ub);
+    nlopt_set_max_objective(opt, objective_callback, &data);
+    nlopt_set_maxeval(opt, cfg_.evals_per_turbine);
+    double best = 0.0;
+    const nlopt_result rc = nlopt_optimize(opt, x, &best);
+    if (rc < 0 || best * 1e9 < hold) {  // keep the current plan unless DIRECT found better
+      x[0] = start[0];
+      x[1] = start[1];
+    }
+  }
+  // The plan's trajectory for j, and the sums of the receivers it changes.
+  o_[2 * j] = x[0];
+  o_[2 * j + 1] = x[1];
+  fill_trajectory(j);
+  for (int i = 0; i < n_; ++i)
+    if (affected_[i]) receiver_total_[i] = affected_sum(i);
+  current_j_ = -1;
+  return true;
 }
 
 void Mpc::set_frozen(const unsigned char *frozen) {

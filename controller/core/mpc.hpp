@@ -7,6 +7,8 @@
 
 #include <libwake/libwake.h>
 
+#include "mpc_reach.hpp"
+
 #include <string>
 #include <vector>
 
@@ -23,6 +25,8 @@ struct MpcConfig {
   double yaw_limit_deg = 33.0;             // gamma_max of the penalty and the optimiser's bounds
   double penalty_steepness = 50.0;         // sigma(x) = 0.5 tanh(steepness x) + 0.5, x in rad
   int evals_per_turbine = 40;              // DIRECT's budget for one turbine's (o1, o2)
+  double reach_tolerance = 1e-12;          // a wake below this fraction of ws counts as not reaching
+                                           // (the reach sets of the solve; issue 15)
   int max_turbines = 128;
   int max_history_steps = 256;             // yaw history kept (>= the largest delay in steps)
   lw_turbine turbine{};                    // the farm's turbine type; DTU 10 MW when diameter_m == 0
@@ -88,8 +92,11 @@ class Mpc {
   // (public for tests that compare it with a dense grid search). j must be the turbine of the last
   // begin_turbine() (or -1 for it); NaN otherwise.
   double turbine_objective(int j, double o1, double o2);
-  // Prepare turbine_objective() for turbine j with the others at plan o (n x 2).
+  // Prepare turbine_objective() for turbine j with the others at plan o (n x 2): the inputs, the
+  // reach sets and every receiver's sum, then j's sub-problem.
   bool begin_turbine(const Inflow &inflow, const double *yaw0_deg, const double *o, int j);
+  // The reach sets of the last prepared inflow (tests: conservative against the full evaluation).
+  const ReachSets &reach() const { return reach_; }
   // Bounds on o1 that keep turbine j's planned yaw within the limit.
   void o1_bounds(int j, double *lo, double *hi) const;
 
@@ -105,8 +112,7 @@ class Mpc {
   std::vector<double> plan_yaw0_, prev_plan_o_, prev_plan_yaw0_;  // the plan's start, and the last one
   bool have_prev_plan_ = false, have_plan_ = false;
   std::vector<int> position_;     // [turbine]: its position in order_
-  std::vector<double> fixed_part_;  // per receiver: its sum when unaffected by turbine j
-  std::vector<unsigned char> affected_;
+  std::vector<unsigned char> affected_;  // [receiver]: in R(current_j_)
   std::vector<unsigned char> frozen_;  // [turbine]: held, not optimised
   std::vector<unsigned char> out_of_service_;  // [turbine]: as last given to the wake model
   Inflow inflow_{};
@@ -125,7 +131,29 @@ class Mpc {
   std::vector<double> memo_yaw_, memo_term_;  // [receiver][step][kMemo]
   std::vector<unsigned char> memo_count_, memo_next_;
 
+  // The solve's reach sets and the receivers' sums at the current plan (issue 15).
+  ReachSets reach_;
+  std::vector<unsigned char> cone_;     // [source][receiver]: direct wake reach at the inflow
+  std::vector<double> receiver_total_;  // [receiver]: its sum at the current plan
+  std::vector<int> varying_pos_;        // [receiver][n]: positions varying in j's sub-problem
+  std::vector<int> varying_count_;      // [receiver]
+  std::vector<int> fixed_pos_;          // scratch: a receiver's fixed sources
+  std::vector<double> scratch_state_;   // one libwake delayed state
+  double power_monotone_to_mps_ = 0.0;  // the power table does not decrease up to this wind speed
+
   bool prepare(const Inflow &inflow, const double *yaw0_deg, const double *o);
+  // Turbine t's advection delay to receiver i in steps (0 for i itself).
+  int delay_to(int t, int i) const { return t == i ? 0 : delay_steps_[static_cast<size_t>(t) * n_ + i]; }
+  // Reach sets for the prepared inflow and trajectories, then every receiver's sum (receiver_total_).
+  bool prepare_reach();
+  // receiver_sum() over the turbines that can reach i only (its reach-set influencers).
+  bool receiver_sum_reach(int i, double *sum);
+  // Turbine j's sub-problem: its affected receivers and their per-step data.
+  bool begin_subproblem(int j);
+  // Turbine j's best (o1, o2) into x (from the plan's), its receivers' sums updated.
+  bool optimise_turbine(int j, double *x, int *evaluations);
+  // For a turbine whose wake reaches no one: whether holding its yaw is its exact optimum.
+  bool hold_is_optimal(int j) const;
   void fill_trajectory(int i);
   // Sum over steps of turbine i's penalised power [W], reusing steps whose inputs repeat.
   double receiver_sum(int i, double *power_out, double *omega_out);

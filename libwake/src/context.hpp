@@ -55,6 +55,7 @@ struct lw_context {
   std::vector<double> yaw_pos_deg;      // yaw of the turbine at position p
   std::vector<double> ws_eff_pos, ct_pos, ti_eff_pos, power_pos;
   std::vector<lw_source_state> source_pos;
+  std::vector<int> subset_pos;          // positions of a subset propagation's targets, ascending
 };
 
 namespace libwake {
@@ -80,6 +81,14 @@ void propagate(lw_context &c, const lw_inflow &inflow, int last_position);
 // Running [0, m) and then [m, last_position + 1) is propagate(), operation for operation.
 void propagate_range(lw_context &c, const lw_inflow &inflow, int first_source, int end_source,
                      int last_position);
+
+// propagate_range() over chosen positions only: the sources (ascending), each's wake reaching the
+// targets (ascending) after it; last_position ends the propagation (its power, no wake).
+void propagate_subset(lw_context &c, const lw_inflow &inflow, const int *sources, int n_sources,
+                      const int *targets, int n_targets, int last_position);
+
+// The Jiménez deflection [m] at dw for the angle coefficient a, point by point (tan, no series).
+double jimenez_deflection_exact(const lw_context &c, double a, double dw);
 
 // Wake deficit [m/s] that a source at position p with state s causes at a point dw downstream and
 // hcw across (undeflected); also the deflected crosswind distance |hcw + deflection| via cw_out.

@@ -190,6 +190,102 @@ extern "C" lw_status lw_delayed_resume_turbine(lw_context *context, const lw_inf
   return LW_OK;
 }
 
+namespace {
+
+constexpr double kSubsetStateTag = 76418.75;  // marks a buffer written by lw_delayed_save_subset
+
+// A position list for receiver position pi: strictly ascending, within 0 .. pi, ending at pi when
+// it is the varying list (ends_at_receiver), before pi otherwise.
+bool valid_positions(const int *pos, int count, int pi, bool ends_at_receiver) {
+  if (count < 0 || count > pi + 1 || (count > 0 && !pos)) return false;
+  if (ends_at_receiver && (count < 1 || pos[count - 1] != pi)) return false;
+  for (int a = 0; a < count; ++a)
+    if (pos[a] < 0 || pos[a] > pi || (a > 0 && pos[a] <= pos[a - 1]) || (!ends_at_receiver && pos[a] == pi))
+      return false;
+  return true;
+}
+
+// Delayed yaws of the listed positions for the receiver at position pi (gather_delayed_yaw's rule).
+lw_status gather_listed_yaw(lw_context &c, const double *yaw_deg_ki, int k, const int *delay_steps_ji,
+                            int receiver, int pi, const int *pos, int count) {
+  const int n = c.n_turbines;
+  for (int a = 0; a < count; ++a) {
+    const int p = pos[a], j = c.order[p];
+    const int d = p == pi ? 0 : delay_steps_ji[j * n + receiver];
+    if (d < 0) return LW_ERR_RANGE;
+    const double yaw = yaw_deg_ki[static_cast<long>(std::max(0, k - d)) * n + j];
+    if (!std::isfinite(yaw)) return LW_ERR_NONFINITE;
+    c.yaw_pos_deg[p] = yaw;
+  }
+  return LW_OK;
+}
+
+}  // namespace
+
+extern "C" lw_status lw_delayed_save_subset(lw_context *context, const lw_inflow *inflow,
+                                            const double *yaw_deg_ki, int n_steps, int k,
+                                            const int *delay_steps_ji, int receiver, const int *fixed_pos,
+                                            int n_fixed, const int *varying_pos, int n_varying,
+                                            double *state) {
+  if (!state) return LW_ERR_ARGUMENT;
+  lw_status s = check_delayed_call(context, inflow, yaw_deg_ki, n_steps, k, delay_steps_ji, receiver);
+  if (s != LW_OK) return s;
+  lw_context &c = *context;
+  const int pi = position_of(c, receiver);
+  if (!valid_positions(fixed_pos, n_fixed, pi, false) || !valid_positions(varying_pos, n_varying, pi, true))
+    return LW_ERR_ARGUMENT;
+  // The targets: both lists merged (they must not share a position).
+  int a = 0, b = 0, m = 0;
+  while (a < n_fixed || b < n_varying) {
+    const bool take_fixed = b == n_varying || (a < n_fixed && fixed_pos[a] < varying_pos[b]);
+    if (a < n_fixed && b < n_varying && fixed_pos[a] == varying_pos[b]) return LW_ERR_ARGUMENT;
+    const int p = take_fixed ? fixed_pos[a++] : varying_pos[b++];
+    c.subset_pos[m++] = p;
+    c.deficit_acc[p] = 0.0;
+    c.added_ti_max[p] = 0.0;
+  }
+  s = gather_listed_yaw(c, yaw_deg_ki, k, delay_steps_ji, receiver, pi, fixed_pos, n_fixed);
+  if (s != LW_OK) return s;
+  propagate_subset(c, *inflow, fixed_pos, n_fixed, c.subset_pos.data(), m, pi);
+  state[kTag] = kSubsetStateTag;
+  state[kGeneration] = static_cast<double>(c.generation);
+  state[kWs] = inflow->ws_mps;
+  state[kWd] = inflow->wd_deg;
+  state[kTi] = inflow->ti;
+  state[kReceiver] = receiver;
+  state[kSources] = n_varying;
+  for (b = 0; b < n_varying; ++b) {
+    state[kHeader + b] = c.deficit_acc[varying_pos[b]];
+    state[kHeader + n_varying + b] = c.added_ti_max[varying_pos[b]];
+  }
+  return LW_OK;
+}
+
+extern "C" lw_status lw_delayed_resume_subset(lw_context *context, const lw_inflow *inflow,
+                                              const double *yaw_deg_ki, int n_steps, int k,
+                                              const int *delay_steps_ji, int receiver, const int *varying_pos,
+                                              int n_varying, const double *state, double *power_w) {
+  if (!state || !power_w) return LW_ERR_ARGUMENT;
+  lw_status s = check_delayed_call(context, inflow, yaw_deg_ki, n_steps, k, delay_steps_ji, receiver);
+  if (s != LW_OK) return s;
+  lw_context &c = *context;
+  if (state[kTag] != kSubsetStateTag || state[kGeneration] != static_cast<double>(c.generation) ||
+      state[kWs] != inflow->ws_mps || state[kWd] != inflow->wd_deg || state[kTi] != inflow->ti ||
+      state[kReceiver] != receiver || state[kSources] != n_varying)
+    return LW_ERR_ARGUMENT;
+  const int pi = position_of(c, receiver);
+  if (!valid_positions(varying_pos, n_varying, pi, true)) return LW_ERR_ARGUMENT;
+  s = gather_listed_yaw(c, yaw_deg_ki, k, delay_steps_ji, receiver, pi, varying_pos, n_varying);
+  if (s != LW_OK) return s;
+  for (int b = 0; b < n_varying; ++b) {
+    c.deficit_acc[varying_pos[b]] = state[kHeader + b];
+    c.added_ti_max[varying_pos[b]] = state[kHeader + n_varying + b];
+  }
+  propagate_subset(c, *inflow, varying_pos, n_varying, varying_pos, n_varying, pi);
+  *power_w = c.power_pos[pi];
+  return LW_OK;
+}
+
 extern "C" lw_status lw_downwind_order(lw_context *context, double wd_deg, int *order_out) {
   if (!context || !order_out) return LW_ERR_ARGUMENT;
   if (context->n_turbines <= 0) return LW_ERR_NO_LAYOUT;

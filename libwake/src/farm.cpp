@@ -148,6 +148,10 @@ lw_source_state make_source(const lw_context &c, double ws_eff, double ct, doubl
 
 }  // namespace
 
+double jimenez_deflection_exact(const lw_context &c, double a, double dw) {
+  return jimenez_deflection(c, a, dw, nullptr);
+}
+
 double point_deficit(const lw_context &c, const lw_source_state &s, double ws_ambient, double dw_m,
                      double hcw_m, const double *moments, double *cw_out, double *sigma_out) {
   return point_deficit_inline(c, s, ws_ambient, dw_m, hcw_m, moments, cw_out, sigma_out);
@@ -197,57 +201,90 @@ void propagate(lw_context &c, const lw_inflow &inflow, int last_position) {
   propagate_range(c, inflow, 0, last_position + 1, last_position);
 }
 
-void propagate_range(lw_context &c, const lw_inflow &inflow, int first_source, int end_source,
-                     int last_position) {
+namespace {
+
+// The source at position p: its inflow from the wakes accumulated at p, its power and thrust (into
+// the *_pos scratch). Its wake state into *s and true when it sheds a wake onto later positions;
+// false at last_position (the receiver) or for a turbine out of service.
+[[gnu::always_inline]] inline bool begin_source(lw_context &c, const lw_inflow &inflow, int p,
+                                                int last_position, lw_source_state *s,
+                                                const double **moments_row) {
   const lw_model_config &cfg = c.config;
   const bool squared = cfg.superposition == LW_SUPERPOSITION_SQUARED_SUM;
   const bool crespo = cfg.turbulence == LW_TURBULENCE_CRESPO_HERNANDEZ;
-  const bool jimenez = cfg.deflection == LW_DEFLECTION_JIMENEZ;
   const double ws = inflow.ws_mps, ti = inflow.ti;
-  const double rotor_r = 0.5 * c.turbine.diameter_m;
+  const int src = c.order[p];
+  // This turbine's inflow from the wakes of everything upstream of it.
+  const double ws_eff = ws - (squared ? std::sqrt(c.deficit_acc[p]) : c.deficit_acc[p]);
+  const double ti_eff = crespo ? std::sqrt(ti * ti + c.added_ti_max[p] * c.added_ti_max[p]) : ti;
+  double sin_yaw, cos_yaw;
+  sincos_deg(c.yaw_pos_deg[p], &sin_yaw, &cos_yaw);
+  double power = 0.0, ct = 0.0;
+  const bool in_service = !c.out_of_service[src];
+  if (in_service) c.table_index.power_ct(c.turbine, ws_eff * cos_yaw, &power, &ct);
+  ct *= cos_yaw * cos_yaw;
+  c.ws_eff_pos[p] = ws_eff;
+  c.ct_pos[p] = ct;
+  c.ti_eff_pos[p] = ti_eff;
+  c.power_pos[p] = power;
+  if (p == last_position) return false;
+  if (!in_service) {  // a stopped rotor: no thrust, no wake (its tower's is neglected)
+    c.source_pos[p] = lw_source_state{};
+    return false;
+  }
+  *s = make_source(c, ws_eff, ct, ti, ti_eff, sin_yaw, cos_yaw);
+  c.source_pos[p] = *s;
+  const bool need_moments =
+      cfg.deflection == LW_DEFLECTION_JIMENEZ && s->jimenez_a != 0.0 && std::fabs(s->jimenez_a) <= kTanSeriesMax;
+  if (need_moments && !c.moments_valid[p]) fill_jimenez_moments(c, p);
+  *moments_row = need_moments ? c.jimenez_moments.data() : nullptr;
+  return true;
+}
+
+// The wake of the source at position p (state s) at the later position q, into q's accumulators.
+[[gnu::always_inline]] inline void add_wake(lw_context &c, const lw_inflow &inflow, const lw_source_state &s,
+                                            const double *moments_base, int p, int q) {
+  const lw_model_config &cfg = c.config;
+  const int src = c.order[p], dst = c.order[q];
+  const double dw = c.dw_pos_m[dst] - c.dw_pos_m[src];
+  const double hcw = c.hcw_pos_m[dst] - c.hcw_pos_m[src];
+  const double *moments = moments_base ? moments_base + pair_index(c.max_turbines, p, q) * kTanTerms : nullptr;
+  double cw = 0.0, sigma = 0.0;
+  const double deficit = point_deficit_inline(c, s, inflow.ws_mps, dw, hcw, moments, &cw, &sigma);
+  c.deficit_acc[q] += cfg.superposition == LW_SUPERPOSITION_SQUARED_SUM ? deficit * deficit : deficit;
+  if (cfg.turbulence == LW_TURBULENCE_CRESPO_HERNANDEZ) {
+    // Area-overlap average of a top-hat added-TI wake of radius 2 sigma (Niayifar).
+    const double added = crespo_added_ti(cfg.crespo_c, s.ct, inflow.ti, dw, c.turbine.diameter_m) *
+                         overlap_area_factor(2.0 * sigma, 0.5 * c.turbine.diameter_m, cw);
+    c.added_ti_max[q] = std::max(c.added_ti_max[q], added);
+  }
+}
+
+}  // namespace
+
+void propagate_range(lw_context &c, const lw_inflow &inflow, int first_source, int end_source,
+                     int last_position) {
   for (int p = first_source; p < end_source; ++p) {
-    const int src = c.order[p];
-    // This turbine's inflow from the wakes of everything upstream of it.
-    const double ws_eff = ws - (squared ? std::sqrt(c.deficit_acc[p]) : c.deficit_acc[p]);
-    const double ti_eff = crespo ? std::sqrt(ti * ti + c.added_ti_max[p] * c.added_ti_max[p]) : ti;
-    double sin_yaw, cos_yaw;
-    sincos_deg(c.yaw_pos_deg[p], &sin_yaw, &cos_yaw);
-    double power = 0.0, ct = 0.0;
-    const bool in_service = !c.out_of_service[src];
-    if (in_service) c.table_index.power_ct(c.turbine, ws_eff * cos_yaw, &power, &ct);
-    ct *= cos_yaw * cos_yaw;
-    c.ws_eff_pos[p] = ws_eff;
-    c.ct_pos[p] = ct;
-    c.ti_eff_pos[p] = ti_eff;
-    c.power_pos[p] = power;
-    if (p == last_position) break;
-    if (!in_service) {  // a stopped rotor: no thrust, no wake (its tower's is neglected)
-      c.source_pos[p] = lw_source_state{};
+    lw_source_state s;
+    const double *moments = nullptr;
+    if (!begin_source(c, inflow, p, last_position, &s, &moments)) {
+      if (p == last_position) break;
       continue;
     }
+    for (int q = p + 1; q <= last_position; ++q) add_wake(c, inflow, s, moments, p, q);
+  }
+}
 
-    // Its wake on every turbine downstream in the order.
-    const lw_source_state s = make_source(c, ws_eff, ct, ti, ti_eff, sin_yaw, cos_yaw);
-    c.source_pos[p] = s;
-    const bool need_moments = jimenez && s.jimenez_a != 0.0 && std::fabs(s.jimenez_a) <= kTanSeriesMax;
-    if (need_moments && !c.moments_valid[p]) fill_jimenez_moments(c, p);
-    const double dw_src = c.dw_pos_m[src], hcw_src = c.hcw_pos_m[src];
-    for (int q = p + 1; q <= last_position; ++q) {
-      const int dst = c.order[q];
-      const double dw = c.dw_pos_m[dst] - dw_src;
-      const double hcw = c.hcw_pos_m[dst] - hcw_src;
-      const double *moments =
-          need_moments ? &c.jimenez_moments[pair_index(c.max_turbines, p, q) * kTanTerms] : nullptr;
-      double cw = 0.0, sigma = 0.0;
-      const double deficit = point_deficit_inline(c, s, ws, dw, hcw, moments, &cw, &sigma);
-      c.deficit_acc[q] += squared ? deficit * deficit : deficit;
-      if (crespo) {
-        // Area-overlap average of a top-hat added-TI wake of radius 2 sigma (Niayifar).
-        const double added = crespo_added_ti(cfg.crespo_c, ct, ti, dw, c.turbine.diameter_m) *
-                             overlap_area_factor(2.0 * sigma, rotor_r, cw);
-        c.added_ti_max[q] = std::max(c.added_ti_max[q], added);
-      }
-    }
+void propagate_subset(lw_context &c, const lw_inflow &inflow, const int *sources, int n_sources,
+                      const int *targets, int n_targets, int last_position) {
+  int first_target = 0;  // the targets after the current source start here (both lists ascend)
+  for (int a = 0; a < n_sources; ++a) {
+    const int p = sources[a];
+    lw_source_state s;
+    const double *moments = nullptr;
+    while (first_target < n_targets && targets[first_target] <= p) ++first_target;
+    if (!begin_source(c, inflow, p, last_position, &s, &moments)) continue;
+    for (int b = first_target; b < n_targets; ++b) add_wake(c, inflow, s, moments, p, targets[b]);
   }
 }
 
@@ -287,6 +324,7 @@ extern "C" lw_context *lw_context_create(int max_turbines, const lw_turbine *tur
                     &c->ti_eff_pos, &c->power_pos})
       v->assign(n, 0.0);
     c->source_pos.assign(n, lw_source_state{});
+    c->subset_pos.assign(n, 0);
   } catch (const std::bad_alloc &) {
     delete c;
     return fail(LW_ERR_NO_MEMORY);

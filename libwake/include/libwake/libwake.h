@@ -265,6 +265,37 @@ lw_status lw_delayed_resume_turbine(lw_context *context, const lw_inflow *inflow
                                     const int *delay_steps_ji, int receiver, const double *state,
                                     double *power_w);
 
+/* Subset evaluation for large farms (issue 15): a receiver's propagation over chosen positions of
+ * the downwind order only. fixed_pos (ascending, before the receiver's position) are the sources
+ * that hold between resumes; varying_pos (ascending, the receiver's own position last) those whose
+ * yaws may differ. lw_delayed_save_subset() propagates the fixed sources among the fixed and varying
+ * positions (every other position left out: no power, no wake) and saves the varying positions'
+ * accumulators into state; lw_delayed_resume_subset() restores them, propagates the varying
+ * sources among the varying positions with the yaws of step k and returns the receiver's power.
+ * The varying sources' wakes on the fixed ones are left out: the caller (lw_wake_reach's reach sets)
+ * vouches that they cannot reach them, nor the left-out positions the receiver. With every position
+ * before a split in fixed_pos and the rest in varying_pos this is lw_delayed_save_prefix /
+ * lw_delayed_resume_turbine bit for bit; otherwise the sums run in another order (round-off). The
+ * state (lw_delayed_state_size() doubles) belongs to the inflow, the receiver and the varying list
+ * it was saved with; neither call allocates. LW_ERR_ARGUMENT for lists that break these rules. */
+lw_status lw_delayed_save_subset(lw_context *context, const lw_inflow *inflow, const double *yaw_deg_ki,
+                                 int n_steps, int k, const int *delay_steps_ji, int receiver,
+                                 const int *fixed_pos, int n_fixed, const int *varying_pos, int n_varying,
+                                 double *state);
+lw_status lw_delayed_resume_subset(lw_context *context, const lw_inflow *inflow, const double *yaw_deg_ki,
+                                   int n_steps, int k, const int *delay_steps_ji, int receiver,
+                                   const int *varying_pos, int n_varying, const double *state,
+                                   double *power_w);
+
+/* Direct wake reach at one inflow: reach_ji[j * n + i] = 1 where turbine j's wake may change the
+ * inflow of turbine i by more than rel_tolerance * ws [m/s] (i later in the downwind order), for
+ * any yaw of j with |yaw| <= yaw_bound_deg and any thrust its table allows; 0 where it cannot. A
+ * bound, not the wake: the Gaussian's width at the largest expansion and initial width the model
+ * allows at this inflow, plus the largest Jiménez deflection. With the GCL Hill deflection every
+ * later turbine counts. Chains (j's wake changes t, t's changes i) are the caller's to follow. */
+lw_status lw_wake_reach(lw_context *context, const lw_inflow *inflow, double yaw_bound_deg,
+                        double rel_tolerance, unsigned char *reach_ji);
+
 /* Downwind order of the layout for a wind direction: order_out[p] = turbine at position p
  * (upstream first), as the evaluation uses it. */
 lw_status lw_downwind_order(lw_context *context, double wd_deg, int *order_out);
