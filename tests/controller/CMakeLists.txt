@@ -14,6 +14,12 @@ if(NOT WAKESTEER_SANITIZE)  # it interposes the allocator
   target_link_libraries(test_ctrl_control PRIVATE wakesteer_ctrl_core)
   wakesteer_strict(test_ctrl_control)
   add_test(NAME ctrl_control COMMAND test_ctrl_control)
+  # The solve's own allocations at 80 turbines; NLopt's are counted apart through --wrap.
+  add_executable(test_ctrl_mpc_alloc test_mpc_alloc.cpp)
+  target_link_libraries(test_ctrl_mpc_alloc PRIVATE wakesteer_ctrl_core)
+  target_link_options(test_ctrl_mpc_alloc PRIVATE -Wl,--wrap=nlopt_optimize -Wl,--wrap=nlopt_set_max_objective)
+  wakesteer_strict(test_ctrl_mpc_alloc)
+  add_test(NAME ctrl_mpc_alloc COMMAND test_ctrl_mpc_alloc)
 endif()
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/policy.cmake)

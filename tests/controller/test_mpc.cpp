@@ -1,5 +1,8 @@
 // The MPC core: basis function and penalty, the hold cost, the paper's case optimum, solution
-// quality against a dense grid search of the same sequential problem, and the solve's allocations.
+// quality against a dense grid search of the same sequential problem; for large farms (issue 15)
+// the incremental sub-problem cost against the full cost and the reach sets against the full
+// evaluation (the solve's allocations: test_mpc_alloc.cpp).
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -145,6 +148,142 @@ void test_turbine_type() {
   CHECK(dtu.cost({10, 270, 0.07}, zero, hold, &j_dtu) && j_dtu > 3.0 * j);
 }
 
+// A random farm of rows x cols turbines: a grid 4-8 D apart, each turbine moved by up to 1 D.
+void random_farm(std::mt19937_64 &rng, int rows, int cols, double diameter_m, std::vector<double> *x,
+                 std::vector<double> *y) {
+  std::uniform_real_distribution<double> spacing(4.0, 8.0), jitter(-1.0, 1.0);
+  const double dx = spacing(rng) * diameter_m, dy = spacing(rng) * diameter_m;
+  x->clear();
+  y->clear();
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      x->push_back(c * dx + jitter(rng) * diameter_m);
+      y->push_back(r * dy + jitter(rng) * diameter_m);
+    }
+}
+
+// A random case: inflow anywhere on the rose, starting yaws, and a plan within each turbine's bounds.
+struct RandomCase {
+  ctrl::Inflow inflow;
+  std::vector<double> yaw0, o;
+};
+RandomCase random_case(std::mt19937_64 &rng, ctrl::Mpc &mpc) {
+  const int n = mpc.n_turbines();
+  std::uniform_real_distribution<double> wd(0, 360), ws(6, 12), ti(0.04, 0.15), yaw(-20, 20), unit(0, 1);
+  RandomCase c{{ws(rng), wd(rng), ti(rng)}, std::vector<double>(n), std::vector<double>(2 * n, 0.5)};
+  for (double &v : c.yaw0) v = yaw(rng);
+  double j = 0;
+  CHECK(mpc.cost(c.inflow, c.yaw0.data(), c.o.data(), &j));  // sets yaw0 for o1_bounds()
+  for (int i = 0; i < n; ++i) {
+    double lo, hi;
+    mpc.o1_bounds(i, &lo, &hi);
+    c.o[2 * i] = lo + (hi - lo) * unit(rng);
+    c.o[2 * i + 1] = unit(rng);
+  }
+  return c;
+}
+
+// Turbine j's sub-problem cost (the receivers of R(j) re-evaluated from saved states, the others'
+// sums kept) against the full cost of the same plan, and a solve's J against the full cost of its
+// plan, on random 16- and 80-turbine farms: equal to the reach tolerance's effect (1e-12 of ws in
+// a wake), far below anything a plan decides on.
+void test_incremental_cost_equals_full_cost() {
+  constexpr double kMaxRelative = 1e-10;
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> unit(0, 1);
+  double worst = 0.0;
+  int compared = 0;
+  for (const int rows : {4, 8}) {
+    std::vector<double> x, y;
+    random_farm(rng, rows, rows == 4 ? 4 : 10, 178.3, &x, &y);
+    ctrl::MpcConfig cfg;
+    cfg.evals_per_turbine = 8;  // the solve's J bookkeeping, not its quality
+    ctrl::Mpc mpc(cfg, x, y);
+    const int n = mpc.n_turbines();
+    for (int trial = 0; trial < (n > 20 ? 1 : 4); ++trial) {
+      const RandomCase c = random_case(rng, mpc);
+      for (int pick = 0; pick < 3; ++pick) {
+        const int j = static_cast<int>(unit(rng) * n) % n;
+        CHECK(mpc.begin_turbine(c.inflow, c.yaw0.data(), c.o.data(), j));
+        double lo, hi, o1[3], o2[3], sub[3];
+        mpc.o1_bounds(j, &lo, &hi);
+        for (int t = 0; t < 3; ++t) {
+          o1[t] = lo + (hi - lo) * unit(rng);
+          o2[t] = unit(rng);
+          sub[t] = mpc.turbine_objective(j, o1[t], o2[t]);
+        }
+        for (int t = 0; t < 3; ++t) {
+          std::vector<double> o = c.o;
+          o[2 * j] = o1[t];
+          o[2 * j + 1] = o2[t];
+          double full = 0;
+          CHECK(mpc.cost(c.inflow, c.yaw0.data(), o.data(), &full));
+          worst = std::max(worst, std::fabs(sub[t] - full) / full);
+          ++compared;
+        }
+      }
+      const ctrl::Mpc::Solve s = mpc.solve(c.inflow, c.yaw0.data());
+      const std::vector<double> hold(2 * n, 0.5);
+      double full_opt = 0, full_hold = 0;
+      CHECK(s.ok && mpc.cost(c.inflow, c.yaw0.data(), mpc.plan().data(), &full_opt));
+      CHECK(mpc.cost(c.inflow, c.yaw0.data(), hold.data(), &full_hold));
+      worst = std::max({worst, std::fabs(s.j_opt - full_opt) / full_opt, std::fabs(s.j_hold - full_hold) / full_hold});
+      compared += 2;
+    }
+  }
+  std::printf("incremental vs full cost, %d comparisons on 16 and 80 turbines: worst %.2e relative\n", compared, worst);
+  CHECK(worst < kMaxRelative);
+}
+
+// The reach sets are conservative: a turbine outside R(j) gets no change of its power at any step
+// when j's plan changes (the full evaluation, every wake counted), beyond the tolerance's effect; the
+// sets are not the whole farm (the check has turbines to check), and turbines inside do change.
+void test_reach_sets_are_conservative() {
+  constexpr double kMaxChangeW = 1e-3;  // 1e-12 of ws in a wake moves a 10 MW turbine by ~1e-5 W
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> unit(0, 1);
+  double worst_outside_w = 0.0, largest_inside_w = 0.0;
+  long outside = 0;
+  for (const int rows : {4, 8}) {
+    std::vector<double> x, y;
+    random_farm(rng, rows, rows == 4 ? 4 : 10, 178.3, &x, &y);
+    ctrl::Mpc mpc(ctrl::MpcConfig{}, x, y);
+    const int n = mpc.n_turbines(), steps = mpc.n_steps();
+    for (int trial = 0; trial < (n > 20 ? 2 : 4); ++trial) {
+      const RandomCase c = random_case(rng, mpc);
+      ctrl::CostDetail before, after;
+      double j_cost = 0;
+      for (int pick = 0; pick < 3; ++pick) {
+        const int j = static_cast<int>(unit(rng) * n) % n;
+        CHECK(mpc.begin_turbine(c.inflow, c.yaw0.data(), c.o.data(), j));
+        std::vector<unsigned char> in_reach(n);
+        for (int i = 0; i < n; ++i) in_reach[i] = mpc.reach().reaches(j, i);
+        double lo, hi;
+        mpc.o1_bounds(j, &lo, &hi);
+        std::vector<double> o = c.o;
+        o[2 * j] = unit(rng) < 0.5 ? lo : hi;  // the largest change of yaw the bounds allow
+        o[2 * j + 1] = 0.0;
+        CHECK(mpc.cost(c.inflow, c.yaw0.data(), c.o.data(), &j_cost, &before));
+        CHECK(mpc.cost(c.inflow, c.yaw0.data(), o.data(), &j_cost, &after));
+        for (int i = 0; i < n; ++i) {
+          double change = 0.0;
+          for (int k = 0; k < steps; ++k) {
+            const size_t e = static_cast<size_t>(i) * steps + k;
+            change = std::max(change, std::fabs(after.power_w[e] - before.power_w[e]));
+          }
+          if (in_reach[i] && i != j) largest_inside_w = std::max(largest_inside_w, change);
+          if (!in_reach[i]) worst_outside_w = std::max(worst_outside_w, change), ++outside;
+        }
+      }
+    }
+  }
+  std::printf("reach sets: %ld turbines outside, their largest power change %.2e W; inside up to %.3g kW\n", outside,
+              worst_outside_w, largest_inside_w * 1e-3);
+  CHECK(outside > 100);
+  CHECK(worst_outside_w <= kMaxChangeW);
+  CHECK(largest_inside_w > 1e4);
+}
+
 }  // namespace
 
 int main() {
@@ -153,5 +292,7 @@ int main() {
   test_basis_and_penalty();
   test_hold_cost_and_paper_optimum();
   test_quality_against_grid();
+  test_incremental_cost_equals_full_cost();
+  test_reach_sets_are_conservative();
   return TEST_RESULT();
 }

@@ -44,7 +44,11 @@ namespace {
 struct Stats {
   double median_ms, p99_ms, max_ms, evals, allocs_per_solve;
   double cpu_median_ms, cpu_p99_ms, cpu_max_ms;
+  // --budget-check: J / J(10x budget) - 1 over the solves (negative: the 10x solve found more).
+  double j_gap_median = 0.0, j_gap_worst = 0.0;
 };
+
+constexpr int kBudgetFactor = 10;  // the reference solve's DIRECT budget, in multiples
 
 double thread_cpu_ms() {
   timespec t{};
@@ -64,9 +68,15 @@ void quantiles(std::vector<double> *v, double *median, double *p99, double *max)
 // Inflows: wd uniform in [wd_lo, wd_hi); wind_rose: solve s of n in the s-th of n equal sectors of
 // 360 deg (spread over the rose, whatever n). ws 7-12 m/s (below rated: where steering pays), TI
 // 5-12 %, starting yaws within +/-25 deg.
+// budget_check: each solve is repeated by an MPC with kBudgetFactor x the evaluations a turbine
+// (untimed), and J compared.
 Stats run(const ctrl::MpcConfig &config, const std::vector<double> &x, const std::vector<double> &y, int solves,
-          uint64_t seed, bool wind_rose) {
+          uint64_t seed, bool wind_rose, bool budget_check = false) {
   ctrl::Mpc mpc(config, x, y);
+  ctrl::MpcConfig big_config = config;
+  big_config.evals_per_turbine = kBudgetFactor * config.evals_per_turbine;
+  ctrl::Mpc big(big_config, x, y);
+  std::vector<double> gaps;
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> wd(260, 280), unit(0, 1), ws(7, 12), ti(0.05, 0.12), yaw(-25, 25);
   std::vector<double> times, cpu_times, yaw0(x.size());
@@ -86,6 +96,10 @@ Stats run(const ctrl::MpcConfig &config, const std::vector<double> &x, const std
     times.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
     cpu_times.push_back(c1 - c0);
     evals += r.evaluations;
+    if (budget_check) {
+      const ctrl::Mpc::Solve reference = big.solve(in, yaw0.data());
+      gaps.push_back(r.j_opt / reference.j_opt - 1.0);
+    }
   }
   Stats st{};
   quantiles(&times, &st.median_ms, &st.p99_ms, &st.max_ms);
@@ -93,11 +107,16 @@ Stats run(const ctrl::MpcConfig &config, const std::vector<double> &x, const std
   const double n = static_cast<double>(solves);
   st.evals = static_cast<double>(evals) / n;
   st.allocs_per_solve = static_cast<double>(g_allocs) / n;
+  if (budget_check) {
+    std::sort(gaps.begin(), gaps.end());
+    st.j_gap_median = gaps[gaps.size() / 2];
+    st.j_gap_worst = gaps.front();
+  }
   return st;
 }
 
 // --layout L [--turbine T]: one farm over the wind rose.
-int run_farm(const std::string &layout, const std::string &turbine_spec, int solves) {
+int run_farm(const std::string &layout, const std::string &turbine_spec, int solves, bool budget_check) {
   ctrl::MpcConfig config;
   std::vector<double> x, y;
   std::string error;
@@ -105,15 +124,19 @@ int run_farm(const std::string &layout, const std::string &turbine_spec, int sol
     std::fprintf(stderr, "wakesteer-bench-mpc: %s\n", error.c_str());
     return 2;
   }
-  const Stats s = run(config, x, y, solves, 3, true);
+  const Stats s = run(config, x, y, solves, 3, true, budget_check);
+  char check[160] = "";
+  if (budget_check)
+    std::snprintf(check, sizeof check, ",\"budget_check_factor\":%d,\"j_gap_pct_median\":%.4f,\"j_gap_pct_worst\":%.4f",
+                  kBudgetFactor, 100.0 * s.j_gap_median, 100.0 * s.j_gap_worst);
   std::printf("{\"bench\":\"mpc\",\"layout\":\"%s\",\"turbine\":\"%s\",\"n_turbines\":%zu,\"solves\":%d,"
               "\"solve_ms_median\":%.3f,\"solve_ms_p99\":%.3f,\"solve_ms_max\":%.3f,"
               "\"cpu_ms_median\":%.3f,\"cpu_ms_p99\":%.3f,\"cpu_ms_max\":%.3f,\"evals_per_solve\":%.1f,"
               "\"nlopt_heap_allocs_per_solve\":%.1f,\"wd_deg\":\"0-360\",\"ws_mps\":\"7-12\",\"dt_s\":5,"
-              "\"horizon_s\":500,\"evals_per_turbine\":%d}\n",
+              "\"horizon_s\":500,\"evals_per_turbine\":%d%s}\n",
               layout.c_str(), turbine_spec.empty() ? wakesteer::cli::kDefaultTurbine : turbine_spec.c_str(), x.size(),
               solves, s.median_ms, s.p99_ms, s.max_ms, s.cpu_median_ms, s.cpu_p99_ms, s.cpu_max_ms, s.evals,
-              s.allocs_per_solve, config.evals_per_turbine);
+              s.allocs_per_solve, config.evals_per_turbine, check);
   return 0;
 }
 
@@ -160,16 +183,18 @@ void loop_run(int steps, long *loop_allocs, long *rss_growth_kb) {
 
 const char *kUsage =
     "usage: wakesteer-bench-mpc [--solves N3 N16]\n"
-    "       wakesteer-bench-mpc --layout L [--turbine T] [--solves N]\n"
+    "       wakesteer-bench-mpc --layout L [--turbine T] [--solves N] [--budget-check]\n"
     "Prints one JSON line of MPC solve times: the paper's row (N3 solves, default 1000) and the 4 x 4\n"
     "grid (N16, default 100); or, with --layout, that farm (N solves, default 100) at inflows spread\n"
     "over the wind rose. L and T as the processes take them: row3 | grid4x4 | hornsrev1 | 'x,y;...' |\n"
-    "a CSV; dtu10mw | v80 | PATH:D=<m>:hub=<m>.\n";
+    "a CSV; dtu10mw | v80 | PATH:D=<m>:hub=<m>. --budget-check repeats each solve with 10x the DIRECT\n"
+    "evaluations a turbine (untimed) and adds J / J(10x) - 1 in %: its median and worst.\n";
 
 int main(int argc, char **argv) {
   int solves3 = 1000, solves16 = 100, solves_farm = 100;
   int solves_given = 0;  // 1: --solves N, 2: --solves N3 N16
   std::string layout, turbine;
+  bool budget_check = false;
   for (int a = 1; a < argc; ++a) {
     const auto count = [&](int *out) {  // a positive whole number
       double v = 0;
@@ -196,6 +221,8 @@ int main(int argc, char **argv) {
         }
         solves_given = 2;
       }
+    } else if (!std::strcmp(argv[a], "--budget-check")) {
+      budget_check = true;
     } else if (!std::strcmp(argv[a], "--layout") && a + 1 < argc) {
       layout = argv[++a];
     } else if (!std::strcmp(argv[a], "--turbine") && a + 1 < argc) {
@@ -211,7 +238,11 @@ int main(int argc, char **argv) {
       std::fprintf(stderr, "wakesteer-bench-mpc: with --layout, --solves takes one count\n");
       return 2;
     }
-    return run_farm(layout, turbine, solves_farm);
+    return run_farm(layout, turbine, solves_farm, budget_check);
+  }
+  if (budget_check) {
+    std::fprintf(stderr, "wakesteer-bench-mpc: --budget-check needs --layout\n");
+    return 2;
   }
   if (solves_given == 1) {
     std::fprintf(stderr, "wakesteer-bench-mpc: without --layout, --solves takes two counts (N3 N16)\n");
