@@ -288,6 +288,110 @@ static void test_delayed_resume(void) {
   CHECK(lw_delayed_state_size(NULL) == 0);
 }
 
+/* The subset save/resume (issue 15): with the prefix split it is lw_evaluate_delayed_turbine bit for
+ * bit (also after the varying yaws change); a receiver with every source left out has the free
+ * stream's power; lists that break the rules and states of the other kind are refused. */
+static void test_delayed_subset(void) {
+  enum { N = 9, N_STEPS = 40 };
+  double x[N], y[N];
+  for (int i = 0; i < N; ++i) { /* the staggered 3 x 3 farm of test_delayed_resume */
+    x[i] = (i % 3) * 5.0 * 178.3 + (i / 3) * 150.0;
+    y[i] = (i / 3) * 2.5 * 178.3;
+  }
+  const lw_inflow inflow = {9.0, 268.0, 0.08};
+  static double traj[N_STEPS * N], changed[N_STEPS * N];
+  for (int k = 0; k < N_STEPS; ++k)
+    for (int i = 0; i < N; ++i) traj[k * N + i] = (k >= 5 + 3 * i && k < 30) ? 4.0 * i - 16.0 : 2.0 * i - 8.0;
+  const char *const *names = lw_model_config_names();
+  for (int mdl = 0; names[mdl]; ++mdl) {
+    lw_context *c = make_context(names[mdl], N);
+    CHECK(lw_set_layout(c, N, x, y) == LW_OK);
+    int steps[N * N], order[N], pos[N], fixed[N], varying[N];
+    CHECK(lw_delay_matrix(c, inflow.ws_mps, inflow.wd_deg, 10.0, NULL, steps) == LW_OK);
+    CHECK(lw_downwind_order(c, inflow.wd_deg, order) == LW_OK);
+    for (int p = 0; p < N; ++p) pos[order[p]] = p;
+    const size_t size = lw_delayed_state_size(c);
+    double *state = malloc(size * sizeof *state);
+    CHECK(state != NULL);
+    if (!state) return;
+    long compared = 0;
+    for (int r = 0; r < N; ++r) {
+      for (int m = 0; m <= pos[r]; ++m) {
+        int n_fixed = 0, n_varying = 0;
+        for (int p = 0; p <= pos[r]; ++p) {
+          if (p < m) fixed[n_fixed++] = p;
+          else varying[n_varying++] = p;
+        }
+        memcpy(changed, traj, sizeof traj);
+        for (int k = 0; k < N_STEPS; ++k)
+          for (int p = m; p < N; ++p) changed[k * N + order[p]] += 7.0 + 0.1 * k;
+        for (int k = 0; k < N_STEPS; k += 9) {
+          double direct = 0, resumed = 0;
+          CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, k, steps, r, fixed, n_fixed, varying, n_varying,
+                                       state) == LW_OK);
+          CHECK(lw_delayed_resume_subset(c, &inflow, changed, N_STEPS, k, steps, r, varying, n_varying, state,
+                                         &resumed) == LW_OK);
+          CHECK(lw_evaluate_delayed_turbine(c, &inflow, changed, N_STEPS, k, steps, r, &direct) == LW_OK);
+          CHECK(same_bits(direct, resumed));
+          ++compared;
+        }
+      }
+    }
+    CHECK(compared > 150);
+
+    /* Every source left out: the free stream's power at the receiver's own yaw. */
+    const int last = order[N - 1], pl = N - 1;
+    double alone = 0, free_power = 0;
+    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 3, steps, last, NULL, 0, &pl, 1, state) == LW_OK);
+    CHECK(lw_delayed_resume_subset(c, &inflow, traj, N_STEPS, 3, steps, last, &pl, 1, state, &alone) == LW_OK);
+    lw_turbine_power_ct(lw_context_turbine(c), inflow.ws_mps, traj[3 * N + last], &free_power, NULL);
+    CHECK(free_power > 1e6 && fabs(alone - free_power) <= 1e-12 * free_power); /* its own table path */
+
+    /* Refusals. */
+    const int unsorted[2] = {1, 0}, to_last[2] = {0, N - 1}, other_end[2] = {0, 1};
+    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 0, steps, last, unsorted, 2, &pl, 1, state) ==
+          LW_ERR_ARGUMENT);
+    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 0, steps, last, NULL, 0, other_end, 2, state) ==
+          LW_ERR_ARGUMENT); /* the varying list must end at the receiver */
+    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 0, steps, last, to_last, 1, to_last, 2, state) ==
+          LW_ERR_ARGUMENT); /* a position in both lists */
+    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 0, steps, last, to_last, 2, &pl, 1, state) ==
+          LW_ERR_ARGUMENT); /* the receiver among the fixed */
+    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 0, steps, last, NULL, 0, to_last, 2, state) == LW_OK);
+    CHECK(lw_delayed_resume_subset(c, &inflow, traj, N_STEPS, 0, steps, last, &pl, 1, state, &alone) ==
+          LW_ERR_ARGUMENT); /* another varying list */
+    CHECK(lw_delayed_resume_turbine(c, &inflow, traj, N_STEPS, 0, steps, last, state, &alone) == LW_ERR_ARGUMENT);
+    CHECK(lw_delayed_save_prefix(c, &inflow, traj, N_STEPS, 0, steps, last, 2, state) == LW_OK);
+    CHECK(lw_delayed_resume_subset(c, &inflow, traj, N_STEPS, 0, steps, last, &pl, 1, state, &alone) ==
+          LW_ERR_ARGUMENT); /* a prefix state */
+    free(state);
+    lw_context_destroy(c);
+  }
+}
+
+/* lw_wake_reach: later positions only; the row along the wind reached, a turbine 20 D aside not (at
+ * 5 D downstream), every later one with the GCL Hill deflection; bad arguments refused. */
+static void test_wake_reach(void) {
+  const double x[3] = {0.0, 891.5, 891.5}, y[3] = {0.0, 0.0, 20 * 178.3};
+  const lw_inflow inflow = {10.0, 270.0, 0.07};
+  unsigned char reach[9];
+  lw_context *c = make_context("niayifar-jimenez", 3);
+  CHECK(lw_set_layout(c, 3, x, y) == LW_OK);
+  CHECK(lw_wake_reach(c, &inflow, 33.0, 1e-12, reach) == LW_OK);
+  CHECK(reach[0 * 3 + 1] == 1 && reach[0 * 3 + 2] == 0);
+  CHECK(reach[1 * 3 + 0] == 0 && reach[2 * 3 + 0] == 0 && reach[0] == 0 && reach[4] == 0 && reach[8] == 0);
+  CHECK(lw_wake_reach(c, &inflow, 33.0, 0.0, reach) == LW_ERR_RANGE);
+  CHECK(lw_wake_reach(c, &inflow, 33.0, 1.0, reach) == LW_ERR_RANGE);
+  CHECK(lw_wake_reach(c, &inflow, NAN, 1e-12, reach) == LW_ERR_NONFINITE);
+  CHECK(lw_wake_reach(c, &inflow, 33.0, 1e-12, NULL) == LW_ERR_ARGUMENT);
+  lw_context_destroy(c);
+  c = make_context("bastankhah-hill", 3);
+  CHECK(lw_set_layout(c, 3, x, y) == LW_OK);
+  CHECK(lw_wake_reach(c, &inflow, 33.0, 1e-12, reach) == LW_OK);
+  CHECK(reach[0 * 3 + 1] == 1 && reach[0 * 3 + 2] == 1 && reach[1 * 3 + 0] == 0);
+  lw_context_destroy(c);
+}
+
 static void test_batch_and_flow_field(void) {
   const char *const *names = lw_model_config_names();
   for (int m = 0; names[m]; ++m) {
@@ -402,6 +506,8 @@ int main(void) {
   test_yaw_history();
   test_delayed_power();
   test_delayed_resume();
+  test_delayed_subset();
+  test_wake_reach();
   test_batch_and_flow_field();
   return TEST_RESULT();
 }

@@ -17,6 +17,7 @@ int main(void) {
   static double yaw_batch[8 * N], power_batch[8 * N], traj[STEPS * N], field_x[50], field_y[50],
       field[50];
   static int delay_steps[N * N];
+  static unsigned char reach[N * N];
   static double state[8 + 2 * N]; /* checked against lw_delayed_state_size below */
   for (int i = 0; i < N; ++i) { /* an 8 x 5 staggered farm */
     x[i] = (i % 8) * 5.0 * 178.3 + (i / 8 % 2) * 300.0;
@@ -62,6 +63,15 @@ int main(void) {
       CHECK(lw_delayed_resume_turbine(c, &inflows[r], traj, STEPS, STEPS - 1, delay_steps, order[N - 1], state,
                                       &resumed) == LW_OK);
       CHECK(resumed == power[order[N - 1]]);
+      /* The subset pair (the same split) and the reach cone (issue 15). */
+      int fixed_pos[N], varying_pos[N];
+      for (int p = 0; p < N; ++p) *(p < N / 2 ? &fixed_pos[p] : &varying_pos[p - N / 2]) = p;
+      CHECK(lw_delayed_save_subset(c, &inflows[r], traj, STEPS, STEPS - 1, delay_steps, order[N - 1], fixed_pos,
+                                   N / 2, varying_pos, N - N / 2, state) == LW_OK);
+      CHECK(lw_delayed_resume_subset(c, &inflows[r], traj, STEPS, STEPS - 1, delay_steps, order[N - 1], varying_pos,
+                                     N - N / 2, state, &resumed) == LW_OK);
+      CHECK(resumed == power[order[N - 1]]);
+      CHECK(lw_wake_reach(c, &inflows[r], 33.0, 1e-12, reach) == LW_OK);
       CHECK(lw_yaw_history_push(h, yaw) == LW_OK);
       CHECK(lw_yaw_history_copy_recent(h, STEPS, traj) == LW_OK);
     }
