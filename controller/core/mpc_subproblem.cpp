@@ -74,9 +74,9 @@ bool Mpc::receiver_sum_reach(int i, double *sum_out) {
     }
     if (!same) {
       if (lw_delayed_save_subset(wake_, &inflow, base, total_steps, row, delay_steps_.data(), i, fixed_pos_.data(),
-                                 n_fixed, &pos_i, 1, scratch_state_.data()) != LW_OK ||
+                                 n_fixed, &pos_i, 1, cone_.data(), scratch_state_.data()) != LW_OK ||
           lw_delayed_resume_subset(wake_, &inflow, base, total_steps, row, delay_steps_.data(), i, &pos_i, 1,
-                                   scratch_state_.data(), &power) != LW_OK)
+                                   cone_.data(), scratch_state_.data(), &power) != LW_OK)
         return false;
     }
     sum += power * omega(base[static_cast<size_t>(row) * n_ + i]);
@@ -134,7 +134,7 @@ bool Mpc::prepare_receiver(int i) {
     } else {
       state_of_[e] = static_cast<int>(e);
       if (lw_delayed_save_subset(wake_, &inflow, base, total_steps, row, delay_steps_.data(), i, fixed_pos_.data(),
-                                 n_fixed, varying, n_varying, &prefix_state_[e * state_size_]) != LW_OK)
+                                 n_fixed, varying, n_varying, cone_.data(), &prefix_state_[e * state_size_]) != LW_OK)
         return false;
     }
   }
@@ -165,7 +165,7 @@ double Mpc::affected_sum(int i) {
       } else {
         double power = 0.0;
         if (lw_delayed_resume_subset(wake_, &inflow, base, total_steps, max_delay_ + k, delay_steps_.data(), i,
-                                     varying, varying_count_[i],
+                                     varying, varying_count_[i], cone_.data(),
                                      &prefix_state_[static_cast<size_t>(state_of_[e]) * state_size_], &power) != LW_OK)
           power = 0.0;
         // Receiver j's own yaw is yaw_j; the others' is fixed.

@@ -42,6 +42,7 @@ struct lw_context {
   double geometry_wd_deg = 0.0;
   std::vector<double> dw_pos_m, hcw_pos_m;   // [turbine]
   std::vector<int> order;                    // order[p] = turbine at downwind position p
+  std::vector<int> position;                 // position[turbine] = p: order's inverse
   std::vector<unsigned char> out_of_service; // [turbine]: no power, no thrust, no wake
   // Jiménez moments per ordered pair p < q: M_n = sum_k w_k trapz_weight_k w_k^(2n+1) with
   // w_k = (1 + beta x_k / D)^-2, so deflection = dw sum_n tan_coeff_n A^(2n+1) M_n.
@@ -83,9 +84,10 @@ void propagate_range(lw_context &c, const lw_inflow &inflow, int first_source, i
                      int last_position);
 
 // propagate_range() over chosen positions only: the sources (ascending), each's wake reaching the
-// targets (ascending) after it; last_position ends the propagation (its power, no wake).
+// targets (ascending) after it where reach_ji ([source][receiver] by turbine; null: everywhere)
+// says it can; last_position ends the propagation (its power, no wake).
 void propagate_subset(lw_context &c, const lw_inflow &inflow, const int *sources, int n_sources,
-                      const int *targets, int n_targets, int last_position);
+                      const int *targets, int n_targets, int last_position, const unsigned char *reach_ji);
 
 // The Jiménez deflection [m] at dw for the angle coefficient a, point by point (tan, no series).
 double jimenez_deflection_exact(const lw_context &c, double a, double dw);

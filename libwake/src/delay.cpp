@@ -68,12 +68,8 @@ extern "C" lw_status lw_evaluate_delayed(lw_context *context, const lw_inflow *i
 
 namespace {
 
-// Downwind position of a turbine in the cached order (bounded by n).
-int position_of(const lw_context &c, int turbine) {
-  int p = 0;
-  while (c.order[p] != turbine) ++p;
-  return p;
-}
+// Downwind position of a turbine in the cached order.
+int position_of(const lw_context &c, int turbine) { return c.position[turbine]; }
 
 // Yaw that the receiver at position pi sees from positions first..pi-1 (each as it was d_ji steps
 // before k) and its own at k, into yaw_pos_deg; LW_ERR_RANGE for a negative delay, LW_ERR_NONFINITE
@@ -226,7 +222,7 @@ extern "C" lw_status lw_delayed_save_subset(lw_context *context, const lw_inflow
                                             const double *yaw_deg_ki, int n_steps, int k,
                                             const int *delay_steps_ji, int receiver, const int *fixed_pos,
                                             int n_fixed, const int *varying_pos, int n_varying,
-                                            double *state) {
+                                            const unsigned char *reach_ji, double *state) {
   if (!state) return LW_ERR_ARGUMENT;
   lw_status s = check_delayed_call(context, inflow, yaw_deg_ki, n_steps, k, delay_steps_ji, receiver);
   if (s != LW_OK) return s;
@@ -246,7 +242,7 @@ extern "C" lw_status lw_delayed_save_subset(lw_context *context, const lw_inflow
   }
   s = gather_listed_yaw(c, yaw_deg_ki, k, delay_steps_ji, receiver, pi, fixed_pos, n_fixed);
   if (s != LW_OK) return s;
-  propagate_subset(c, *inflow, fixed_pos, n_fixed, c.subset_pos.data(), m, pi);
+  propagate_subset(c, *inflow, fixed_pos, n_fixed, c.subset_pos.data(), m, pi, reach_ji);
   state[kTag] = kSubsetStateTag;
   state[kGeneration] = static_cast<double>(c.generation);
   state[kWs] = inflow->ws_mps;
@@ -264,7 +260,8 @@ extern "C" lw_status lw_delayed_save_subset(lw_context *context, const lw_inflow
 extern "C" lw_status lw_delayed_resume_subset(lw_context *context, const lw_inflow *inflow,
                                               const double *yaw_deg_ki, int n_steps, int k,
                                               const int *delay_steps_ji, int receiver, const int *varying_pos,
-                                              int n_varying, const double *state, double *power_w) {
+                                              int n_varying, const unsigned char *reach_ji, const double *state,
+                                              double *power_w) {
   if (!state || !power_w) return LW_ERR_ARGUMENT;
   lw_status s = check_delayed_call(context, inflow, yaw_deg_ki, n_steps, k, delay_steps_ji, receiver);
   if (s != LW_OK) return s;
@@ -281,7 +278,7 @@ extern "C" lw_status lw_delayed_resume_subset(lw_context *context, const lw_infl
     c.deficit_acc[varying_pos[b]] = state[kHeader + b];
     c.added_ti_max[varying_pos[b]] = state[kHeader + n_varying + b];
   }
-  propagate_subset(c, *inflow, varying_pos, n_varying, varying_pos, n_varying, pi);
+  propagate_subset(c, *inflow, varying_pos, n_varying, varying_pos, n_varying, pi, reach_ji);
   *power_w = c.power_pos[pi];
   return LW_OK;
 }

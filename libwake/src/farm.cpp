@@ -188,6 +188,7 @@ void ensure_geometry(lw_context &c, double wd_deg) {
   std::sort(c.order.begin(), c.order.begin() + n, [&c](int a, int b) {
     return c.dw_pos_m[a] < c.dw_pos_m[b] || (c.dw_pos_m[a] == c.dw_pos_m[b] && a < b);
   });
+  for (int p = 0; p < n; ++p) c.position[c.order[p]] = p;
   std::fill(c.moments_valid.begin(), c.moments_valid.begin() + n, 0);
   c.geometry_valid = true;
   c.geometry_wd_deg = wd_deg;
@@ -276,7 +277,8 @@ void propagate_range(lw_context &c, const lw_inflow &inflow, int first_source, i
 }
 
 void propagate_subset(lw_context &c, const lw_inflow &inflow, const int *sources, int n_sources,
-                      const int *targets, int n_targets, int last_position) {
+                      const int *targets, int n_targets, int last_position, const unsigned char *reach_ji) {
+  const long n = c.n_turbines;
   int first_target = 0;  // the targets after the current source start here (both lists ascend)
   for (int a = 0; a < n_sources; ++a) {
     const int p = sources[a];
@@ -284,7 +286,9 @@ void propagate_subset(lw_context &c, const lw_inflow &inflow, const int *sources
     const double *moments = nullptr;
     while (first_target < n_targets && targets[first_target] <= p) ++first_target;
     if (!begin_source(c, inflow, p, last_position, &s, &moments)) continue;
-    for (int b = first_target; b < n_targets; ++b) add_wake(c, inflow, s, moments, p, targets[b]);
+    const unsigned char *reach = reach_ji ? reach_ji + c.order[p] * n : nullptr;
+    for (int b = first_target; b < n_targets; ++b)
+      if (!reach || reach[c.order[targets[b]]]) add_wake(c, inflow, s, moments, p, targets[b]);
   }
 }
 
@@ -317,6 +321,7 @@ extern "C" lw_context *lw_context_create(int max_turbines, const lw_turbine *tur
     c->dw_pos_m.assign(n, 0.0);
     c->hcw_pos_m.assign(n, 0.0);
     c->order.assign(n, 0);
+    c->position.assign(n, 0);
     c->out_of_service.assign(n, 0);
     c->jimenez_moments.assign(pairs * kTanTerms, 0.0);
     c->moments_valid.assign(n, 0);

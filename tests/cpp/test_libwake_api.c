@@ -289,8 +289,9 @@ static void test_delayed_resume(void) {
 }
 
 /* The subset save/resume (issue 15): with the prefix split it is lw_evaluate_delayed_turbine bit for
- * bit (also after the varying yaws change); a receiver with every source left out has the free
- * stream's power; lists that break the rules and states of the other kind are refused. */
+ * bit (also after the varying yaws change), and so with a reach matrix that keeps every pair; a
+ * receiver with every source left out, or every pair, has the free stream's power; lists that
+ * break the rules and states of the other kind are refused. */
 static void test_delayed_subset(void) {
   enum { N = 9, N_STEPS = 40 };
   double x[N], y[N];
@@ -327,9 +328,8 @@ static void test_delayed_subset(void) {
           for (int p = m; p < N; ++p) changed[k * N + order[p]] += 7.0 + 0.1 * k;
         for (int k = 0; k < N_STEPS; k += 9) {
           double direct = 0, resumed = 0;
-          CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, k, steps, r, fixed, n_fixed, varying, n_varying,
-                                       state) == LW_OK);
-          CHECK(lw_delayed_resume_subset(c, &inflow, changed, N_STEPS, k, steps, r, varying, n_varying, state,
+          CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, k, steps, r, fixed, n_fixed, varying, n_varying, NULL, state) == LW_OK);
+          CHECK(lw_delayed_resume_subset(c, &inflow, changed, N_STEPS, k, steps, r, varying, n_varying, NULL, state,
                                          &resumed) == LW_OK);
           CHECK(lw_evaluate_delayed_turbine(c, &inflow, changed, N_STEPS, k, steps, r, &direct) == LW_OK);
           CHECK(same_bits(direct, resumed));
@@ -342,27 +342,43 @@ static void test_delayed_subset(void) {
     /* Every source left out: the free stream's power at the receiver's own yaw. */
     const int last = order[N - 1], pl = N - 1;
     double alone = 0, free_power = 0;
-    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 3, steps, last, NULL, 0, &pl, 1, state) == LW_OK);
-    CHECK(lw_delayed_resume_subset(c, &inflow, traj, N_STEPS, 3, steps, last, &pl, 1, state, &alone) == LW_OK);
+    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 3, steps, last, NULL, 0, &pl, 1, NULL, state) == LW_OK);
+    CHECK(lw_delayed_resume_subset(c, &inflow, traj, N_STEPS, 3, steps, last, &pl, 1, NULL, state, &alone) == LW_OK);
     lw_turbine_power_ct(lw_context_turbine(c), inflow.ws_mps, traj[3 * N + last], &free_power, NULL);
     CHECK(free_power > 1e6 && fabs(alone - free_power) <= 1e-12 * free_power); /* its own table path */
+    unsigned char none_reach[N * N], all_reach[N * N];
+    memset(none_reach, 0, sizeof none_reach);
+    memset(all_reach, 1, sizeof all_reach);
+    int upstream[N];
+    for (int p = 0; p < pl; ++p) upstream[p] = p;
+    double blocked = 0, kept = 0, direct = 0;
+    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 3, steps, last, upstream, pl, &pl, 1, none_reach, state) ==
+          LW_OK);
+    CHECK(lw_delayed_resume_subset(c, &inflow, traj, N_STEPS, 3, steps, last, &pl, 1, none_reach, state, &blocked) ==
+          LW_OK);
+    CHECK(same_bits(blocked, alone));
+    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 3, steps, last, upstream, pl, &pl, 1, all_reach, state) ==
+          LW_OK);
+    CHECK(lw_delayed_resume_subset(c, &inflow, traj, N_STEPS, 3, steps, last, &pl, 1, all_reach, state, &kept) == LW_OK);
+    CHECK(lw_evaluate_delayed_turbine(c, &inflow, traj, N_STEPS, 3, steps, last, &direct) == LW_OK);
+    CHECK(same_bits(kept, direct) && kept < alone);
 
     /* Refusals. */
     const int unsorted[2] = {1, 0}, to_last[2] = {0, N - 1}, other_end[2] = {0, 1};
-    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 0, steps, last, unsorted, 2, &pl, 1, state) ==
+    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 0, steps, last, unsorted, 2, &pl, 1, NULL, state) ==
           LW_ERR_ARGUMENT);
-    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 0, steps, last, NULL, 0, other_end, 2, state) ==
+    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 0, steps, last, NULL, 0, other_end, 2, NULL, state) ==
           LW_ERR_ARGUMENT); /* the varying list must end at the receiver */
-    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 0, steps, last, to_last, 1, to_last, 2, state) ==
+    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 0, steps, last, to_last, 1, to_last, 2, NULL, state) ==
           LW_ERR_ARGUMENT); /* a position in both lists */
-    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 0, steps, last, to_last, 2, &pl, 1, state) ==
+    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 0, steps, last, to_last, 2, &pl, 1, NULL, state) ==
           LW_ERR_ARGUMENT); /* the receiver among the fixed */
-    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 0, steps, last, NULL, 0, to_last, 2, state) == LW_OK);
-    CHECK(lw_delayed_resume_subset(c, &inflow, traj, N_STEPS, 0, steps, last, &pl, 1, state, &alone) ==
+    CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 0, steps, last, NULL, 0, to_last, 2, NULL, state) == LW_OK);
+    CHECK(lw_delayed_resume_subset(c, &inflow, traj, N_STEPS, 0, steps, last, &pl, 1, NULL, state, &alone) ==
           LW_ERR_ARGUMENT); /* another varying list */
     CHECK(lw_delayed_resume_turbine(c, &inflow, traj, N_STEPS, 0, steps, last, state, &alone) == LW_ERR_ARGUMENT);
     CHECK(lw_delayed_save_prefix(c, &inflow, traj, N_STEPS, 0, steps, last, 2, state) == LW_OK);
-    CHECK(lw_delayed_resume_subset(c, &inflow, traj, N_STEPS, 0, steps, last, &pl, 1, state, &alone) ==
+    CHECK(lw_delayed_resume_subset(c, &inflow, traj, N_STEPS, 0, steps, last, &pl, 1, NULL, state, &alone) ==
           LW_ERR_ARGUMENT); /* a prefix state */
     free(state);
     lw_context_destroy(c);

@@ -67,11 +67,15 @@ int main(void) {
       int fixed_pos[N], varying_pos[N];
       for (int p = 0; p < N; ++p) *(p < N / 2 ? &fixed_pos[p] : &varying_pos[p - N / 2]) = p;
       CHECK(lw_delayed_save_subset(c, &inflows[r], traj, STEPS, STEPS - 1, delay_steps, order[N - 1], fixed_pos,
-                                   N / 2, varying_pos, N - N / 2, state) == LW_OK);
+                                   N / 2, varying_pos, N - N / 2, NULL, state) == LW_OK);
       CHECK(lw_delayed_resume_subset(c, &inflows[r], traj, STEPS, STEPS - 1, delay_steps, order[N - 1], varying_pos,
-                                     N - N / 2, state, &resumed) == LW_OK);
+                                     N - N / 2, NULL, state, &resumed) == LW_OK);
       CHECK(resumed == power[order[N - 1]]);
       CHECK(lw_wake_reach(c, &inflows[r], 33.0, 1e-12, reach) == LW_OK);
+      CHECK(lw_delayed_save_subset(c, &inflows[r], traj, STEPS, STEPS - 1, delay_steps, order[N - 1], fixed_pos,
+                                   N / 2, varying_pos, N - N / 2, reach, state) == LW_OK);
+      CHECK(lw_delayed_resume_subset(c, &inflows[r], traj, STEPS, STEPS - 1, delay_steps, order[N - 1], varying_pos,
+                                     N - N / 2, reach, state, &resumed) == LW_OK);
       CHECK(lw_yaw_history_push(h, yaw) == LW_OK);
       CHECK(lw_yaw_history_copy_recent(h, STEPS, traj) == LW_OK);
     }

@@ -276,16 +276,18 @@ lw_status lw_delayed_resume_turbine(lw_context *context, const lw_inflow *inflow
  * vouches that they cannot reach them, nor the left-out positions the receiver. With every position
  * before a split in fixed_pos and the rest in varying_pos this is lw_delayed_save_prefix /
  * lw_delayed_resume_turbine bit for bit; otherwise the sums run in another order (round-off). The
- * state (lw_delayed_state_size() doubles) belongs to the inflow, the receiver and the varying list
- * it was saved with; neither call allocates. LW_ERR_ARGUMENT for lists that break these rules. */
+ * reach_ji (n x n, [source][receiver] by turbine, as lw_wake_reach fills it; NULL: every pair)
+ * leaves out the wakes of the pairs it marks 0 as well. The state (lw_delayed_state_size() doubles)
+ * belongs to the inflow, the receiver and the varying list it was saved with; neither call
+ * allocates. LW_ERR_ARGUMENT for lists that break these rules. */
 lw_status lw_delayed_save_subset(lw_context *context, const lw_inflow *inflow, const double *yaw_deg_ki,
                                  int n_steps, int k, const int *delay_steps_ji, int receiver,
                                  const int *fixed_pos, int n_fixed, const int *varying_pos, int n_varying,
-                                 double *state);
+                                 const unsigned char *reach_ji, double *state);
 lw_status lw_delayed_resume_subset(lw_context *context, const lw_inflow *inflow, const double *yaw_deg_ki,
                                    int n_steps, int k, const int *delay_steps_ji, int receiver,
-                                   const int *varying_pos, int n_varying, const double *state,
-                                   double *power_w);
+                                   const int *varying_pos, int n_varying, const unsigned char *reach_ji,
+                                   const double *state, double *power_w);
 
 /* Direct wake reach at one inflow: reach_ji[j * n + i] = 1 where turbine j's wake may change the
  * inflow of turbine i by more than rel_tolerance * ws [m/s] (i later in the downwind order), for
