@@ -216,9 +216,10 @@ Mpc::Solve Mpc::solve(const Inflow &inflow, const double *yaw0_deg) {
 bool Mpc::hold_is_optimal(int j) const {
   // P_tab(U cos gamma) omega(gamma) does not increase with |gamma| (omega is log-concave and
   // symmetric) where the table's power does not drop with speed: at yaw0 = 0 holding is best, and
-  // the search would keep the plan. (A misaligned turbine is still searched: turning it to 0 at
-  // once, its exact optimum, changes the landscape of the turbines upstream, and DIRECT's 40
-  // evaluations there found a 4.6 % worse plan on one of 40 row cases; its search is cheap.)
+  // the search would keep the plan. A misaligned turbine is still searched, so that the row's plans
+  // stay those of before: turning it to 0 at once (its exact optimum, o2 = 0 on the bound) gave
+  // J +0 to +0.02 % on 200 random row solves and halved the evaluations, but changes the plans;
+  // the search costs little here (its own power only).
   return yaw0_[j] == 0.0 && inflow_.ws_mps <= power_monotone_to_mps_;
 }
 

@@ -208,6 +208,18 @@ def test_bench_mpc_farm():
         "closer than one rotor diameter (178.3 m)")
 
 
+def test_bench_mpc_budget_check():
+    """--budget-check (issue 15): each solve repeated with 10x the evaluations a turbine, J compared;
+    on the paper's row the 40-evaluation plans are within 1 % of it. Without --layout: refused."""
+    report = _one_json_line(_launch("bench", "mpc", "--layout", "row3", "--solves", "4", "--budget-check"))
+    _assert_all_finite(report)
+    assert report["budget_check_factor"] == 10
+    assert report["j_gap_pct_worst"] <= report["j_gap_pct_median"]
+    assert -1.0 < report["j_gap_pct_worst"] and report["j_gap_pct_median"] < 1.0
+    proc = _launch("bench", "mpc", "--budget-check")
+    assert proc.returncode == 2 and "--budget-check needs --layout" in proc.stderr
+
+
 def test_bench_train():
     """SAC-MPC on one env, one transition of random actions and one with updates, then its
     evaluation and baselines (the smallest run the flags allow, ~25 s)."""
