@@ -29,7 +29,8 @@ Mpc::Mpc(const MpcConfig &config, const std::vector<double> &x_m, const std::vec
   if (n_ < 1 || n_ > cfg_.max_turbines || y_m.size() != x_m.size())
     throw std::invalid_argument("MPC layout: 1 .. max_turbines turbines, x and y of equal length");
   if (!(cfg_.dt_s > 0) || !(cfg_.horizon_s >= cfg_.dt_s) || !(cfg_.t_ah_s > 0) || !(cfg_.yaw_rate_max_deg_s > 0) ||
-      !(cfg_.yaw_limit_deg > 0) || cfg_.evals_per_turbine < 4 || cfg_.max_history_steps < 1)
+      !(cfg_.yaw_limit_deg > 0) || cfg_.evals_per_turbine < 4 || cfg_.max_history_steps < 1 ||
+      !(cfg_.reach_tolerance > 0 && cfg_.reach_tolerance < 1))
     throw std::invalid_argument("MPC configuration out of range");
   n_steps_ = static_cast<int>(std::lround(cfg_.horizon_s / cfg_.dt_s));
   lw_model_config model;
@@ -77,11 +78,12 @@ Mpc::Mpc(const MpcConfig &config, const std::vector<double> &x_m, const std::vec
   memo_term_.assign(entries * kMemo, 0.0);
   memo_count_.assign(entries, 0);
   memo_next_.assign(entries, 0);
-  // Where the power does not drop with wind speed, less yaw never costs power (greedy_optimum).
+  // Where the power does not drop with wind speed, less yaw never costs power (hold_is_optimal).
   const lw_turbine *table = lw_context_turbine(wake_);
   int rising = 0;
   while (rising + 1 < table->n_rows && table->power_w[rising + 1] >= table->power_w[rising]) ++rising;
-  power_monotone_to_mps_ = rising + 1 == table->n_rows ? std::numeric_limits<double>::infinity() : table->ws_mps[rising];
+  power_monotone_to_mps_ =
+      rising + 1 == table->n_rows ? std::numeric_limits<double>::infinity() : table->ws_mps[rising];
   // Plain DIRECT, not DIRECT-L: with 40 evaluations DIRECT-L's local bias keeps the upstream
   // turbine in a worse basin at wd 270 (-0.2 to -0.5 % J, measured), for +0.08 % at wd 265.
   nlopt_opt opt = nlopt_create(NLOPT_GN_DIRECT, 2);

@@ -328,7 +328,8 @@ static void test_delayed_subset(void) {
           for (int p = m; p < N; ++p) changed[k * N + order[p]] += 7.0 + 0.1 * k;
         for (int k = 0; k < N_STEPS; k += 9) {
           double direct = 0, resumed = 0;
-          CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, k, steps, r, fixed, n_fixed, varying, n_varying, NULL, state) == LW_OK);
+          CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, k, steps, r, fixed, n_fixed, varying, n_varying,
+                                       NULL, state) == LW_OK);
           CHECK(lw_delayed_resume_subset(c, &inflow, changed, N_STEPS, k, steps, r, varying, n_varying, NULL, state,
                                          &resumed) == LW_OK);
           CHECK(lw_evaluate_delayed_turbine(c, &inflow, changed, N_STEPS, k, steps, r, &direct) == LW_OK);
@@ -359,7 +360,8 @@ static void test_delayed_subset(void) {
     CHECK(same_bits(blocked, alone));
     CHECK(lw_delayed_save_subset(c, &inflow, traj, N_STEPS, 3, steps, last, upstream, pl, &pl, 1, all_reach, state) ==
           LW_OK);
-    CHECK(lw_delayed_resume_subset(c, &inflow, traj, N_STEPS, 3, steps, last, &pl, 1, all_reach, state, &kept) == LW_OK);
+    CHECK(lw_delayed_resume_subset(c, &inflow, traj, N_STEPS, 3, steps, last, &pl, 1, all_reach, state, &kept) ==
+          LW_OK);
     CHECK(lw_evaluate_delayed_turbine(c, &inflow, traj, N_STEPS, 3, steps, last, &direct) == LW_OK);
     CHECK(same_bits(kept, direct) && kept < alone);
 
