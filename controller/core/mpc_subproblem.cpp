@@ -57,6 +57,7 @@ bool Mpc::prepare_reach() {
   return true;
 }
 
+// Its fixed sources: every turbine that can reach i; its only varying position: i itself.
 bool Mpc::receiver_sum_reach(int i, double *sum_out) {
   const double *base = &traj_[0];
   const int total_steps = max_delay_ + n_steps_ + 1, pos_i = position_[i];
