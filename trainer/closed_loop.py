@@ -98,8 +98,9 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
         if not url.startswith("udpm://"):
             raise SystemExit(f"{tool}: --attach needs an LCM URL (LCM_DEFAULT_URL, udpm://...)")
     else:
+        base_url = url
         try:  # our own port (and 4 MB socket buffers) within the caller's private namespace
-            url = private_lcm_url(url, own_port=not share_url)
+            url = private_lcm_url(base_url, own_port=not share_url)
         except RuntimeError:
             raise SystemExit(f"{tool}: no private LCM URL (run it through tools/wakesteer, or set LCM_DEFAULT_URL with ttl=0)") from None
     from wakesteer_msgs import (channels, controller_status_t, farm_measurements_t, inflow_truth_t,
@@ -110,7 +111,14 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
     wds = [float(w) for w in wds_deg]
     run_id = int(attach) if attach is not None else int.from_bytes(os.urandom(4), "little")
     n_steps = int(round((burn_in_s + duration_s) / DT_S))
-    bus = SimBus(url, run_id, timeout_s, tool)
+    for attempt in range(3):  # a port another socket holds: the next one (our own port only)
+        try:
+            bus = SimBus(url, run_id, timeout_s, tool)
+            break
+        except RuntimeError as e:
+            if attach is not None or share_url or attempt == 2:
+                raise SystemExit(f"{tool}: {e}") from None
+            url = private_lcm_url(base_url)
     meas = {i: [] for i in range(len(wds))}
     truth = {i: {} for i in range(len(wds))}
     status = {i: [] for i in range(len(wds))}

@@ -148,6 +148,8 @@ class ProtocolClient:
                 for h in handlers:
                     h(msg)
             sub = self.lc.subscribe(channel, on_message)
+            if sub is None:  # LCM could not listen: its socket did not bind (it printed why)
+                raise RuntimeError(f"{self.what}: LCM cannot listen on {self.url} (is its port taken?)")
             sub.set_queue_capacity(LCM_QUEUE_CAPACITY)
             self._subs[channel] = (sub, handlers)
         self._subs[channel][1].append(handler)

@@ -25,6 +25,9 @@ def is_private_url(url: str) -> bool:
     return u.scheme == "udpm" and urllib.parse.parse_qs(u.query).get("ttl") == ["0"]
 
 
+PRIVATE_PORT_FIRST, PRIVATE_PORT_COUNT = 20000, 12000  # udpm ports of private_lcm_url: 20000-31999
+
+
 def private_lcm_url(base: Optional[str] = None, own_port: bool = True, make_namespace: bool = False) -> str:
     """A udpm URL on our own port: the group and ttl of `base` (default LCM_DEFAULT_URL, which
     must carry ttl=0), port derived from the pid and an instance counter. own_port=False: `base`
@@ -42,7 +45,9 @@ def private_lcm_url(base: Optional[str] = None, own_port: bool = True, make_name
     if not own_port:
         return base
     group = u.hostname or "239.255.76.67"
-    port = 20000 + (os.getpid() * 7 + next(_instances) * 101) % 40000
+    # below Linux's ephemeral ports (32768 and up): a socket the kernel gave one of those (an
+    # earlier LCM's sender) would make the bind fail
+    port = PRIVATE_PORT_FIRST + (os.getpid() * 7 + next(_instances) * 101) % PRIVATE_PORT_COUNT
     return f"udpm://{group}:{port}?ttl=0&recv_buf_size=4194304"
 
 

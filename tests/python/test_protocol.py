@@ -83,3 +83,23 @@ def test_constants_are_the_generated_types():
     import fault_trials  # tools/reliability (pytest's pythonpath)
     assert fault_trials.HOLD == yaw_command_t.MODE_HOLD == 4
     assert (fault_trials.INFLOW_STALE, fault_trials.MEAS_STALE) == (1, 2)
+
+
+def test_a_port_it_cannot_listen_on_is_a_clear_error():
+    """LCM that cannot bind (another socket holds the port without sharing it) is one RuntimeError
+    naming the URL, not an AttributeError later; private URLs stay below the ephemeral ports."""
+    import os
+    import socket
+    if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
+        pytest.skip("needs the private LCM namespace of `tools/wakesteer test`")
+    from wakesteer.trainer import simbus
+    holder = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    holder.bind(("0.0.0.0", 0))
+    port = holder.getsockname()[1]
+    try:
+        with pytest.raises(RuntimeError, match=f"cannot listen on udpm://239.255.76.67:{port}"):
+            protocol.ProtocolClient(f"udpm://239.255.76.67:{port}?ttl=0", 1, 5.0, "test")
+    finally:
+        holder.close()
+    ports = {int(simbus.private_lcm_url().split(":")[2].split("?")[0]) for _ in range(200)}
+    assert min(ports) >= 20000 and max(ports) < 32768
