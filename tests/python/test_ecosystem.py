@@ -65,7 +65,7 @@ class _no_sb3_warnings:
 
 def test_a_bad_setting_is_a_clear_error():
     import wakesteer  # noqa: F401
-    with pytest.raises(ValueError, match="scenario must be one of"):
+    with pytest.raises(ValueError, match="'hurricane' is not constant, wander, csv:PATH or one of"):
         gym.make("WakeSteer/Farm-v0", scenario="hurricane")
 
 

@@ -61,11 +61,18 @@ def test_each_failure_is_flagged_on_its_turbine_only(report, kind):
         assert case["yaw_deg_max_abs"] <= 33.0 + 1e-9, case
 
 
-@pytest.mark.parametrize("kind", ["anemometer-garbage", "vane-bias"])
-def test_cleaned_readings_beat_trusting_the_broken_sensor(report, kind):
-    # The policy reads the wind speed from the power curve / the healthy vanes' median instead.
-    row = next(r for r in report["failures"] if r["failure"]["kind"] == kind)
+def test_a_cleaned_vane_beats_trusting_the_biased_one(report):
+    # The policy reads the healthy vanes' median instead: +10 deg on one vane would shift its wd.
+    row = next(r for r in report["failures"] if r["failure"]["kind"] == "vane-bias")
     assert row["power_vs_no_failure_pct"] > row["power_vs_no_failure_unchecked_pct"] + 0.25, row
+
+
+def test_a_garbage_anemometer_costs_the_checked_farm_nothing(report):
+    # Its wind speed comes from the power curve instead. How much trusting the garbage would cost
+    # depends on how much the shipped policy leans on that turbine's anemometer (the 100 k policy:
+    # about a point; the 500 k one hardly at all), so only the checked farm is held to a bound.
+    row = next(r for r in report["failures"] if r["failure"]["kind"] == "anemometer-garbage")
+    assert row["power_vs_no_failure_pct"] >= -0.25, row
 
 
 def test_a_failure_is_also_taken_on_the_command_line(build_dir, tmp_path):
