@@ -13,7 +13,7 @@
 namespace {
 
 // Vestas V80 (2 MW) of Horns Rev 1 as PyWake 2.6.20 tabulates it (py_wake/examples/data/hornsrev1.py,
-// copied via ../shared/data/hornsrev1_v80.json): PowerCtTabular, linear interpolation, the end
+// its V80 table and wt_x/wt_y): PowerCtTabular, linear interpolation, the end
 // values held outside the table (no separate cut-in or cut-out: power(26) = 2 MW, ct(26) = 0.053).
 constexpr double kV80DiameterM = 80.0;
 constexpr double kV80HubM = 70.0;
