@@ -108,6 +108,26 @@ lw_status check_delayed_call(lw_context *context, const lw_inflow *inflow, const
 enum StateField { kTag, kGeneration, kWs, kWd, kTi, kReceiver, kSources, kHeader };
 constexpr double kStateTag = 76418.25;  // marks a buffer written by lw_delayed_save_prefix
 
+void write_state_header(double *state, double tag, const lw_context &c, const lw_inflow &inflow, int receiver,
+                        int n_sources) {
+  state[kTag] = tag;
+  state[kGeneration] = static_cast<double>(c.generation);
+  state[kWs] = inflow.ws_mps;
+  state[kWd] = inflow.wd_deg;
+  state[kTi] = inflow.ti;
+  state[kReceiver] = receiver;
+  state[kSources] = n_sources;
+}
+
+// The state was written by the save call of `tag` for this layout and configuration, this inflow
+// and this receiver.
+bool state_header_matches(const double *state, double tag, const lw_context &c, const lw_inflow &inflow,
+                          int receiver) {
+  return state[kTag] == tag && state[kGeneration] == static_cast<double>(c.generation) &&
+         state[kWs] == inflow.ws_mps && state[kWd] == inflow.wd_deg && state[kTi] == inflow.ti &&
+         state[kReceiver] == receiver;
+}
+
 }  // namespace
 
 extern "C" lw_status lw_evaluate_delayed_turbine(lw_context *context, const lw_inflow *inflow,
@@ -147,13 +167,7 @@ extern "C" lw_status lw_delayed_save_prefix(lw_context *context, const lw_inflow
     c.added_ti_max[q] = 0.0;
   }
   propagate_range(c, *inflow, 0, n_sources, pi);
-  state[kTag] = kStateTag;
-  state[kGeneration] = static_cast<double>(c.generation);
-  state[kWs] = inflow->ws_mps;
-  state[kWd] = inflow->wd_deg;
-  state[kTi] = inflow->ti;
-  state[kReceiver] = receiver;
-  state[kSources] = n_sources;
+  write_state_header(state, kStateTag, c, *inflow, receiver, n_sources);
   const int count = pi - n_sources + 1;
   std::copy(&c.deficit_acc[n_sources], &c.deficit_acc[n_sources] + count, state + kHeader);
   std::copy(&c.added_ti_max[n_sources], &c.added_ti_max[n_sources] + count, state + kHeader + count);
@@ -169,10 +183,7 @@ extern "C" lw_status lw_delayed_resume_turbine(lw_context *context, const lw_inf
   if (s != LW_OK) return s;
   lw_context &c = *context;
   // The state must come from this layout and configuration, this inflow and this receiver.
-  if (state[kTag] != kStateTag || state[kGeneration] != static_cast<double>(c.generation) ||
-      state[kWs] != inflow->ws_mps || state[kWd] != inflow->wd_deg || state[kTi] != inflow->ti ||
-      state[kReceiver] != receiver)
-    return LW_ERR_ARGUMENT;
+  if (!state_header_matches(state, kStateTag, c, *inflow, receiver)) return LW_ERR_ARGUMENT;
   const int pi = position_of(c, receiver);
   const int m = static_cast<int>(state[kSources]);
   if (m < 0 || m > pi) return LW_ERR_ARGUMENT;
@@ -243,13 +254,7 @@ extern "C" lw_status lw_delayed_save_subset(lw_context *context, const lw_inflow
   s = gather_listed_yaw(c, yaw_deg_ki, k, delay_steps_ji, receiver, pi, fixed_pos, n_fixed);
   if (s != LW_OK) return s;
   propagate_subset(c, *inflow, fixed_pos, n_fixed, c.subset_pos.data(), m, pi, reach_ji);
-  state[kTag] = kSubsetStateTag;
-  state[kGeneration] = static_cast<double>(c.generation);
-  state[kWs] = inflow->ws_mps;
-  state[kWd] = inflow->wd_deg;
-  state[kTi] = inflow->ti;
-  state[kReceiver] = receiver;
-  state[kSources] = n_varying;
+  write_state_header(state, kSubsetStateTag, c, *inflow, receiver, n_varying);
   for (b = 0; b < n_varying; ++b) {
     state[kHeader + b] = c.deficit_acc[varying_pos[b]];
     state[kHeader + n_varying + b] = c.added_ti_max[varying_pos[b]];
@@ -266,9 +271,7 @@ extern "C" lw_status lw_delayed_resume_subset(lw_context *context, const lw_infl
   lw_status s = check_delayed_call(context, inflow, yaw_deg_ki, n_steps, k, delay_steps_ji, receiver);
   if (s != LW_OK) return s;
   lw_context &c = *context;
-  if (state[kTag] != kSubsetStateTag || state[kGeneration] != static_cast<double>(c.generation) ||
-      state[kWs] != inflow->ws_mps || state[kWd] != inflow->wd_deg || state[kTi] != inflow->ti ||
-      state[kReceiver] != receiver || state[kSources] != n_varying)
+  if (!state_header_matches(state, kSubsetStateTag, c, *inflow, receiver) || state[kSources] != n_varying)
     return LW_ERR_ARGUMENT;
   const int pi = position_of(c, receiver);
   if (!valid_positions(varying_pos, n_varying, pi, true)) return LW_ERR_ARGUMENT;
