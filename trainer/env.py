@@ -51,7 +51,8 @@ step with |gamma| > 30 deg), turbine_samples, power_w (N_T, mean per turbine ove
 farm_power_w, yaw_deg (N_T, at the step's end), true_ws_mps / true_wd_deg / true_ti (the simulator's
 inflow_truth_t at the decision measurement: what an estimate should match), episode_wd_deg and
 scenario (the episode's draw and its scenario entry; reset's infos have them too), and for sac-mpc
-est_wd_deg / est_ws_mps / est_ti (the estimate sent), for sac-rl yaw_rate_deg_s (N_T).
+est_wd_deg / est_ws_mps / est_ti (the estimate sent; with inflow_action "correction" the correction
+dwd, dws, dti: the estimate it makes is the controller's), for sac-rl yaw_rate_deg_s (N_T).
 """
 from __future__ import annotations
 
@@ -154,6 +155,7 @@ class WakeFarmVecEnv(VectorEnv):
                  attach_run_id: Optional[int] = None, sim_workers: int = 1,
                  obs_window_s: Optional[float] = None, obs_prev_action: bool = False,
                  inflow_ranges: Optional[dict] = None, wd_action: str = "absolute", wd_relative_deg: float = 5.0,
+                 inflow_action: str = "estimate", correction_ranges: Optional[dict] = None,
                  reward_offset: float = 0.0, share_url: bool = False, layout: str = "", turbine: str = ""):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {sorted(MODES)}")
@@ -188,6 +190,17 @@ class WakeFarmVecEnv(VectorEnv):
             if not 0.0 < wd_relative_deg <= 45.0:
                 raise ValueError("wd_relative_deg must be in (0, 45]")
             self.inflow_ranges["wd_deg"] = (-float(wd_relative_deg), float(wd_relative_deg))
+        # "correction" (issue 13): the action is (dwd, dws, dti) on correction_ranges (obs.
+        # CORRECTION_RANGES), which the controller (--estimate-correction) adds to its classical
+        # estimate from the measurements, as mpc-policy does with a POLICY_TAG_MPC_CORRECTION file;
+        # a zero correction is mpc-measured. "estimate": the action is the estimate (wd per wd_action).
+        if inflow_action not in ("estimate", "correction"):
+            raise ValueError("inflow_action must be 'estimate' or 'correction'")
+        self.correction = mode == "sac-mpc" and inflow_action == "correction"
+        if self.correction:
+            self.wd_relative = False
+            self.inflow_ranges = obsmod.check_correction_ranges(correction_ranges or obsmod.CORRECTION_RANGES)
+            extra_controller_args = ("--estimate-correction", *extra_controller_args)
         self.actions_per_episode = int(round(episode_s / period_s))
         if self.actions_per_episode < 1 or abs(self.actions_per_episode * period_s - episode_s) > 1e-9:
             raise ValueError(f"episode_s must be a positive multiple of {period_s:g} s in {mode}")
@@ -518,7 +531,7 @@ class WakeFarmVecEnv(VectorEnv):
                     wd = obsmod.wrap360(obsmod.farm_wd_reference(s.raw_obs, n) + wd)
                 est = M["inflow_estimate_t"]()
                 est.header = self._header(e, d_t)
-                est.meas_seq, est.source = d_seq, est.SOURCE_TRAINER
+                est.meas_seq, est.source = d_seq, est.SOURCE_CORRECTION if self.correction else est.SOURCE_TRAINER
                 est.ws_mps, est.wd_deg, est.ti = ws, wd, ti
                 self._bus.lc.publish(M["channels"].INFLOW_EST, est.encode())
                 sent[e] = {"est_wd_deg": wd, "est_ws_mps": ws, "est_ti": ti}

@@ -31,6 +31,7 @@ from wakesteer import paths
 
 TAG_MPC_ESTIMATE = "mpc-estimate wd,ws,ti"
 TAG_MPC_ESTIMATE_DWD = "mpc-estimate dwd,ws,ti"  # wd relative to the measured one (policy.h)
+TAG_MPC_CORRECTION = "mpc-estimate dwd,dws,dti"   # a correction to the classical estimate (policy.h)
 TAG_RL_DIRECT = "rl-direct yaw-rate"
 OBS_NORMALISED, OBS_RAW = 0, 1
 HEADER_BYTES = 296

@@ -54,6 +54,12 @@ FARM_DEFAULTS = {
         "obs_prev_action": False,   # the previous action after the means
         "wd_action": "absolute",    # SAC-MPC's wd: "absolute" (the paper's estimate) or "relative"
         "wd_relative_deg": 5.0,     #   (a correction of up to this many degrees to the measured wd)
+        "inflow_action": "estimate",  # SAC-MPC's action: "estimate" (the paper's: the MPC's inflow) or
+                                    # "correction" (dwd, dws, dti added to the controller's classical
+                                    # estimate from the measurements, mpc-measured's; issue 13)
+        "correction_wd_deg": 3.0,   # "correction": its half ranges
+        "correction_ws_mps": 4.0,
+        "correction_ti": 0.04,
         "reward_offset": 0.0,       # taken off every reward (0: the paper's absolute power; env.py)
     },
     "eval": {
@@ -89,6 +95,12 @@ def load_config(path=None, overrides=()) -> dict:
         raise config_mod.ConfigError(f"config: farm.wd_action = {f['wd_action']!r}: 'absolute' or 'relative'")
     if not 0.0 < f["wd_relative_deg"] <= 45.0:
         raise config_mod.ConfigError("config: farm.wd_relative_deg must be in (0, 45]")
+    if f["inflow_action"] not in ("estimate", "correction"):
+        raise config_mod.ConfigError(f"config: farm.inflow_action = {f['inflow_action']!r}: 'estimate' or 'correction'")
+    try:
+        correction_ranges(cfg)
+    except ValueError as err:
+        raise config_mod.ConfigError(f"config: farm.correction_*: {err}") from None
     try:
         scenarios.parse_mix(f["scenario"])
     except ValueError as err:
@@ -129,6 +141,7 @@ def make_vec_env(cfg: dict):
                           yaw_limit_deg=f["yaw_limit_deg"], sim_workers=f["sim_workers"],
                           obs_window_s=obs_window_s(cfg), obs_prev_action=f["obs_prev_action"],
                           wd_action=f["wd_action"], wd_relative_deg=f["wd_relative_deg"],
+                          inflow_action=f["inflow_action"], correction_ranges=correction_ranges(cfg),
                           reward_offset=f["reward_offset"], layout=f["layout"], turbine=f["turbine"])
 
 
@@ -137,6 +150,22 @@ def obs_window_s(cfg: dict) -> float:
     from .env import MODES
     w = float(cfg["farm"]["obs_window_s"])
     return MODES[cfg["run"]["env"]][1] if w == 0 else w
+
+
+def correction_ranges(cfg: dict) -> dict:
+    """The "correction" action's ranges from farm.correction_* (ValueError if out of bounds)."""
+    f = cfg["farm"]
+    return obsmod.check_correction_ranges({
+        "wd_deg": (-float(f["correction_wd_deg"]), float(f["correction_wd_deg"])),
+        "ws_mps": (-float(f["correction_ws_mps"]), float(f["correction_ws_mps"])),
+        "ti": (-float(f["correction_ti"]), float(f["correction_ti"]))})
+
+
+def correction_of(cfg: dict):
+    """The correction ranges when farm.inflow_action is "correction" (SAC-MPC), else None."""
+    if cfg["run"]["env"] != "sac-mpc" or cfg["farm"]["inflow_action"] != "correction":
+        return None
+    return correction_ranges(cfg)
 
 
 def wd_relative_deg(cfg: dict):
@@ -156,7 +185,7 @@ def obs_layout(cfg: dict, n_turbines: int) -> dict:
 
 def export_policy(actor, mode: str, outdir, label: str = "", yaw_limit_deg: float = 33.0,
                   c_source: bool = True, n_turbines=None, layout: dict | None = None,
-                  wd_relative_deg: float | None = None) -> dict:
+                  wd_relative_deg: float | None = None, correction: dict | None = None) -> dict:
     """The actor as the controller runs it: raw-observation WSPOLICY (obs.py's normalisation in
     the file, the observation's layout in its obs_tag: `layout` as obs_layout gives it, by default
     the single sample), the SAC-MPC inflow ranges or the SAC-RL yaw limit; plus TorchScript and C
@@ -171,9 +200,12 @@ def export_policy(actor, mode: str, outdir, label: str = "", yaw_limit_deg: floa
               yaw_limit_deg=yaw_limit_deg, c_source=c_source)
     if mode == "sac-mpc":
         tag, wd = export.TAG_MPC_ESTIMATE, r["wd_deg"]
+        ws, ti = r["ws_mps"], r["ti"]
         if wd_relative_deg:
             tag, wd = export.TAG_MPC_ESTIMATE_DWD, (-float(wd_relative_deg), float(wd_relative_deg))
-        return export.export_actor(actor, outdir, action_tag=tag, wd=wd, ws=r["ws_mps"], ti=r["ti"], **kw)
+        if correction:  # (dwd, dws, dti) on these ranges, added to the controller's classical estimate
+            tag, wd, ws, ti = export.TAG_MPC_CORRECTION, correction["wd_deg"], correction["ws_mps"], correction["ti"]
+        return export.export_actor(actor, outdir, action_tag=tag, wd=wd, ws=ws, ti=ti, **kw)
     return export.export_actor(actor, outdir, action_tag=export.TAG_RL_DIRECT, **kw)
 
 
@@ -251,7 +283,7 @@ def export_trained(actor, cfg: dict, outdir, label: str = "", c_source: bool = T
     n = closed_loop_turbines(actor, cfg)
     return export_policy(actor, cfg["run"]["env"], outdir, label=label, yaw_limit_deg=cfg["farm"]["yaw_limit_deg"],
                          c_source=c_source, n_turbines=n, layout=obs_layout(cfg, n),
-                         wd_relative_deg=wd_relative_deg(cfg))
+                         wd_relative_deg=wd_relative_deg(cfg), correction=correction_of(cfg))
 
 
 def closed_loop_turbines(actor, cfg: dict) -> int:

@@ -51,7 +51,26 @@ INFLOW_RANGES = {
     "ws_mps": (6.0, 14.0),
     "ti": (0.02, 0.12),  # centred on the paper's 7 %: a fresh policy's middle estimate (issue 13; with
 }                        # 0.02-0.20 it was TI 0.11, -9.5 % of farm power at 270 deg)
+# SAC-MPC's "correction" action (farm.inflow_action, issue 13): (dwd, dws, dti) on these ranges,
+# centred on 0 so that a fresh policy's middle action is the classical estimate itself. The sweep's
+# room: about +3 m/s at 270 deg (docs/results.md, estimate-sweep).
+CORRECTION_RANGES = {"wd_deg": (-3.0, 3.0), "ws_mps": (-4.0, 4.0), "ti": (-0.04, 0.04)}
+CORRECTION_LIMITS = {"wd_deg": 45.0, "ws_mps": 20.0, "ti": 0.5}  # inflow_estimate_t's SOURCE_CORRECTION bounds
 R_MAX_DEG_S = 0.5  # SAC-RL: the controller's yaw-rate limit r_max
+
+
+def check_correction_ranges(ranges: dict) -> dict:
+    """Correction ranges as {"wd_deg": (lo, hi), "ws_mps": ..., "ti": ...}, each with lo < hi and
+    within the message's bounds; returns a copy, raises ValueError naming what is wrong."""
+    out = {}
+    for k, limit in CORRECTION_LIMITS.items():
+        if k not in ranges:
+            raise ValueError(f"correction range {k} missing")
+        lo, hi = (float(v) for v in ranges[k])
+        if not (np.isfinite(lo) and np.isfinite(hi) and -limit <= lo < hi <= limit):
+            raise ValueError(f"correction range {k} = ({lo:g}, {hi:g}): need -{limit:g} <= lo < hi <= {limit:g}")
+        out[k] = (lo, hi)
+    return out
 
 
 def _per_input_offset_scale():

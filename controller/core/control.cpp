@@ -67,6 +67,12 @@ ControlCore::ControlCore(const ControlConfig &config)
     obs_window_ = std::make_unique<ObsWindow>(n_, obs_layout_.window_steps);
     wd_relative_ = cfg_.mode == Mode::kMpcPolicy &&
                    std::strncmp(cfg_.policy->action_tag, POLICY_TAG_MPC_ESTIMATE_DWD, POLICY_TAG_LEN) == 0;
+    correction_ = cfg_.mode == Mode::kMpcPolicy &&
+                  std::strncmp(cfg_.policy->action_tag, POLICY_TAG_MPC_CORRECTION, POLICY_TAG_LEN) == 0;
+  }
+  if (cfg_.estimate_correction) {
+    if (cfg_.mode != Mode::kMpcEstimate) throw std::invalid_argument("control: estimate_correction is for mpc-estimate");
+    correction_ = true;
   }
   if (is_mpc(cfg_.mode)) {
     cfg_.mpc.dt_s = cfg_.dt_s;
@@ -81,11 +87,11 @@ ControlCore::ControlCore(const ControlConfig &config)
     if (!yaw_table_fits(*cfg_.yaw_table, cfg_.x_m, cfg_.y_m, &why)) throw std::invalid_argument("control: " + why);
     lut_yaw_.assign(n_, 0.0);
   }
-  if (cfg_.mode == Mode::kMpcMeasured || cfg_.mode == Mode::kLut) {
+  if (cfg_.mode == Mode::kMpcMeasured || cfg_.mode == Mode::kLut || correction_) {
     cfg_.estimator.dt_s = cfg_.dt_s;
-    lw_turbine turbine;
-    lw_turbine_dtu10mw(&turbine);  // the wake cone's diameter: the farm's turbines (as the MPC's model)
-    cfg_.estimator.diameter_m = turbine.diameter_m;
+    lw_turbine turbine = cfg_.turbine;
+    if (!(turbine.diameter_m > 0.0)) lw_turbine_dtu10mw(&turbine);
+    cfg_.estimator.diameter_m = turbine.diameter_m;  // the wake cone's: the farm's turbines (the MPC's model)
     estimator_ = std::make_unique<InflowEstimator>(cfg_.estimator, cfg_.x_m, cfg_.y_m);
   }
   ws_usable_.assign(n_, 1);
@@ -292,6 +298,19 @@ void ControlCore::remember_action() {
   for (size_t j = 0; j < prev_action_.size(); ++j) prev_action_[j] = std::clamp(action_[j], -1.0f, 1.0f);
 }
 
+// SAC-MPC's "correction" action (issue 13): the classical estimate of this decision (mpc-measured's)
+// plus the agent's (dws, dwd, dti), kept within the estimator's plausible ranges. A zero correction
+// is mpc-measured exactly, so a fresh policy starts at a good estimate and learns only the bias.
+bool ControlCore::corrected_inflow(const Inflow &correction, Inflow *out) {
+  Inflow base{};
+  if (!estimator_->update(out_of_service_.data(), &base)) return false;
+  const InflowEstimatorConfig &e = estimator_->config();
+  out->ws_mps = std::max(base.ws_mps + correction.ws_mps, e.ws_min_mps);
+  out->wd_deg = wrap360_deg(base.wd_deg + correction.wd_deg);
+  out->ti = std::clamp(base.ti + correction.ti, e.ti_min, e.ti_max);
+  return true;
+}
+
 const double *ControlCore::step(const ControlInput &raw, ControlOutput *out) {
   ControlOutput o;
   if (!episode_started_) {
@@ -328,6 +347,9 @@ const double *ControlCore::step(const ControlInput &raw, ControlOutput *out) {
         if (have_inflow) remember_action();
         if (have_inflow && wd_relative_) wd = wrap360_deg(farm_wd_reference(obs_.data(), n_) + wd);
         inflow = {ws, wd, ti};
+        if (have_inflow && correction_) have_inflow = corrected_inflow(inflow, &inflow);
+      } else if (cfg_.mode == Mode::kMpcEstimate && correction_) {  // the trainer's correction
+        if (have_inflow) have_inflow = corrected_inflow(inflow, &inflow);
       } else if (cfg_.mode == Mode::kMpcMeasured) {  // the turbines' own measurements
         have_inflow = estimator_->update(out_of_service_.data(), &inflow);
       }

@@ -62,7 +62,9 @@ struct ControlConfig {
   const policy_t *policy = nullptr;             // kMpcPolicy, kRlPolicy (raw-observation policy)
   bool plausibility = true;                     // check the measurements and react (issue 7)
   PlausibilityConfig plausibility_config;       // its dt and rate are set from the above
-  InflowEstimatorConfig estimator;              // kMpcMeasured, kLut (its dt is set from the above)
+  InflowEstimatorConfig estimator;              // kMpcMeasured, kLut, corrections (its dt is set from the above)
+  bool estimate_correction = false;             // kMpcEstimate: the input's inflow is a correction
+                                                // (dws, dwd, dti) to the estimator's estimate (issue 13)
   const YawTable *yaw_table = nullptr;          // kLut; must fit the layout
   double lut_hysteresis_deg = 1.0;              // kLut: the table's wd input moves only by more
   double lut_hysteresis_mps = 0.5;              //   than this (field campaigns: 1-2 deg); ws likewise
@@ -159,6 +161,7 @@ class ControlCore {
   ObsLayout obs_layout_;
   std::unique_ptr<ObsWindow> obs_window_;  // the embedded policy's rolling means (policy modes)
   bool wd_relative_ = false;               // mpc-policy: the wd action is relative to the measured wd
+  bool correction_ = false;                // the inflow (input or policy) corrects the estimator's
   void remember_action();
   std::unique_ptr<InflowEstimator> estimator_;
   std::vector<unsigned char> ws_usable_, wd_usable_;
@@ -166,6 +169,7 @@ class ControlCore {
   double t_lut_s_ = 0.0, lut_wd_deg_ = 0.0, lut_ws_mps_ = 0.0;
   std::vector<double> lut_yaw_;
   void push_estimator_sample(const ControlInput &raw);
+  bool corrected_inflow(const Inflow &correction, Inflow *out);  // false: no estimate to correct yet
   void propose_from_table(const ControlInput &in, ControlOutput *o);
   void propose_from_plan(double t_s, ControlOutput *o);
   const double *finish(ControlOutput *o, ControlOutput *out);

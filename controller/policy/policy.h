@@ -138,6 +138,10 @@ extern "C" {
  * [wd_deg_min, wd_deg_max] (e.g. -5 .. 5), is added to the farm's measured wind direction (the mean
  * over the turbines of the observation's wd; ControlCore) */
 #define POLICY_TAG_MPC_ESTIMATE_DWD "mpc-estimate dwd,ws,ti"
+/* SAC-MPC as a correction (issue 13): the three components, denormalised onto their ranges (e.g. dwd
+ * -3 .. 3, dws -4 .. 4, dti -0.04 .. 0.04), are added to the controller's classical estimate from the
+ * turbines' measurements (mpc-measured's, inflow_estimator.hpp; ControlCore) */
+#define POLICY_TAG_MPC_CORRECTION "mpc-estimate dwd,dws,dti"
 #define POLICY_TAG_RL_DIRECT "rl-direct yaw-rate"
 
 /* Status codes: 0 is success, every error is negative. */

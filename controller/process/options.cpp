@@ -25,6 +25,8 @@ const char *controller_usage() {
          "  --estimate-window S, --estimate-ti-window S, --estimate-ema W, --estimate-wd free-stream|all\n"
          "                    mpc-measured / lut's estimate: ws and wd means over S (60), TI over S (600),\n"
          "                    EMA weight a decision (0.3), the vanes the wd is read from (free-stream)\n"
+         "  --estimate-correction  mpc-estimate: the trainer's inflow_estimate_t (SOURCE_CORRECTION) is a\n"
+         "                    correction (dws, dwd, dti) to that classical estimate, not the estimate\n"
          "  --policy FILE     policy file (WSPOLICY) for mpc-policy / rl-policy; default: the compiled-in one\n"
          "  --envs N          envs served (default 1)      --run-id ID   run id (default 0)\n"
          "  --turbine T       dtu10mw (default) | v80 | PATH:D=<m>:hub=<m> (a CSV ws_mps,power_w,ct): the\n"
@@ -86,6 +88,8 @@ bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::
         return false;
       }
       o->estimator.wd_from_all_vanes = text == "all";
+    } else if (arg == "--estimate-correction") {
+      o->estimate_correction = true;
     } else if (arg == "--rl-period") {
       if (!number(&o->rl_period_s, 1, 3600)) return false;
     } else if (arg == "--solve-budget-ms") {
@@ -139,6 +143,10 @@ bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::
     }
   }
   if (o->help) return true;
+  if (o->estimate_correction && o->mode != "mpc-estimate") {
+    *error = "--estimate-correction is for --mode mpc-estimate (a correction policy file says so itself)";
+    return false;
+  }
   if (!wakesteer::cli::resolve_farm(turbine_spec, layout_spec, &o->turbine, &o->x_m, &o->y_m, error)) return false;
   if (o->mode == "fixed" && o->fixed_yaw_deg.size() != o->x_m.size()) {
     *error = "--mode fixed needs --yaw with one offset per turbine";
@@ -167,6 +175,7 @@ ControlConfig control_config(const ControllerOptions &options) {
   cc.plausibility = options.plausibility;
   cc.yaw_limit_deg = options.yaw_limit_deg;
   cc.estimator = options.estimator;
+  cc.estimate_correction = options.estimate_correction;
   cc.lut_hysteresis_deg = options.lut_hysteresis_deg;
   return cc;
 }

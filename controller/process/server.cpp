@@ -230,10 +230,20 @@ class Controller {
     EnvState *e = env_of(est.header.env_id);
     if (!e) return log_reject("inflow_estimate_t of unknown env");
     const int rc = msg::check::inflow_estimate(est);
-    if (rc || !(est.ws_mps > 0.0)) {
+    // A correction where an estimate is due, or the other way round, would be read as what it is not.
+    const bool is_correction = est.source == msg::inflow_estimate_t::SOURCE_CORRECTION;
+    const char *why = rc ? wakesteer_check_name(rc)
+                      : is_correction != cc_.estimate_correction
+                          ? (is_correction ? "a correction, but this controller takes estimates (no --estimate-correction)"
+                                           : "an estimate, but this controller takes corrections (--estimate-correction)")
+                      : (!is_correction && !(est.ws_mps > 0.0)) ? "zero wind"
+                                                                 : nullptr;
+    if (why) {
       ++e->n_rejected_inflow;
-      e->last_reject = rc ? rc : WAKESTEER_CHECK_OUT_OF_RANGE;
-      return log_reject(std::string("inflow_estimate_t: ") + (rc ? wakesteer_check_name(rc) : "zero wind"));
+      e->last_reject = rc                                          ? rc
+                       : is_correction != cc_.estimate_correction ? WAKESTEER_CHECK_BAD_ENUM
+                                                                  : WAKESTEER_CHECK_OUT_OF_RANGE;
+      return log_reject(std::string("inflow_estimate_t: ") + why);
     }
     if (stale(*e, "inflow_estimate_t", est.header, e->estimate_seq, &EnvState::n_rejected_inflow)) return;
     e->estimate_seq = est.header.seq;

@@ -51,6 +51,7 @@ struct ControllerOptions {
   bool status_every_step = true;  // --status events: a status only when something happened
   std::string policy_path;
   InflowEstimatorConfig estimator;  // mpc-measured, lut: --estimate-* (windows, EMA weight, vanes)
+  bool estimate_correction = false; // mpc-estimate: --estimate-correction
   double lut_hysteresis_deg = 1.0;
   std::string lut_path = WAKESTEER_DEFAULT_LUT;  // --mode lut: the yaw table (the shipped one by default)
   bool help = false;

@@ -4,6 +4,7 @@
 // inside a solve are counted apart); issue 16: mpc-measured (the MPC on the core's own estimate) and
 // lut (the table on the filtered wd, its hysteresis, the rate limit).
 #define _GNU_SOURCE 1
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -235,6 +236,73 @@ void test_mpc_measured_solves_on_its_estimate() {
   CHECK(first.inflow.ti >= c.estimator.ti_min && first.inflow.ti <= c.estimator.ti_max);
   CHECK(core.estimator()->free_stream(0) && !core.estimator()->free_stream(1));
   CHECK(cmd[0] < -5.0);  // wd 265: T0 steers to negative offsets (the truth's 275 would be positive)
+}
+
+// SAC-MPC's correction action (issue 13): the trainer's (dws, dwd, dti) in mpc-estimate with
+// estimate_correction, and a POLICY_TAG_MPC_CORRECTION policy in mpc-policy, are added to the very
+// estimate mpc-measured makes from the same measurements (then clamped to its plausible ranges).
+void test_correction_adds_to_the_classical_estimate() {
+  ctrl::ControlConfig measured;
+  measured.mode = ctrl::Mode::kMpcMeasured;
+  measured.start_after_s = 60;
+  ctrl::ControlConfig corr = measured;
+  corr.mode = ctrl::Mode::kMpcEstimate;
+  corr.estimate_correction = true;
+  static policy_storage_t storage;
+  const uint32_t hidden[2] = {16, 16};
+  char err[128];
+  CHECK(policy_init_random(&storage, 9, 2, hidden, 3, 5, err, sizeof err) == POLICY_OK);
+  storage.policy.obs_input = POLICY_OBS_RAW;
+  std::snprintf(storage.policy.action_tag, sizeof storage.policy.action_tag, "%s", POLICY_TAG_MPC_CORRECTION);
+  storage.policy.wd_deg_min = -3, storage.policy.wd_deg_max = 3;
+  storage.policy.ws_mps_min = -4, storage.policy.ws_mps_max = 4;
+  storage.policy.ti_min = -0.04, storage.policy.ti_max = 0.04;
+  ctrl::ControlConfig pol = measured;
+  pol.mode = ctrl::Mode::kMpcPolicy;
+  pol.policy = &storage.policy;
+  ctrl::ControlCore m(measured), c(corr), q(pol);
+  Farm3 fm, fc, fq;  // each core's own farm (their commands differ)
+  m.reset(fm.yaw), c.reset(fc.yaw), q.reset(fq.yaw);
+  const ctrl::Inflow dx{1.5, -2.0, 0.02};
+  int compared = 0;
+  for (int k = 0; k < 40; ++k) {
+    for (Farm3 *f : {&fc, &fq}) std::copy(fm.yaw, fm.yaw + 3, f->yaw);  // the same measurements
+    ctrl::ControlInput im = fm.measured(k), ic = fc.measured(k), iq = fq.measured(k);
+    ic.inflow_valid = true;
+    ic.inflow = dx;
+    ctrl::ControlOutput om, oc, oq;
+    const double *cmd = m.step(im, &om);
+    c.step(ic, &oc);
+    q.step(iq, &oq);
+    CHECK(om.solved == oc.solved && om.solved == oq.solved);
+    if (om.solved) {
+      ++compared;
+      CHECK(oc.solve.ok && oq.solve.ok && oc.fallback_flags == 0);
+      CHECK_NEAR(oc.inflow.ws_mps, om.inflow.ws_mps + dx.ws_mps, 1e-12);
+      CHECK_NEAR(oc.inflow.wd_deg, om.inflow.wd_deg + dx.wd_deg, 1e-12);
+      CHECK_NEAR(oc.inflow.ti, std::clamp(om.inflow.ti + dx.ti, measured.estimator.ti_min, measured.estimator.ti_max), 1e-12);
+      float obs[9], act[3];
+      q.observation(iq, obs);  // after the step: the window the policy saw
+      double dwd, dws, dti;
+      CHECK(policy_act(&storage.policy, obs, act) == POLICY_OK);
+      CHECK(policy_denormalise_inflow(&storage.policy, act, &dwd, &dws, &dti) == POLICY_OK);
+      CHECK(oq.inflow.ws_mps == om.inflow.ws_mps + dws);  // bit for bit: the same operations
+      CHECK(oq.inflow.wd_deg == ctrl::wrap360_deg(om.inflow.wd_deg + dwd));
+      CHECK(oq.inflow.ti == std::clamp(om.inflow.ti + dti, measured.estimator.ti_min, measured.estimator.ti_max));
+    }
+    fm.follow(cmd);
+  }
+  CHECK(compared >= 2);
+  // estimate_correction outside mpc-estimate is refused.
+  bool refused = false;
+  try {
+    ctrl::ControlConfig bad = measured;
+    bad.estimate_correction = true;  // not mpc-estimate
+    ctrl::ControlCore x(bad);
+  } catch (const std::invalid_argument &) {
+    refused = true;
+  }
+  CHECK(refused);
 }
 
 void test_lut_hysteresis_and_rate() {
@@ -488,6 +556,7 @@ int main() {
   test_reaction_trainer_mode_goes_greedy();
   test_mpc_measured_solves_on_its_estimate();
   test_lut_hysteresis_and_rate();
+  test_correction_adds_to_the_classical_estimate();
   test_no_allocation_in_the_loop();
   return TEST_RESULT();
 }

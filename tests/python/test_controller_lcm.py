@@ -214,6 +214,40 @@ def test_mpc_estimate_waits_for_the_trainer_then_falls_back(controller):
     assert got["status"][-1].n_deadline_misses == 1
 
 
+@pytest.mark.parametrize("controller", [["--mode", "mpc-estimate", "--estimate-correction", "--input-timeout", "10",
+                                         "--start-after", "10"]], indirect=True)
+def test_estimate_correction_takes_corrections_only(controller):
+    """--estimate-correction (issue 13): an estimate where a correction is due is rejected with a
+    logged reason (it would be read as a correction of -260 deg); the correction is applied to the
+    classical estimate of the measurements so far (two greedy ones, then the decision's)."""
+    lc, got, pump, proc = controller
+    for k in range(2):
+        lc.publish(channels.MEAS, _meas(k).encode())
+        assert pump(lambda: len(got["cmd"]) == k + 1)
+    lc.publish(channels.MEAS, _meas(2).encode())
+    pump(lambda: False, timeout=0.2)
+    assert len(got["cmd"]) == 2
+
+    def est(seq, source, ws, wd, ti):
+        e = inflow_estimate_t()
+        e.header = header_t()
+        e.header.run_id, e.header.env_id, e.header.episode, e.header.seq = 77, 0, 1, seq
+        e.meas_seq, e.source, e.ws_mps, e.wd_deg, e.ti = 2, source, ws, wd, ti
+        return e.encode()
+    lc.publish(channels.INFLOW_EST, est(0, inflow_estimate_t.SOURCE_TRAINER, 10.0, 265.0, 0.07))
+    lc.publish(channels.INFLOW_EST, est(1, inflow_estimate_t.SOURCE_CORRECTION, 30.0, 0.0, 0.0))  # |dws| > 20
+    pump(lambda: False, timeout=0.3)
+    assert len(got["cmd"]) == 2
+    lc.publish(channels.INFLOW_EST, est(2, inflow_estimate_t.SOURCE_CORRECTION, 1.0, -2.0, 0.01))
+    assert pump(lambda: len(got["cmd"]) == 3)
+    assert got["cmd"][2].mode == yaw_command_t.MODE_MPC
+    assert pump(lambda: got["status"] and got["status"][-1].n_solves == 1)
+    proc.terminate()
+    proc.wait(timeout=10)
+    log = proc.stderr.read()
+    assert "an estimate, but this controller takes corrections" in log and "OUT_OF_RANGE" in log.upper()
+
+
 def test_hil_paced_run_has_no_deadline_miss(build_dir):
     """Paced at a conservative 10x real time (a loaded CI machine must not make it flaky): the
     controller answers every step in time, MPC solves included."""

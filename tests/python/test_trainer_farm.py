@@ -3,6 +3,8 @@ the real simulator and controller processes, in miniature: 2 envs, short episode
 transitions — every part runs (training, periodic evaluation through the controller's C path
 against greedy, checkpoints, V30, export, held-out evaluation, figures, resume)."""
 import json
+import pathlib
+import struct
 import os
 import subprocess
 import sys
@@ -160,3 +162,39 @@ def test_relative_wd_action_trains_and_runs_in_the_controller(tmp_path):
             assert errs and max(errs) <= 3.0 + 2.0, (name, case["wd_deg"], max(errs))
     with pytest.raises(config_mod.ConfigError, match="wd_action"):
         farm.load_config(None, ["farm.wd_action=sideways"])
+
+
+def test_correction_action_trains_and_runs_in_the_controller(tmp_path):
+    """farm.inflow_action correction (issue 13): the env sends (dwd, dws, dti), the controller
+    (--estimate-correction) adds them to its classical estimate, and the exported policy
+    (POLICY_TAG_MPC_CORRECTION) makes mpc-policy's C path do the same: every solve of the evals
+    lies within the correction ranges of the classical estimate, itself within about 1.5 deg and
+    1.5 m/s of the truth, also for the untrained policy."""
+    _need_namespace()
+    cmd = [sys.executable, "-m", "wakesteer.trainer.farm", "--config", str(REPO_ROOT / "trainer" / "configs" / "sac-mpc.toml"),
+           "--no-progress", "--set", f"run.runs_dir={tmp_path}", "--set", "run.name=corr", "--set", "run.total_steps=60",
+           "--set", "sac.eval_every=60", "--set", "farm.inflow_action=correction", "--set", "farm.correction_ws_mps=2",
+           *sum((["--set", s] for s in TINY), [])]
+    r = subprocess.run(cmd, capture_output=True, text=True, env=dict(_env(7927)), timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    log = [json.loads(line) for line in (tmp_path / "corr" / "log.jsonl").read_text().splitlines()]
+    assert log
+    from wakesteer.trainer import export
+    for name in ("eval_000000000.json", "eval_000000060.json"):
+        ev = json.loads((tmp_path / "corr" / "eval" / name).read_text())
+        assert ev["result"]["policy"].endswith("policy.bin")
+        for case in ev["result"]["cases"]:
+            sol = [s for s in case["mpc_inflow"] if s["true"]]
+            assert sol
+            assert max(abs(s["wd_deg"] - s["true"][1]) for s in sol) <= 3.0 + 1.5, (name, case["wd_deg"])
+            assert max(abs(s["ws_mps"] - s["true"][0]) for s in sol) <= 2.0 + 1.5, (name, case["wd_deg"])
+    from wakesteer.trainer import sac
+    cfg = farm.load_config(None, ["farm.inflow_action=correction"])
+    actor = sac.Actor(9, 3, -np.ones(3), np.ones(3))
+    farm.export_trained(actor, cfg, tmp_path / "x", c_source=False)
+    head = (tmp_path / "x" / "policy.bin").read_bytes()[:400]
+    assert export.TAG_MPC_CORRECTION.encode() in head and struct.unpack_from("<d", head, 72)[0] == -4.0  # ws_mps_min
+    with pytest.raises(config_mod.ConfigError, match="inflow_action"):
+        farm.load_config(None, ["farm.inflow_action=guess"])
+    with pytest.raises(config_mod.ConfigError, match="correction range ws_mps"):
+        farm.load_config(None, ["farm.correction_ws_mps=25"])

@@ -101,6 +101,11 @@ int inflow_estimate(const M& m)
 {
     WAKESTEER_CHECK_RETURN(header(m.header));
     if (m.meas_seq < 0) return WAKESTEER_CHECK_BAD_HEADER;
+    if (m.source == WAKESTEER_MSGS_INFLOW_ESTIMATE_T_SOURCE_CORRECTION) {  // (dws, dwd, dti)
+        WAKESTEER_CHECK_RETURN(value(m.ws_mps, -20.0, 20.0));
+        WAKESTEER_CHECK_RETURN(value(m.wd_deg, -45.0, 45.0));
+        return value(m.ti, -0.5, 0.5);
+    }
     if (m.source != WAKESTEER_MSGS_INFLOW_ESTIMATE_T_SOURCE_TRAINER &&
         m.source != WAKESTEER_MSGS_INFLOW_ESTIMATE_T_SOURCE_POLICY)
         return WAKESTEER_CHECK_BAD_ENUM;
