@@ -62,7 +62,7 @@ def test_benchmark_on_two_scenarios(tmp_path):
     """benchmark with the reference and the idealised MPC on a wd ramp and a TI step, one seed:
     one JSON line, greedy's gain 0 by construction, the MPC ahead of it with no V30, the greedy
     nacelles following the ramp's 20 deg, the table and the figure written; a controller it does
-    not know is one clear error before anything runs."""
+    not know, or a policy file that is not there, is one clear error before anything runs."""
     _need_private_url()
     md, png = tmp_path / "b.md", tmp_path / "b.png"
     rep = _one_json_line(_launch("benchmark", "--controllers", "mpc-ideal", "--scenarios", "wd-ramp,ti-step",
@@ -80,6 +80,9 @@ def test_benchmark_on_two_scenarios(tmp_path):
     assert png.read_bytes()[:8] == PNG_MAGIC
     bad = _launch("benchmark", "--controllers", "mpc-oracle", "--no-progress")
     assert bad.returncode != 0 and "mpc-oracle" in bad.stderr and not bad.stdout
+    missing = _launch("benchmark", "--controllers", "mpc-policy", "--sac-mpc-policy", str(tmp_path / "none.bin"),
+                      "--no-progress")
+    assert missing.returncode != 0 and "none.bin" in missing.stderr and not missing.stdout
 
 
 # ------------------------------------------------------------------------------- estimate-sweep

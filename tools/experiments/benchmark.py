@@ -67,13 +67,29 @@ def estimate_error(result: dict) -> dict | None:
     return {k: statistics.fmean(v) for k, v in errs.items()} if errs["wd_deg"] else None
 
 
-def run_one(closed_loop, controller: str, scenario: str, seed: int, timeout_s: float) -> dict:
+def policy_files(sac_mpc: str | None = None, sac_rl: str | None = None) -> dict:
+    """controller -> the policy file it runs: the given ones, else the shipped models/<name>/policy.bin;
+    SystemExit naming a missing file."""
+    given = {"mpc-policy": sac_mpc, "rl-policy": sac_rl}
+    out = {}
+    for controller, model in POLICIES.items():
+        path = pathlib.Path(given[controller]) if given[controller] else REPO / "models" / model / "policy.bin"
+        out[controller] = path.resolve()
+    return out
+
+
+def _shown(path: pathlib.Path) -> str:
+    """A policy file as the report names it: relative to the repository when inside it."""
+    return str(path.relative_to(REPO)) if path.is_relative_to(REPO) else str(path)
+
+
+def run_one(closed_loop, controller: str, scenario: str, seed: int, timeout_s: float, policies: dict) -> dict:
     spec, wds = SCENARIOS[scenario]
     policy = None
     if controller in POLICIES:
-        policy = REPO / "models" / POLICIES[controller] / "policy.bin"
+        policy = policies[controller]
         if not policy.is_file():
-            raise SystemExit(f"wakesteer benchmark: {controller} needs {policy} (ship a model or leave it out)")
+            raise SystemExit(f"wakesteer benchmark: {controller} needs {policy} (ship a model, give it, or leave it out)")
     return closed_loop.run_cases(controller, list(wds), seed=seed, burn_in_s=BURN_IN_S, duration_s=DURATION_S,
                                  policy=str(policy) if policy else None, scenario=spec,
                                  traces=controller in ESTIMATORS, timeout_s=timeout_s, tool="wakesteer benchmark")
@@ -158,6 +174,8 @@ def main(argv=None) -> int:
     ap.add_argument("--controllers", default=",".join(CONTROLLERS))
     ap.add_argument("--scenarios", default=",".join(SCENARIOS))
     ap.add_argument("--seeds", default="1,2,3")
+    ap.add_argument("--sac-mpc-policy", metavar="FILE", help="the SAC-MPC policy (default: models/sac-mpc/policy.bin)")
+    ap.add_argument("--sac-rl-policy", metavar="FILE", help="the SAC-RL policy (default: models/sac-rl/policy.bin)")
     ap.add_argument("--json", help="write the report here (it is printed as well)")
     ap.add_argument("--markdown", help="write the tables here")
     ap.add_argument("--figure", help="write the bar chart here (PNG)")
@@ -175,6 +193,10 @@ def main(argv=None) -> int:
         seeds = [int(v) for v in a.seeds.split(",") if v.strip()]
     except ValueError:
         ap.error(f"--seeds {a.seeds!r}: comma-separated integers")
+    policies = policy_files(a.sac_mpc_policy, a.sac_rl_policy)
+    for c in controllers:
+        if c in policies and not policies[c].is_file():
+            ap.error(f"{c} needs {policies[c]} (ship a model, give it, or leave it out)")
     jobs = [(c, sc, seed) for c in controllers for sc in scenarios for seed in seeds]
     bar = None
     if not a.no_progress:
@@ -184,7 +206,7 @@ def main(argv=None) -> int:
     for c, sc, seed in jobs:
         if bar:
             bar.set_postfix_str(f"{c} {sc} seed {seed}")
-        res = run_one(closed_loop, c, sc, seed, a.timeout)
+        res = run_one(closed_loop, c, sc, seed, a.timeout, policies)
         if c == "greedy":
             greedy[(sc, seed)] = res
         gain = closed_loop.gains_over(res, greedy[(sc, seed)])
@@ -202,6 +224,7 @@ def main(argv=None) -> int:
         bar.close()
     report = {"type": "benchmark", "command": "tools/wakesteer benchmark " + " ".join(argv if argv is not None else sys.argv[1:]),
               "controllers": controllers, "scenarios": scenarios, "seeds": seeds,
+              "policies": {c: _shown(p) for c, p in policies.items() if c in controllers},
               "scenario_specs": {k: SCENARIOS[k][0] or "constant" for k in scenarios},
               "scenario_wds_deg": {k: list(SCENARIOS[k][1]) for k in scenarios},
               "burn_in_s": BURN_IN_S, "duration_s": DURATION_S, "machine": f"{platform.node()}, {os.cpu_count()} cores",
