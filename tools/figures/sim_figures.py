@@ -9,7 +9,9 @@
   summary.json       the numbers behind them
 With --layout L (a name such as grid4x4 or hornsrev1, 'x,y;...' or a CSV; --turbine T beside it) it
 draws that farm's hub-height flow instead, flow_<layout>_wd<wd>.png, at --wd with --yaw (one offset
-per turbine in layout order, or one for all; default 0: greedy).
+per turbine in layout order, or one for all; default 0: greedy). --yaw-from RESULT takes the yaw
+instead from a closed-loop run (`tools/wakesteer eval --traces --json RESULT`, same layout): the
+offsets its controller held at the end of the case at --wd, drawn as flow_<layout>_wd<wd>_<controller>.png.
 """
 from __future__ import annotations
 
@@ -37,6 +39,26 @@ def read_csv(path: pathlib.Path) -> dict:
     return {k: [float(r[k]) for r in rows] for k in rows[0]}
 
 
+def yaw_from_result(path: str, wd_deg: float, n_turbines: int):
+    """(offsets, controller): the last 5 s sample's yaw of the case at wd_deg in an eval --traces
+    JSON; ValueError saying what is missing."""
+    try:
+        res = json.loads(pathlib.Path(path).read_text())
+    except (OSError, ValueError) as e:
+        raise ValueError(f"--yaw-from {path}: {e}") from None
+    res = res.get("result", res)
+    cases = [c for c in res.get("cases", []) if abs(float(c.get("wd_deg", -1.0)) - wd_deg) < 1e-9]
+    if not cases:
+        raise ValueError(f"--yaw-from {path}: no case at wd {wd_deg:g}")
+    trace = cases[0].get("trace") or {}
+    if not trace.get("yaw_deg"):
+        raise ValueError(f"--yaw-from {path}: the case has no trace (run eval with --traces)")
+    yaw = [float(v) for v in trace["yaw_deg"][-1]]
+    if len(yaw) != n_turbines:
+        raise ValueError(f"--yaw-from {path}: {len(yaw)} turbines, the layout has {n_turbines}")
+    return yaw, str(res.get("controller", "run"))
+
+
 def farm_flow(args) -> int:
     """One instant (400 s) of a farm's hub-height flow under fixed yaw offsets."""
     import matplotlib
@@ -52,6 +74,13 @@ def farm_flow(args) -> int:
     except ValueError as e:
         raise SystemExit(f"wakesteer sim-figures: {e}") from None
     n = len(x_m)
+    suffix = ""
+    if args.yaw_from:
+        try:
+            yaw, controller = yaw_from_result(args.yaw_from, args.wd, n)
+        except ValueError as e:
+            raise SystemExit(f"wakesteer sim-figures: {e}") from None
+        suffix = f"_{controller}"
     if len(yaw) not in (1, n):
         raise SystemExit(f"wakesteer sim-figures: --yaw has {len(yaw)} values for {n} turbines")
     yaw = yaw * n if len(yaw) == 1 else yaw
@@ -76,9 +105,10 @@ def farm_flow(args) -> int:
                 lw=max(0.8, 3.0 * 20.0 / max(span, 20.0)))
     fig.colorbar(im, ax=ax, label="hub-height wind speed [m/s]", shrink=0.8)
     ax.set(xlabel="x / D", ylabel="y / D", aspect="equal",
-           title=f"wakesteer-sim: {args.layout}, {n} x {args.turbine}, 10 m/s, TI 7 %, wd {args.wd:g} (t = 400 s)")
+           title=f"wakesteer-sim: {args.layout}, {n} x {args.turbine}, 10 m/s, TI 7 %, wd {args.wd:g} (t = 400 s)"
+                 + (f"\nheld at the final yaw of {suffix[1:]} in {pathlib.Path(args.yaw_from).name}" if suffix else ""))
     fig.tight_layout()
-    name = f"flow_{pathlib.Path(args.layout).stem if '/' in args.layout else args.layout}_wd{args.wd:g}.png"
+    name = f"flow_{pathlib.Path(args.layout).stem if '/' in args.layout else args.layout}_wd{args.wd:g}{suffix}.png"
     fig.savefig(out / name, dpi=90)
     plt.close(fig)
     print(json.dumps({"figures": [str(out / name)], "n_turbines": n, "mean_farm_power_w": stats["mean_farm_power_w"],
@@ -97,6 +127,8 @@ def main(argv=None) -> int:
     ap.add_argument("--turbine", default="dtu10mw", help="with --layout: dtu10mw, v80 or PATH:D=<m>:hub=<m>")
     ap.add_argument("--wd", type=float, default=270.0, help="with --layout: the wind direction [deg]")
     ap.add_argument("--yaw", default="0", help="with --layout: yaw offsets [deg], one per turbine or one for all")
+    ap.add_argument("--yaw-from", metavar="RESULT", help="with --layout: the final yaw of the case at --wd in an "
+                    "`eval --traces --json` result")
     args = ap.parse_args(argv)
     if args.layout:
         return farm_flow(args)
