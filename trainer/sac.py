@@ -193,6 +193,8 @@ class Agent:
                  device: str = "cpu"):
         self.cfg = dict(cfg)
         lr_scale(self.cfg, 0, 1)  # a bad schedule is refused here, not mid-run
+        if not 0.0 <= float(self.cfg.get("action_prior_l2", 0.0)) < float("inf"):
+            raise ValueError(f"sac.action_prior_l2 = {self.cfg['action_prior_l2']!r}: a finite value >= 0")
         self.device = torch.device(device)
         self.obs_dim, self.act_dim = int(obs_dim), int(act_dim)
         h = int(cfg["hidden"])
@@ -262,6 +264,7 @@ class Agent:
         stats = [qf1_loss.detach(), qf2_loss.detach(), q_mean[0], q_mean[1]]
 
         pf = int(cfg["policy_frequency"])
+        prior_l2 = float(cfg.get("action_prior_l2", 0.0))
         actor_stats = []
         if self.n_updates % pf == 0:
             # The actor's loss needs dQ/da, not dQ/dtheta_Q: the critics' weights are left out of
@@ -269,8 +272,14 @@ class Agent:
             self.qf.requires_grad_(False)
             try:
                 for _ in range(pf):
-                    pi, logp, _ = self.actor.get_action(obs)
+                    pi, logp, mean_pi = self.actor.get_action(obs)
                     actor_loss = ((self.alpha * logp) - self.qf.q_min(obs, pi)).mean()
+                    if prior_l2 > 0.0:
+                        # Where Q is flat in an action direction the critic's noise moves the policy
+                        # at random; this term's gradient is exact and holds it at the range's middle
+                        # unless Q pays more (issue 13: the correction action drifted by 2 m/s, 2 deg)
+                        unit = (mean_pi - self.actor.action_bias) / self.actor.action_scale
+                        actor_loss = actor_loss + prior_l2 * unit.pow(2).sum(1).mean()
                     self.actor_optimizer.zero_grad()
                     actor_loss.backward()
                     self.actor_optimizer.step()

@@ -221,6 +221,30 @@ def test_linear_lr_schedule():
             sac.Agent(3, 1, -np.ones(1), np.ones(1), bad_cfg["sac"])
 
 
+def test_action_prior_l2_pulls_the_actor_to_the_middle():
+    """sac.action_prior_l2 (issue 13): with a critic that is indifferent to the action (a constant
+    reward, the same batch), the actor's deterministic action, off the middle at the start, goes
+    to the middle of the range with the pull and stays off it without; a negative one is refused."""
+    low, high = np.array([-3.0, 0.0]), np.array([1.0, 1.0])   # middle -1 and 0.5
+    obs = np.random.default_rng(0).normal(size=(64, 4)).astype(np.float32)
+    batch = {"obs": torch.from_numpy(obs), "next_obs": torch.from_numpy(obs), "actions": torch.zeros(64, 2),
+             "rewards": torch.ones(64, 1), "dones": torch.zeros(64, 1)}
+    off = {}
+    for coef in (0.0, 1.0):
+        torch.manual_seed(3)
+        agent = sac.Agent(4, 2, low, high, dict(config.SAC_DEFAULTS, hidden=32, action_prior_l2=coef, policy_lr=1e-3,
+                                                autotune=False, alpha=1e-4))  # the entropy's own pull: off
+        with torch.no_grad():
+            agent.actor.fc_mean.bias.copy_(torch.tensor([1.0, -1.0]))  # tanh(+-1): 76 % of the way out
+        for _ in range(400):
+            agent.update(batch)
+        a = agent.act(obs, deterministic=True)
+        off[coef] = float(np.abs((a - (high + low) / 2) / ((high - low) / 2)).mean())
+    assert off[1.0] < 0.1 < 0.5 < off[0.0], off
+    with pytest.raises(ValueError, match="action_prior_l2"):
+        sac.Agent(4, 2, low, high, dict(config.SAC_DEFAULTS, action_prior_l2=-1.0))
+
+
 def _updates_seen_by_actor(lag: int, ups: int = 2):
     """Train Pendulum (2 envs) and record, at every action the actor chooses, how many updates its
     weights have had; also the final tensors."""
