@@ -21,6 +21,7 @@ import collections
 import copy
 import json
 import pathlib
+import shutil
 import sys
 import tempfile
 import time
@@ -295,6 +296,17 @@ def closed_loop_turbines(actor, cfg: dict) -> int:
     return d // (obsmod.OBS_PER_TURBINE + (1 if prev else 0))
 
 
+def keep_policy(policy_bin: pathlib.Path, eval_dir: pathlib.Path, env_steps: int) -> pathlib.Path:
+    """The evaluated policy file kept beside its evaluation (eval/policy_<steps>.bin, a few hundred
+    kB), so that any evaluated policy can be run or shipped later."""
+    eval_dir.mkdir(parents=True, exist_ok=True)
+    out = eval_dir / f"policy_{env_steps:09d}.bin"
+    tmp = out.with_suffix(".tmp")
+    shutil.copyfile(policy_bin, tmp)
+    tmp.replace(out)
+    return out
+
+
 def make_evaluate(cfg: dict, run_dir, logger):
     """(agent, state) -> mean gain over greedy [%]; logs an "eval" line and writes the traces."""
     run_dir = pathlib.Path(run_dir)
@@ -308,8 +320,10 @@ def make_evaluate(cfg: dict, run_dir, logger):
         t0 = time.perf_counter()
         with tempfile.TemporaryDirectory(prefix="wakesteer-eval-") as tmp:
             res = evaluate_policy(cfg, agent.actor, tmp, label=f"{cfg['run']['name']} step {state.env_steps}")
+            kept = keep_policy(pathlib.Path(tmp) / "policy.bin", run_dir / "eval", state.env_steps)
         agent.actor.to(agent.device).train()
         s = _summary(res, ref)
+        res["policy"] = str(kept)
         rec = {"type": "eval_detail", "env_steps": state.env_steps, "controller": res["controller"], **s,
                "estimate_abs_error": _estimate_errors(res), "eval_wall_s": round(time.perf_counter() - t0, 2)}
         logger(rec)

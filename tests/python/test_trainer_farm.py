@@ -156,7 +156,7 @@ def test_relative_wd_action_trains_and_runs_in_the_controller(tmp_path):
     assert r.returncode == 0, r.stderr[-3000:]
     for name in ("eval_000000000.json", "eval_000000060.json"):
         ev = json.loads((tmp_path / "rel" / "eval" / name).read_text())
-        assert ev["result"]["policy"].endswith("policy.bin")
+        assert ev["result"]["policy"].endswith(name.replace("eval_", "policy_").replace(".json", ".bin"))
         for case in ev["result"]["cases"]:
             errs = [abs(s["wd_deg"] - s["true"][1]) for s in case["mpc_inflow"] if s["true"]]
             assert errs and max(errs) <= 3.0 + 2.0, (name, case["wd_deg"], max(errs))
@@ -182,7 +182,9 @@ def test_correction_action_trains_and_runs_in_the_controller(tmp_path):
     from wakesteer.trainer import export
     for name in ("eval_000000000.json", "eval_000000060.json"):
         ev = json.loads((tmp_path / "corr" / "eval" / name).read_text())
-        assert ev["result"]["policy"].endswith("policy.bin")
+        kept = pathlib.Path(ev["result"]["policy"])  # the evaluated policy, kept beside its evaluation
+        assert kept.parent == tmp_path / "corr" / "eval" and kept.name == name.replace("eval_", "policy_").replace(".json", ".bin")
+        assert export.TAG_MPC_CORRECTION.encode() in kept.read_bytes()[:400]
         for case in ev["result"]["cases"]:
             sol = [s for s in case["mpc_inflow"] if s["true"]]
             assert sol
