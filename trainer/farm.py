@@ -296,14 +296,18 @@ def closed_loop_turbines(actor, cfg: dict) -> int:
     return d // (obsmod.OBS_PER_TURBINE + (1 if prev else 0))
 
 
-def keep_policy(policy_bin: pathlib.Path, eval_dir: pathlib.Path, env_steps: int) -> pathlib.Path:
-    """The evaluated policy file kept beside its evaluation (eval/policy_<steps>.bin, a few hundred
-    kB), so that any evaluated policy can be run or shipped later."""
+def keep_policy(policy_bin: pathlib.Path, actor, eval_dir: pathlib.Path, env_steps: int) -> pathlib.Path:
+    """The evaluated policy kept beside its evaluation, a few hundred kB each: its policy file
+    (eval/policy_<steps>.bin) and the actor's weights (eval/actor_<steps>.pt, a state dict), so
+    that any evaluated policy can be run, selected or shipped later."""
+    import torch
     eval_dir.mkdir(parents=True, exist_ok=True)
     out = eval_dir / f"policy_{env_steps:09d}.bin"
-    tmp = out.with_suffix(".tmp")
-    shutil.copyfile(policy_bin, tmp)
-    tmp.replace(out)
+    for path, write in ((eval_dir / f"actor_{env_steps:09d}.pt", lambda t: torch.save(actor.state_dict(), t)),
+                        (out, lambda t: shutil.copyfile(policy_bin, t))):
+        tmp = path.with_suffix(".tmp")
+        write(tmp)
+        tmp.replace(path)
     return out
 
 
@@ -320,7 +324,7 @@ def make_evaluate(cfg: dict, run_dir, logger):
         t0 = time.perf_counter()
         with tempfile.TemporaryDirectory(prefix="wakesteer-eval-") as tmp:
             res = evaluate_policy(cfg, agent.actor, tmp, label=f"{cfg['run']['name']} step {state.env_steps}")
-            kept = keep_policy(pathlib.Path(tmp) / "policy.bin", run_dir / "eval", state.env_steps)
+            kept = keep_policy(pathlib.Path(tmp) / "policy.bin", agent.actor, run_dir / "eval", state.env_steps)
         agent.actor.to(agent.device).train()
         s = _summary(res, ref)
         res["policy"] = str(kept)

@@ -185,6 +185,7 @@ def test_correction_action_trains_and_runs_in_the_controller(tmp_path):
         kept = pathlib.Path(ev["result"]["policy"])  # the evaluated policy, kept beside its evaluation
         assert kept.parent == tmp_path / "corr" / "eval" and kept.name == name.replace("eval_", "policy_").replace(".json", ".bin")
         assert export.TAG_MPC_CORRECTION.encode() in kept.read_bytes()[:400]
+        assert (kept.parent / kept.name.replace("policy_", "actor_").replace(".bin", ".pt")).is_file()
         for case in ev["result"]["cases"]:
             sol = [s for s in case["mpc_inflow"] if s["true"]]
             assert sol
