@@ -39,6 +39,59 @@ FAILURE_KINDS = ("anemometer-stuck", "anemometer-noisy", "anemometer-garbage", "
                  "yaw-slow", "trip", "silent")
 CONTROLLERS = ("greedy", "fixed", "mpc-ideal", "mpc-measured", "mpc-policy", "rl-policy", "lut")
 MPC_CONTROLLERS = ("mpc-ideal", "mpc-measured", "mpc-policy")  # they report estimate_abs_error
+SOLVE_BUDGET_MS_MIN, SOLVE_BUDGET_MS_MAX = 0.01, 1e7  # the controller's --solve-budget-ms range
+
+
+class FarmError(ValueError):
+    """A farm the processes would refuse: `flag` "layout" or "turbine", `reason` libwake's words."""
+
+    def __init__(self, flag: str, reason: str):
+        super().__init__(f"--{flag}: {reason}")
+        self.flag, self.reason = flag, reason
+
+
+def farm_turbines(layout: str = "", turbine: str = "") -> int:
+    """The turbine count of a farm as the processes' --layout / --turbine take it ("": row3,
+    dtu10mw), checked as they check it (libwake's lw_layout_from_spec, 1 .. 128 turbines), so that
+    a bad one is refused before any process starts. FarmError names the flag and the reason."""
+    from wakesteer.libwake import LibwakeError
+    from wakesteer.libwake import layout as libwake_layout
+    try:
+        x_m, _ = libwake_layout(layout or "row3", turbine=turbine or "dtu10mw")
+    except LibwakeError as e:  # "layout: <reason> (status N)" or "turbine: ..."
+        flag, _, reason = str(e).partition(": ")
+        raise FarmError(flag, reason.rsplit(" (status ", 1)[0]) from None
+    return len(x_m)
+
+
+def add_farm_arguments(parser, solve_budget: bool = True) -> None:
+    """--layout and --turbine ("" by default: the paper's row of DTU 10 MW), and --solve-budget-ms."""
+    parser.add_argument("--layout", default="", help="the farm: row3 (the paper's, default), grid4x4, hornsrev1, "
+                                                     "'x,y;x,y;...' [m] or a CSV of x_m,y_m")
+    parser.add_argument("--turbine", default="", help="dtu10mw (default), v80, or PATH:D=<m>:hub=<m> (a CSV table)")
+    if solve_budget:
+        parser.add_argument("--solve-budget-ms", type=float, metavar="MS",
+                            help="the controller's --solve-budget-ms: an MPC solve longer than this keeps the "
+                                 "previous plan and counts as a deadline miss (its default 1000; Horns Rev 1's "
+                                 "80 turbines need 10000)")
+
+
+def farm_arguments_or_exit(parser, args) -> int:
+    """The turbine count of add_farm_arguments' farm; a bad farm or budget is one line on stderr,
+    exit 2, before any process starts."""
+    budget_ms = getattr(args, "solve_budget_ms", None)
+    if budget_ms is not None and not SOLVE_BUDGET_MS_MIN <= budget_ms <= SOLVE_BUDGET_MS_MAX:
+        parser.exit(2, f"{parser.prog}: --solve-budget-ms {budget_ms:g}: not in [{SOLVE_BUDGET_MS_MIN:g}, "
+                       f"{SOLVE_BUDGET_MS_MAX:.0f}]\n")
+    try:
+        return farm_turbines(args.layout, args.turbine)
+    except FarmError as e:
+        parser.exit(2, f"{parser.prog}: {e}\n")
+
+
+def solve_budget_args(budget_ms: Optional[float]) -> list:
+    """The controller's arguments for a solve budget ([]: its default, 1000 ms)."""
+    return [] if budget_ms is None else ["--solve-budget-ms", repr(float(budget_ms))]
 
 
 def _wrap180(x: float) -> float:
@@ -72,7 +125,8 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
     every case following it from its base (ws_mps, its wd, ti) and randomness (seed).
     layout, turbine: the farm ("" the paper's row of DTU 10 MW), as the processes' --layout /
     --turbine take them (a name such as grid4x4 / hornsrev1, 'x,y;...', a CSV; dtu10mw, v80,
-    PATH:D=<m>:hub=<m>); both processes get the same, and a bad one is their one-line error.
+    PATH:D=<m>:hub=<m>); both processes get the same, and a bad one is refused (farm_turbines)
+    before either starts.
     on_ready is called once the simulator and the controller answer, before the first step (e.g.
     a barrier that makes experiments run at the same time).
     Raises SystemExit with one line on any failure (a process died, a refused reset, a timeout)."""
@@ -85,6 +139,10 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
     for f in failures:
         if f.get("kind") not in FAILURE_KINDS or not isinstance(f.get("turbine"), int):
             raise SystemExit(f"{tool}: a failure needs a kind ({', '.join(FAILURE_KINDS)}) and a turbine index: {f}")
+    try:
+        farm_turbines(layout, turbine)
+    except FarmError as e:
+        raise SystemExit(f"{tool}: {e}") from None
     farm_args = [*(["--layout", layout] if layout else []), *(["--turbine", turbine] if turbine else [])]
     farm_named = {"layout": layout or "row3", "turbine": turbine or "dtu10mw"}
     try:

@@ -105,6 +105,10 @@ def load_config(path=None, overrides=()) -> dict:
         scenarios.parse_mix(f["scenario"])
     except ValueError as err:
         raise config_mod.ConfigError(f"config: farm.scenario: {err}") from None
+    try:
+        closed_loop.farm_turbines(f["layout"], f["turbine"])
+    except closed_loop.FarmError as err:
+        raise config_mod.ConfigError(f"config: farm.{err.flag}: {err.reason}") from None
     if not f["wd_min_deg"] <= f["wd_max_deg"]:
         raise config_mod.ConfigError("config: farm.wd_min_deg > farm.wd_max_deg")
     try:

@@ -115,6 +115,17 @@ def test_estimate_sweep_on_a_two_case_grid(tmp_path):
     assert abs(measured["vs_unbiased_pct"]) < 0.5
 
 
+def test_estimate_sweep_on_another_farm():
+    """--layout / --turbine: two V80s 5 D apart, the unbiased estimate and a +2 deg one; the farm
+    is in the report and its power is the V80s' (2 MW each at most)."""
+    _need_private_url()
+    report = _one_json_line(_launch("estimate-sweep", "--layout", "0,0;400,0", "--turbine", "v80", "--wd", "270",
+                                    "--dwd", "0,2", "--dws", "0", "--ti", "0.07", "--duration", "60", timeout_s=180))
+    assert (report["layout"], report["turbine"]) == ("0,0;400,0", "v80")
+    unbiased, biased = report["cases"]
+    assert 0.5e6 < unbiased["farm_power_w"] < 2 * 2.0e6 and biased["farm_power_w"] != unbiased["farm_power_w"]
+
+
 def test_estimate_sweep_refuses_a_shared_url():
     proc = _launch("estimate-sweep", "--wd", "270", timeout_s=120,
                    env=dict(os.environ, LCM_DEFAULT_URL="udpm://239.255.76.67:7667?ttl=1"))
@@ -157,6 +168,65 @@ def test_demo_table_is_the_readmes(tmp_path):
     assert demo["table"]["greedy"]["gain_mean_pct"] == 0.0
     for png in ("yaw_270.png", "estimates.png"):
         assert (tmp_path / png).read_bytes()[:8] == PNG_MAGIC, png
+
+
+def test_demo_on_another_farm(tmp_path):
+    """demo --layout / --turbine: greedy and the idealised MPC on two V80s 5 D apart; the shipped
+    policies (the paper's row of DTU 10 MW) are left out with a line saying why; demo.json names the farm."""
+    _need_private_url()
+    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "demo_table.py"), "--out", str(tmp_path),
+                           "--layout", "0,0;400,0", "--turbine", "v80"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    notes = [line for line in proc.stdout.splitlines() if line.startswith("note: ")]
+    assert len(notes) == 2 and all("trained on row3 of dtu10mw (3 turbines), this farm is 0,0;400,0 of v80 (2 turbines): "
+                                   "the controller refuses a policy for another turbine count" in n for n in notes), notes
+    demo = json.loads((tmp_path / "demo.json").read_text())
+    assert (demo["layout"], demo["turbine"], demo["n_turbines"]) == ("0,0;400,0", "v80", 2)
+    assert list(demo["table"]) == ["greedy", "idealised MPC"] and demo["table"]["idealised MPC"]["gain_mean_pct"] > 0
+    assert "(paper:" not in proc.stdout
+    assert (tmp_path / "yaw_270.png").read_bytes()[:8] == PNG_MAGIC
+
+
+UNREADABLE = "(neither a layout name: row3, grid4x4, hornsrev1, nor 'x,y;x,y;...', nor a readable CSV file)"
+BAD_FARMS = [  # (the command's script and arguments, the one error line)
+    (["eval.py", "--controller", "greedy", "--layout", "row5"], f"wakesteer eval: --layout: cannot read 'row5' {UNREADABLE}"),
+    (["demo_table.py", "--layout", "0,0;1"],
+     "wakesteer demo: --layout: layout '0,0;1': turbine 1 '1': 1 value, expected 2 (x_m,y_m)"),
+    (["estimate_sweep.py", "--layout", "/nonexistent/farm.csv"],
+     f"wakesteer estimate-sweep: --layout: cannot read '/nonexistent/farm.csv' {UNREADABLE}"),
+    (["reproduce.py", "--layout", "row5"], f"wakesteer reproduce: --layout: cannot read 'row5' {UNREADABLE}"),
+    (["reproduce.py", "--turbine", "v90"], "wakesteer reproduce: --turbine: unknown turbine 'v90' (a turbine is a name "
+                                           "(dtu10mw, v80) or a CSV table with its rotor diameter and hub height, "
+                                           "PATH:D=<m>:hub=<m>)"),
+]
+
+
+@pytest.mark.parametrize("args,says", BAD_FARMS, ids=[" ".join(a) for a, _ in BAD_FARMS])
+def test_a_bad_farm_is_one_line_before_any_process(tmp_path, args, says):
+    """Each command that takes a farm refuses an unknown layout name, a malformed layout, a missing
+    CSV or an unknown turbine with one line naming the flag and the problem, exit 2, before it
+    starts a process or writes a result."""
+    _need_private_url()
+    out = ["--results-dir", str(tmp_path / "out")] if args[0] == "reproduce.py" else \
+        ["--out", str(tmp_path / "out")] if args[0] == "demo_table.py" else []
+    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / args[0]), *args[1:], *out],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and proc.stderr.strip().splitlines() == [says], proc.stderr[-2000:]
+    assert proc.stdout == "" and not (tmp_path / "out").exists()
+
+
+def test_demo_launcher_passes_the_farm():
+    """tools/wakesteer demo takes --layout / --turbine / --solve-budget-ms (and refuses others);
+    a bad farm is the demo's one error line and exit 2."""
+    _need_private_url()
+    proc = _launch("demo", "--turbine", "v90", timeout_s=120)
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("wakesteer")]
+    assert proc.returncode == 2 and errors == ["wakesteer demo: --turbine: unknown turbine 'v90' (a turbine is a name "
+                                               "(dtu10mw, v80) or a CSV table with its rotor diameter and hub height, "
+                                               "PATH:D=<m>:hub=<m>)"], proc.stderr
+    assert "[1/" not in proc.stdout
+    proc = _launch("demo", "--solve-budget-ms", timeout_s=60)
+    assert proc.returncode == 2 and "demo: --solve-budget-ms needs a value" in proc.stderr
 
 
 # -------------------------------------------------------------------------------------- bench

@@ -88,6 +88,18 @@ def test_eval_on_another_farm(build_dir):
     assert bad.returncode != 0 and "16 turbines" in bad.stderr, bad.stderr[-2000:]
 
 
+def test_eval_solve_budget_reaches_the_controller(build_dir):
+    """eval --solve-budget-ms MS is the controller's: at 0.01 ms every solve of the row overruns
+    (the solver fallback is flagged), at 10 s none does; the budget is in the result."""
+    _need_namespace()
+    common = ["--controller", "mpc-ideal", "--wd", "270", "--burn-in", "60", "--duration", "120"]
+    tight = _eval(build_dir, 7914, *common, "--solve-budget-ms", "0.01")
+    ample = _eval(build_dir, 7915, *common, "--solve-budget-ms", "10000")
+    assert (tight["solve_budget_ms"], ample["solve_budget_ms"]) == (0.01, 10000.0)
+    assert "solver" in tight["cases"][0]["fallbacks"]
+    assert "solver" not in ample["cases"][0]["fallbacks"]
+
+
 @pytest.fixture
 def controller(build_dir, request):
     _need_namespace()

@@ -41,6 +41,10 @@ def test_config_errors_are_one_line():
         farm.load_config(None, ["farm.scenario=gusty"])
     with pytest.raises(config_mod.ConfigError, match="unknown key"):
         farm.load_config(None, ["farm.wind=3"])
+    with pytest.raises(config_mod.ConfigError, match="farm.layout: cannot read 'row5'"):
+        farm.load_config(None, ["farm.layout=row5"])
+    with pytest.raises(config_mod.ConfigError, match="farm.turbine: unknown turbine 'v90'"):
+        farm.load_config(None, ["farm.turbine=v90"])
     cfg = farm.load_config(REPO_ROOT / "trainer" / "configs" / "sac-rl.toml", [])
     assert cfg["run"]["env"] == "sac-rl" and cfg["run"]["num_envs"] == 30 and cfg["sac"]["eval_every"] == 25000
 
@@ -91,11 +95,17 @@ def test_farm_training_evaluates_against_greedy_and_resumes(tmp_path):
     assert s2["env_steps"] == 160 and s2["resumed_from"].endswith("ckpt_000000000120.pt")
 
 
+MINI_FARM = ["--layout", "0,0;400,0;800,0", "--turbine", "v80"]  # the paper's row of V80s (5 D), given by hand
+
+
 def test_reproduce_in_miniature(tmp_path):
+    """The reproduction on a farm of its --layout / --turbine (three V80s 5 D apart): the trainings'
+    configs, every evaluation and the results carry it; the same --run for another farm is refused."""
     _need_namespace()
-    args = [sys.executable, str(REPO_ROOT / "tools" / "experiments" / "reproduce.py"), "--results-dir", str(tmp_path), "--run", "mini",
-            "--steps", "80", "--seeds", "1", "--no-progress", "--set", "sac.eval_every=80",
-            *sum((["--set", s] for s in TINY), [])]
+    base_args = [sys.executable, str(REPO_ROOT / "tools" / "experiments" / "reproduce.py"), "--results-dir", str(tmp_path),
+                 "--run", "mini", "--steps", "80", "--seeds", "1", "--no-progress", "--set", "sac.eval_every=80",
+                 *sum((["--set", s] for s in TINY), [])]
+    args = [*base_args, *MINI_FARM]
     # The first time both trainings at once, each in its own process (--parallel); the second in-process
     r = subprocess.run([*args, "--parallel", "2"], capture_output=True, text=True, env=_env(7922), timeout=900)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
@@ -103,6 +113,14 @@ def test_reproduce_in_miniature(tmp_path):
     assert r.stdout.count("in its own process") == 2 and (root / "runs" / "sac-rl-s1.out").is_file()
     res = json.loads((root / "results.json").read_text())
     assert set(res["algos"]) == {"sac-mpc", "sac-rl"}
+    assert (res["layout"], res["turbine"]) == ("0,0;400,0;800,0", "v80")
+    for algo in ("sac-mpc", "sac-rl"):
+        f = farm.load_config(root / "runs" / f"{algo}-s1" / "config.toml")["farm"]
+        assert (f["layout"], f["turbine"]) == ("0,0;400,0;800,0", "v80")
+    for b in (root / "baselines").glob("*.json"):
+        r = json.loads(b.read_text())
+        assert (r["layout"], r["turbine"]) == ("0,0;400,0;800,0", "v80") and len(r["cases"][0]["mean_turbine_power_w"]) == 3
+        assert max(c["mean_farm_power_w"] for c in r["cases"]) < 3 * 2.0e6  # V80s: 2 MW each at most
     assert res["baselines"]["mpc-ideal"]["gain_mean_pct"] > 10
     for algo, a in res["algos"].items():
         seed = a["per_seed"]["1"]
@@ -117,6 +135,10 @@ def test_reproduce_in_miniature(tmp_path):
     assert r2.returncode == 0 and r2.stdout.count("skipped") == 2, r2.stdout[-2000:]
     bad = subprocess.run([*args, "--parallel", "0"], capture_output=True, text=True, env=_env(7924), timeout=60)
     assert bad.returncode == 2 and "--parallel 1 .. 8" in bad.stderr
+    other = subprocess.run(base_args, capture_output=True, text=True, env=_env(7924), timeout=60)
+    assert other.returncode != 0 and other.stderr.strip().splitlines() == [
+        f"wakesteer reproduce: {root / 'runs' / 'sac-mpc-s1'} was trained on --layout 0,0;400,0;800,0 --turbine v80, "
+        "not row3 / dtu10mw: give another --run"], other.stderr
     # Wall times computed over both invocations and every training's resumes (issue 12)
     res2 = json.loads((root / "results.json").read_text())
     assert res2["invocations"] == 2 and res2["wall_s_all_invocations"] >= res["wall_s"] + res2["wall_s"] - 0.2

@@ -4,7 +4,12 @@ controller running models/sac-mpc/policy.bin in C, mode mpc-policy) — and SAC-
 models/sac-rl/ exists — on the simulator (3 x DTU 10 MW, 5 D, 10 m/s, TI 7 %, wd 265/270/275,
 300 s burn-in, 1000 s), all as LCM processes in lockstep. Prints the table (gain over greedy per
 wind direction and mean, V30, max |yaw|) and writes results/demo/ (demo.json, yaw_270.png,
-estimates.png). Runs inside an LCM namespace (tools/wakesteer demo makes one)."""
+estimates.png). Runs inside an LCM namespace (tools/wakesteer demo makes one).
+
+--layout L / --turbine T run greedy and the idealised MPC on another farm (--solve-budget-ms for
+a large one: Horns Rev 1 needs 10000). A shipped policy runs only on the farm it was trained on
+(models/<algo>/config.toml's [farm], by default the paper's row); on another it is left out with a
+line saying why."""
 from __future__ import annotations
 
 import argparse
@@ -24,7 +29,9 @@ def figures(out: pathlib.Path, rows: dict) -> list:
     import matplotlib.pyplot as plt
     import numpy as np
     made = []
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.4), sharey=True)
+    n_shown = min(3, len(rows["greedy"]["cases"][0]["mean_turbine_power_w"]))  # the first turbines in layout order
+    fig, axes = plt.subplots(1, n_shown, figsize=(4 * n_shown, 3.4), sharey=True, squeeze=False)
+    axes = axes[0]
     for name, r in rows.items():
         c = next(c for c in r["cases"] if c["wd_deg"] == 270.0)
         t = np.asarray(c["trace"]["t_s"]) - r["burn_in_s"]
@@ -57,28 +64,64 @@ def figures(out: pathlib.Path, rows: dict) -> list:
     return made
 
 
-def main(argv=None) -> int:
+def same_farm(a: tuple, b: tuple) -> bool:
+    """Whether two (layout, turbine) specs are the same farm: positions and turbine table."""
+    import numpy as np
+
+    from wakesteer.libwake import layout, turbine_table
+    (la, ta), (lb, tb) = a, b
+    if not all(np.array_equal(u, v) for u, v in zip(layout(la, turbine=ta), layout(lb, turbine=tb))):
+        return False
+    x, y = turbine_table(ta), turbine_table(tb)
+    return all(np.array_equal(x[k], y[k]) for k in x)
+
+
+def policy_farm(model: str) -> tuple:
+    """The (layout, turbine) a shipped policy was trained on: its config.toml's [farm]."""
+    import tomllib
+
+    from wakesteer.trainer.farm import FARM_DEFAULTS
+    cfg = REPO / "models" / model / "config.toml"
+    f = tomllib.loads(cfg.read_text()).get("farm", {}) if cfg.is_file() else {}
+    return (f.get("layout", FARM_DEFAULTS["farm"]["layout"]), f.get("turbine", FARM_DEFAULTS["farm"]["turbine"]))
+
+
+def why_not_on(model: str, farm: tuple, n_turbines: int) -> str:
+    """"" if the shipped policy models/<model>/ was trained on this farm, else the reason."""
     from wakesteer.trainer import closed_loop
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", default=str(REPO / "results" / "demo"))
-    a = ap.parse_args(argv)
-    out = pathlib.Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
+    trained = policy_farm(model)
+    try:
+        if same_farm(trained, farm):
+            return ""
+        n_trained = closed_loop.farm_turbines(*trained)
+    except (RuntimeError, ValueError) as e:  # LibwakeError, FarmError: its farm is not readable here
+        return f"its training farm {trained[0]} of {trained[1]} cannot be read ({e})"
+    refused = ("the controller refuses a policy for another turbine count" if n_trained != n_turbines else
+               "a policy holds only for the farm it was trained on")
+    return (f"it was trained on {trained[0]} of {trained[1]} ({n_trained} turbines), this farm is {farm[0]} of "
+            f"{farm[1]} ({n_turbines} turbines): {refused}")
+
+
+def plan_of(farm: tuple, n_turbines: int) -> list:
+    """(name, controller, policy file) to run: the baselines, then the shipped policies made for this farm."""
     plan = [("greedy", "greedy", None), ("idealised MPC", "mpc-ideal", None)]
     for name, ctrl, model in (("SAC-MPC", "mpc-policy", "sac-mpc"), ("SAC-RL", "rl-policy", "sac-rl")):
         policy = REPO / "models" / model / "policy.bin"
-        if policy.is_file():
+        if not policy.is_file():
+            if model == "sac-mpc":
+                print(f"note: {policy.relative_to(REPO)} is missing: SAC-MPC left out", flush=True)
+            continue
+        why = why_not_on(model, farm, n_turbines)
+        if why:
+            print(f"note: {name} left out ({policy.relative_to(REPO)}): {why}", flush=True)
+        else:
             plan.append((name, ctrl, policy))
-        elif model == "sac-mpc":
-            print(f"note: {policy.relative_to(REPO)} is missing: SAC-MPC left out", flush=True)
-    rows = {}
-    t0 = time.time()
-    for k, (name, ctrl, policy) in enumerate(plan):
-        print(f"[{k + 1}/{len(plan)}] {name:<14} ({ctrl}{', ' + str(policy.relative_to(REPO)) if policy else ''}) ...",
-              end="", flush=True)
-        rows[name] = closed_loop.run_cases(ctrl, WDS, policy=str(policy) if policy else None, traces=True,
-                                           tool="wakesteer demo")
-        print(f" {rows[name]['wall_s']:.1f} s", flush=True)
+    return plan
+
+
+def print_table(rows: dict, paper_farm: bool) -> dict:
+    """The gains over greedy per wd and mean, V30 and max |yaw| of each controller, printed."""
+    from wakesteer.trainer import closed_loop
     base = rows["greedy"]
     print()
     print(f"{'controller':<16}{'wd 265':>10}{'wd 270':>10}{'wd 275':>10}{'mean':>10}{'V30 %':>8}{'max|yaw|':>10}")
@@ -91,10 +134,40 @@ def main(argv=None) -> int:
                        "yaw_deg_max_abs": ymax, "policy": r.get("policy")}
         print(f"{name:<16}" + "".join(f"{v:>+9.1f}%" for v in g["per_wd_pct"].values()) +
               f"{g['mean_pct']:>+9.1f}%{v30:>8.1f}{ymax:>10.1f}")
-    print("gain: farm power over greedy, mean over 1000 s after a 300 s burn-in, same simulator seed "
-          "(paper: SAC-MPC +23 %, idealised MPC +22.2 %)")
+    print("gain: farm power over greedy, mean over 1000 s after a 300 s burn-in, same simulator seed" +
+          (" (paper: SAC-MPC +23 %, idealised MPC +22.2 %)" if paper_farm else ""))
+    return table
+
+
+def main(argv=None) -> int:
+    from wakesteer.trainer import closed_loop
+    ap = argparse.ArgumentParser(prog="wakesteer demo", description=__doc__.split("\n\n")[0],
+                                 epilog=__doc__.split("\n\n", 1)[1],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default=str(REPO / "results" / "demo"))
+    closed_loop.add_farm_arguments(ap)
+    a = ap.parse_args(argv)
+    n_turbines = closed_loop.farm_arguments_or_exit(ap, a)
+    farm = (a.layout or "row3", a.turbine or "dtu10mw")
+    paper_farm = same_farm(farm, ("row3", "dtu10mw"))
+    if not paper_farm:
+        print(f"farm: {farm[0]}, {n_turbines} x {farm[1]}", flush=True)
+    out = pathlib.Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    plan = plan_of(farm, n_turbines)
+    rows = {}
+    t0 = time.time()
+    for k, (name, ctrl, policy) in enumerate(plan):
+        print(f"[{k + 1}/{len(plan)}] {name:<14} ({ctrl}{', ' + str(policy.relative_to(REPO)) if policy else ''}) ...",
+              end="", flush=True)
+        rows[name] = closed_loop.run_cases(ctrl, WDS, policy=str(policy) if policy else None, traces=True,
+                                           tool="wakesteer demo", layout=a.layout, turbine=a.turbine,
+                                           controller_args=closed_loop.solve_budget_args(a.solve_budget_ms))
+        print(f" {rows[name]['wall_s']:.1f} s", flush=True)
+    table = print_table(rows, paper_farm)
     made = figures(out, rows)
-    (out / "demo.json").write_text(json.dumps({"table": table, "runs": {k: {kk: vv for kk, vv in v.items() if kk != "cases"}
+    (out / "demo.json").write_text(json.dumps({"layout": farm[0], "turbine": farm[1], "n_turbines": n_turbines,
+                                               "table": table, "runs": {k: {kk: vv for kk, vv in v.items() if kk != "cases"}
                                                                         for k, v in rows.items()},
                                                "wall_s": round(time.time() - t0, 1)}, indent=1) + "\n")
     print(f"written: {out}/demo.json, " + ", ".join(made) + f"  ({time.time() - t0:.0f} s)")

@@ -10,6 +10,8 @@ and one controller process. The default grid (dwd -4 .. 4 deg, dws -2 .. +4 m/s,
 +1.5 .. +3 m/s gains over the unbiased estimate, which a grid of +/-1 m/s and TI 7 % missed. The
 sweep's estimates are not limited by SAC-MPC's action ranges (obs.INFLOW_RANGES): it feeds them
 through ranges of its own (SWEEP_RANGES). The paper's stack showed the same pattern.
+--layout L / --turbine T sweep another farm (default the paper's row of 3 DTU 10 MW), with
+--solve-budget-ms for a large one (Horns Rev 1: 10000).
 Prints one JSON line; runs inside an LCM namespace (tools/wakesteer estimate-sweep makes one).
 """
 from __future__ import annotations
@@ -49,9 +51,12 @@ def main(argv=None) -> int:
     ap.add_argument("--obs-window", type=float, default=60.0,
                     help="--measured: the observation's rolling-mean window [s] the measured wd is read from (60)")
     ap.add_argument("--json", help="also write the result here")
+    from wakesteer.trainer import closed_loop
+    closed_loop.add_farm_arguments(ap)
     a = ap.parse_args(argv)
     if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
         ap.error("no private LCM URL: run it as `tools/wakesteer estimate-sweep`")
+    closed_loop.farm_arguments_or_exit(ap, a)
     import numpy as np
 
     from wakesteer.trainer import obs as obsmod
@@ -80,7 +85,8 @@ def main(argv=None) -> int:
     for first in range(0, len(farm_wds), MAX_FARMS):
         ids = list(range(first, min(first + MAX_FARMS, len(farm_wds))))
         env = WakeFarmVecEnv(len(ids), "sac-mpc", episode_s=60.0 * steps, autoreset=False, inflow_ranges=r,
-                             obs_window_s=a.obs_window, burn_in_s=max(300.0, a.obs_window))
+                             obs_window_s=a.obs_window, burn_in_s=max(300.0, a.obs_window), layout=a.layout,
+                             turbine=a.turbine, extra_controller_args=tuple(closed_loop.solve_budget_args(a.solve_budget_ms)))
         try:
             obs, _ = env.reset(seed=0, options={"wd_deg": [farm_wds[i] for i in ids], "sim_seed": a.seed})
             for _ in range(steps):
@@ -99,8 +105,8 @@ def main(argv=None) -> int:
             env.close()
     meas_power = power[:n_meas]
     power = power[n_meas:]
-    out = {"benchmark": "estimate-sweep", "seed": a.seed, "duration_s": 60.0 * steps, "obs_window_s": a.obs_window,
-           "cases": []}
+    out = {"benchmark": "estimate-sweep", "layout": a.layout or "row3", "turbine": a.turbine or "dtu10mw",
+           "seed": a.seed, "duration_s": 60.0 * steps, "obs_window_s": a.obs_window, "cases": []}
     for (wd, dwd, dws, ti), p in zip(cases, power):
         ref = next(pp for (w2, d2, s2, t2), pp in zip(cases, power) if w2 == wd and d2 == 0 and s2 == 0 and abs(t2 - 0.07) < 1e-9) \
             if any(c[0] == wd and c[1] == 0 and c[2] == 0 and abs(c[3] - 0.07) < 1e-9 for c in cases) else None

@@ -52,9 +52,7 @@ def main(argv=None) -> int:
     ap.add_argument("--burn-in", type=float, default=300.0)
     ap.add_argument("--duration", type=float, default=1000.0)
     ap.add_argument("--seed", type=int, default=1, help="the simulator's seed (turbulence, a wander's path)")
-    ap.add_argument("--layout", default="", help="the farm: row3 (the paper's, default), grid4x4, hornsrev1, "
-                                                 "'x,y;x,y;...' [m] or a CSV of x_m,y_m")
-    ap.add_argument("--turbine", default="", help="dtu10mw (default), v80, or PATH:D=<m>:hub=<m> (a CSV table)")
+    closed_loop.add_farm_arguments(ap)
     ap.add_argument("--scenario", default="", metavar="SPEC",
                     help="time-varying inflow in wakesteer-sim's --scenario syntax, e.g. wd-ramp:260:280:300:1300, "
                          "wd-wander:260:280, ws-step:8:11:800, ti-step:0.05:0.1:800, joined with ','; the clock "
@@ -83,13 +81,18 @@ def main(argv=None) -> int:
         ap.error(f"--policy {args.policy}: no such file")
     if args.lut and not pathlib.Path(args.lut).is_file():
         ap.error(f"--lut {args.lut}: no such file")
+    if args.solve_budget_ms is not None and args.attach is not None:
+        ap.error("--solve-budget-ms with --attach: give it to the controller that was started")
+    closed_loop.farm_arguments_or_exit(ap, args)
     wds = [w for group in args.wd for w in group] if args.wd else [270.0]
     result = closed_loop.run_cases(args.controller, wds, ws_mps=args.ws, ti=args.ti, seed=args.seed,
                                    burn_in_s=args.burn_in, duration_s=args.duration, model=args.model,
                                    policy=args.policy, yaw=args.yaw, traces=args.traces, timeout_s=args.timeout,
                                    share_url=args.share_url, attach=args.attach, lcm_log=args.lcm_log,
                                    scenario=args.scenario, lut=args.lut,
-                                   layout=args.layout, turbine=args.turbine)
+                                   layout=args.layout, turbine=args.turbine, controller_args=closed_loop.solve_budget_args(args.solve_budget_ms))
+    if args.solve_budget_ms is not None:
+        result["solve_budget_ms"] = args.solve_budget_ms
     emit(result, args.json)
     return 0
 

@@ -18,6 +18,10 @@ used), and writes results/<run>/:
 Resumable: run it again with the same --run and it continues every training from its newest
 checkpoint and skips what is done (a larger --steps extends the trainings).
 --ship copies each algorithm's best seed (paper cases) into models/<algo>/.
+--layout L / --turbine T: the whole reproduction on another farm (default the paper's row of 3
+DTU 10 MW): the trainings get --set farm.layout=L --set farm.turbine=T, and every evaluation
+(greedy, idealised MPC, the trained policies) and the flow picture run on that farm; results.json
+records it (layout, turbine). A results folder holds one farm: a --run trained on another is refused.
 Runs inside an LCM namespace (tools/wakesteer reproduce makes one).
 """
 from __future__ import annotations
@@ -167,7 +171,8 @@ def baseline(root: pathlib.Path, controller: str, wds: str, seed: int, cfg: dict
     path = root / "baselines" / f"{controller}_wd{wds.replace(',', '-')}_seed{seed}.json"
     if path.is_file():
         r = json.loads(path.read_text())
-        if not traces or "trace" in r["cases"][0]:
+        same_farm = (r.get("layout", "row3"), r.get("turbine", "dtu10mw")) == (cfg["farm"]["layout"], cfg["farm"]["turbine"])
+        if same_farm and (not traces or "trace" in r["cases"][0]):
             return r
     r = closed_loop.run_cases(controller, [float(w) for w in wds.split(",")], ws_mps=e["ws_mps"], ti=e["ti"], seed=seed,
                               burn_in_s=e["burn_in_s"], duration_s=e["duration_s"], model=cfg["farm"]["model"],
@@ -287,6 +292,8 @@ def figures(root: pathlib.Path, summary: dict, cfg: dict) -> list:
     import matplotlib.pyplot as plt
     import numpy as np
 
+    from wakesteer.trainer import closed_loop, farm
+
     made = []
     colours = {"sac-mpc": "tab:blue", "sac-rl": "tab:orange", "mpc-ideal": "tab:green", "greedy": "k"}
     greedy_mw = summary["baselines"]["greedy"]["farm_power_mean_mw"]
@@ -326,8 +333,9 @@ def figures(root: pathlib.Path, summary: dict, cfg: dict) -> list:
     ideal_file = root / "baselines" / f"mpc-ideal_wd{cfg['eval']['wds_deg'].replace(',', '-')}_seed{cfg['eval']['seed']}.json"
     series["mpc-ideal"] = case270(ideal_file)
     burn = cfg["eval"]["burn_in_s"]
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.4), sharey=True)
-    for i, ax in enumerate(axes):
+    n_shown = min(3, closed_loop.farm_turbines(**farm.farm_kwargs(cfg)))  # the first turbines in layout order
+    fig, axes = plt.subplots(1, n_shown, figsize=(4 * n_shown, 3.4), sharey=True, squeeze=False)
+    for i, ax in enumerate(axes[0]):
         for name, c in series.items():
             if c is None:
                 continue
@@ -336,8 +344,8 @@ def figures(root: pathlib.Path, summary: dict, cfg: dict) -> list:
             k = t <= 500
             ax.plot(t[k], yaw[k], color=colours[name], label=name)
         ax.set(title=f"turbine {i}", xlabel="time after burn-in [s]")
-    axes[0].set_ylabel("yaw offset [deg]")
-    axes[0].legend(fontsize=8)
+    axes[0, 0].set_ylabel("yaw offset [deg]")
+    axes[0, 0].legend(fontsize=8)
     fig.suptitle("yaw trajectories at wd 270 deg (best seed of each algorithm)")
     fig.tight_layout()
     fig.savefig(root / "yaw_270.png", dpi=120)
@@ -368,11 +376,13 @@ def figures(root: pathlib.Path, summary: dict, cfg: dict) -> list:
         finals = {n: [round(v, 2) for v in series[n]["trace"]["yaw_deg"][-1]] for n in ("mpc-ideal", "sac-mpc")
                   if series.get(n)}
         fig, axes = plt.subplots(len(finals), 1, figsize=(10, 3.2 * len(finals)), squeeze=False)
+        diameter_m = turbine_diameter_m(cfg)
         for ax, (name, yaws) in zip(axes[:, 0], finals.items()):
             csv_path = root / f"flow_{name}.csv"
             p = subprocess.run([str(sim), "--standalone", "--hold-yaw", ",".join(map(str, yaws)), "--wd", "270",
                                 "--burn-in", "300", "--duration", "100", "--seed", str(cfg["eval"]["seed"]),
-                                "--wake-margin", "6", "--flow", str(csv_path)], capture_output=True, text=True)
+                                "--wake-margin", "6", "--flow", str(csv_path), *sim_farm_args(cfg)],
+                               capture_output=True, text=True)
             if p.returncode != 0:
                 raise SystemExit(f"reproduce: wakesteer-sim: {p.stderr.strip()}")
             import csv
@@ -381,7 +391,7 @@ def figures(root: pathlib.Path, summary: dict, cfg: dict) -> list:
             xs = np.unique([float(r["x_m"]) for r in rows])
             ys = np.unique([float(r["y_m"]) for r in rows])
             ws = np.array([float(r["ws_mps"]) for r in rows]).reshape(len(xs), len(ys)).T
-            im = ax.pcolormesh(xs / 178.3, ys / 178.3, ws, shading="auto", cmap="viridis", vmin=3, vmax=12)
+            im = ax.pcolormesh(xs / diameter_m, ys / diameter_m, ws, shading="auto", cmap="viridis", vmin=3, vmax=12)
             ax.set(aspect="equal", ylabel="y / D", title=f"{name}: final yaw {yaws} deg, wd 270 (t = 400 s)")
             fig.colorbar(im, ax=ax, label="m/s")
             csv_path.unlink()
@@ -406,6 +416,37 @@ def figures(root: pathlib.Path, summary: dict, cfg: dict) -> list:
     plt.close(fig)
     made.append("v30.png")
     return made
+
+
+def sim_farm_args(cfg: dict) -> list:
+    """The simulator's --layout / --turbine for the config's farm (none for the paper's row)."""
+    from wakesteer.trainer import farm
+    return [x for k, v in farm.farm_kwargs(cfg).items() if v for x in (f"--{k}", v)]
+
+
+def turbine_diameter_m(cfg: dict) -> float:
+    from wakesteer.libwake import turbine_table
+    return float(turbine_table(cfg["farm"]["turbine"])["diameter_m"])
+
+
+def farm_overrides(layout: str, turbine: str) -> list:
+    """--layout / --turbine as the trainings' config overrides (none when not given)."""
+    return [*([f"farm.layout={layout}"] if layout else []), *([f"farm.turbine={turbine}"] if turbine else [])]
+
+
+def check_run_farm(root: pathlib.Path, cfg: dict) -> None:
+    """A results folder holds one farm: refuse one whose trainings (runs/*/config.toml) had another."""
+    from wakesteer.trainer import config as config_mod
+    from wakesteer.trainer import farm
+    want = (cfg["farm"]["layout"], cfg["farm"]["turbine"])
+    for path in sorted((root / "runs").glob("*/config.toml")):
+        try:
+            f = farm.load_config(path)["farm"]
+        except config_mod.ConfigError as e:
+            raise SystemExit(f"wakesteer reproduce: {path}: {e}") from None
+        if (f["layout"], f["turbine"]) != want:
+            raise SystemExit(f"wakesteer reproduce: {path.parent} was trained on --layout {f['layout']} --turbine "
+                             f"{f['turbine']}, not {want[0]} / {want[1]}: give another --run")
 
 
 def ship(root: pathlib.Path, summary: dict, argv: list) -> list:
@@ -464,6 +505,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-progress", action="store_true")
     ap.add_argument("--parallel", type=int, default=1, metavar="N",
                     help="trainings at once, each in its own process (default 1: one after the other, in this one)")
+    from wakesteer.trainer import closed_loop
+    closed_loop.add_farm_arguments(ap, solve_budget=False)
     a = ap.parse_args(argv)
     if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
         ap.error("no private LCM URL: run it as `tools/wakesteer reproduce`")
@@ -475,28 +518,31 @@ def main(argv=None) -> int:
     bad = [x for x in algos if x not in ALGOS]
     if bad or not seeds or a.steps < 1 or not 1 <= a.parallel <= 8:
         ap.error(f"--algos from {ALGOS}, >= 1 seed, --steps >= 1, --parallel 1 .. 8")
+    closed_loop.farm_arguments_or_exit(ap, a)
     from wakesteer.trainer import config as config_mod
     from wakesteer.trainer import farm
+    overrides = [*a.set, *farm_overrides(a.layout, a.turbine)]  # --layout / --turbine over any --set farm.*
     try:
-        cfg0 = farm.load_config(REPO / "trainer" / "configs" / "sac-mpc.toml", a.set)
+        cfg0 = farm.load_config(REPO / "trainer" / "configs" / "sac-mpc.toml", overrides)
     except config_mod.ConfigError as e:
         ap.error(str(e))
     root = pathlib.Path(a.results_dir) / a.run
+    check_run_farm(root, cfg0)
     root.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
     if not a.skip_train and a.parallel > 1:
-        train_parallel([(algo, s) for algo in algos for s in seeds], a.steps, root, a.set, a.parallel)
+        train_parallel([(algo, s) for algo in algos for s in seeds], a.steps, root, overrides, a.parallel)
     elif not a.skip_train:
         for algo in algos:
             for s in seeds:
-                train_one(algo, s, a.steps, root, a.set, not a.no_progress)
+                train_one(algo, s, a.steps, root, overrides, not a.no_progress)
     e = cfg0["eval"]
     greedy = baseline(root, "greedy", e["wds_deg"], e["seed"], cfg0, traces=True)
     ideal = baseline(root, "mpc-ideal", e["wds_deg"], e["seed"], cfg0, traces=True)
     mw = lambda r: sum(c["mean_farm_power_w"] for c in r["cases"]) / len(r["cases"]) / 1e6  # noqa: E731
     summary = {"command": "tools/wakesteer reproduce " + " ".join(argv), "machine": {
         "cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(), "python": platform.python_version()},
-        "steps": a.steps, "seeds": seeds,
+        "steps": a.steps, "seeds": seeds, "layout": cfg0["farm"]["layout"], "turbine": cfg0["farm"]["turbine"],
         "protocol": {"wds_deg": e["wds_deg"], "ws_mps": e["ws_mps"], "ti": e["ti"], "burn_in_s": e["burn_in_s"],
                      "duration_s": e["duration_s"], "eval_seed": e["seed"], "held_out_wds_deg": HELD_OUT_WDS,
                      "held_out_seeds": list(HELD_OUT_SEEDS)},
