@@ -321,3 +321,6 @@ def test_sim_figures_of_another_farm(tmp_path):
     assert (tmp_path / "flow_grid4x4_wd270.png").read_bytes()[:8] == PNG_MAGIC
     bad = _launch("sim-figures", "--layout", "grid4x4", "--yaw", "1,2,3", "--out", str(tmp_path))
     assert bad.returncode != 0 and "3 values for 16 turbines" in bad.stderr
+    bad = _launch("sim-figures", "--layout", "row5", "--out", str(tmp_path))
+    assert bad.returncode != 0 and bad.stderr.strip().splitlines()[-1].startswith(
+        "wakesteer sim-figures: layout: cannot read 'row5'"), bad.stderr

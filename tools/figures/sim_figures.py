@@ -44,12 +44,12 @@ def farm_flow(args) -> int:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from wakesteer.libwake import layout, turbine_table
+    from wakesteer.libwake import LibwakeError, layout, turbine_table
     try:
         x_m, y_m = layout(args.layout, turbine=args.turbine)
         diameter_m = turbine_table(args.turbine)["diameter_m"]
         yaw = [float(v) for v in args.yaw.split(",")]
-    except ValueError as e:
+    except (ValueError, LibwakeError) as e:  # a bad --yaw; a farm libwake refuses
         raise SystemExit(f"wakesteer sim-figures: {e}") from None
     n = len(x_m)
     if len(yaw) not in (1, n):
