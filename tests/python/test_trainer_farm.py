@@ -103,7 +103,7 @@ def test_reproduce_in_miniature(tmp_path):
     configs, every evaluation and the results carry it; the same --run for another farm is refused."""
     _need_namespace()
     base_args = [sys.executable, str(REPO_ROOT / "tools" / "experiments" / "reproduce.py"), "--results-dir", str(tmp_path),
-                 "--run", "mini", "--steps", "80", "--seeds", "1", "--no-progress", "--set", "sac.eval_every=80",
+                 "--run", "mini", "--steps", "80", "--seeds", "1", "--no-progress", "--set", "sac.eval_every=40",
                  *sum((["--set", s] for s in TINY), [])]
     args = [*base_args, *MINI_FARM]
     # The first time both trainings at once, each in its own process (--parallel); the second in-process
@@ -130,9 +130,19 @@ def test_reproduce_in_miniature(tmp_path):
         assert (root / "final" / f"{algo}-s1" / "policy" / "policy.bin").is_file()
     for f in ("power_comp.png", "yaw_270.png", "estimates.png", "flow.png", "v30.png"):
         assert (root / f).stat().st_size > 10_000, f
-    # Again: everything is done, so nothing is retrained
-    r2 = subprocess.run(args, capture_output=True, text=True, env=_env(7923), timeout=900)
+    # Again: everything is done, so nothing is retrained; this time the evaluated policy is the one
+    # of the kept evaluations at 40 and 80 steps that gains most on validation seed 11 (selection.py)
+    r2 = subprocess.run([*args, "--select-seeds", "11"], capture_output=True, text=True, env=_env(7923), timeout=900)
     assert r2.returncode == 0 and r2.stdout.count("skipped") == 2, r2.stdout[-2000:]
+    for algo, a in json.loads((root / "results.json").read_text())["algos"].items():
+        sel = a["per_seed"]["1"]["selected"]
+        assert sel["validation_seeds"] == [11] and set(sel["candidates_gain_pct"]) == {"40", "80"}
+        assert sel["env_steps"] in (40, 80) and a["per_seed"]["1"]["policy_env_steps"] == sel["env_steps"]
+        assert sel["validation_gain_pct"] == max(sel["candidates_gain_pct"].values()) or \
+            abs(sel["validation_gain_pct"] - max(sel["candidates_gain_pct"].values())) < 1e-3
+        assert f"step {sel['env_steps']}" in a["per_seed"]["1"]["policy"]["label"]
+    protocol_seed = subprocess.run([*args, "--select-seeds", "1,11"], capture_output=True, text=True, env=_env(7924), timeout=60)
+    assert protocol_seed.returncode == 2 and "--select-seeds" in protocol_seed.stderr
     bad = subprocess.run([*args, "--parallel", "0"], capture_output=True, text=True, env=_env(7924), timeout=60)
     assert bad.returncode == 2 and "--parallel 1 .. 8" in bad.stderr
     other = subprocess.run(base_args, capture_output=True, text=True, env=_env(7924), timeout=60)

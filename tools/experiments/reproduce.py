@@ -18,6 +18,9 @@ used), and writes results/<run>/:
 Resumable: run it again with the same --run and it continues every training from its newest
 checkpoint and skips what is done (a larger --steps extends the trainings).
 --ship copies each algorithm's best seed (paper cases) into models/<algo>/.
+--select-seeds 11,12,13: per run, the policy evaluated (and shipped) is the one of its kept
+evaluations from the second half of training that gains most on those validation seeds
+(selection.py), not the final checkpoint; results.json records the choice and every candidate.
 --layout L / --turbine T: the whole reproduction on another farm (default the paper's row of 3
 DTU 10 MW): the trainings get --set farm.layout=L --set farm.turbine=T, and every evaluation
 (greedy, idealised MPC, the trained policies) and the flow picture run on that farm; results.json
@@ -40,6 +43,8 @@ from wakesteer import paths
 from wakesteer.trainer import procstat
 from wakesteer.trainer.loop import read_log, run_wall_s
 from wakesteer.trainer.simbus import die_with_parent
+
+import selection  # noqa: E402  (tools/experiments/selection.py, beside this script)
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
@@ -118,8 +123,10 @@ def train_parallel(jobs: list, steps: int, root: pathlib.Path, overrides: list, 
             raise SystemExit(f"reproduce: training failed: {', '.join(failed)} (run it again to resume)")
 
 
-def final_eval(algo: str, seed: int, root: pathlib.Path, overrides: list) -> dict:
-    """Export the run's final actor and evaluate it: the paper's cases (traces) and held-out ones."""
+def final_eval(algo: str, seed: int, root: pathlib.Path, overrides: list, select_seeds: list | None = None) -> dict:
+    """Export the run's final actor and evaluate it: the paper's cases (traces) and held-out ones.
+    With select_seeds, the actor is the kept evaluated policy of the training's second half that
+    gains most on those validation seeds (selection.py) instead of the final one."""
     import numpy as np
     import torch
 
@@ -132,18 +139,28 @@ def final_eval(algo: str, seed: int, root: pathlib.Path, overrides: list) -> dic
     if ck is None:
         raise SystemExit(f"reproduce: {name}: no checkpoint in {run_dir / 'checkpoints'}")
     steps = int(ck["train"]["env_steps"])
+    wanted = list(select_seeds) if select_seeds else None
     if res_path.is_file():
         cached = json.loads(res_path.read_text())
-        if cached.get("env_steps") == steps:
+        if cached.get("env_steps") == steps and (cached.get("selected") or {}).get("validation_seeds") == wanted:
             return cached
     cfg = farm.load_config(run_dir / "config.toml", overrides)
     obs_dim, act_dim = ck["agent"]["dims"]
     actor = sac.Actor(obs_dim, act_dim, -np.ones(act_dim), np.ones(act_dim), hidden=ck["agent"]["actor"]["fc1.weight"].shape[0])
-    actor.load_state_dict(ck["agent"]["actor"])
-    with torch.no_grad():
-        pass
+    weights, policy_steps, selected = ck["agent"]["actor"], steps, None
+    if wanted:
+        selected = selection.select(algo, run_dir, out / "selection.json", cfg, wanted, from_steps=steps // 2,
+                                    greedy_of=lambda s: baseline(root, "greedy", cfg["eval"]["wds_deg"], s, cfg))
+        if selected is None:
+            log(f"{name}: no kept evaluated policy from {steps // 2} steps on: the final one is evaluated")
+        else:
+            weights, policy_steps = torch.load(selected["actor"], weights_only=True), selected["env_steps"]
+            selected["validation_seeds"] = wanted
+            log(f"{name}: selected the policy of step {policy_steps} ({selected['validation_gain_pct']:+.2f} % on "
+                f"validation seeds {','.join(map(str, wanted))})")
+    actor.load_state_dict(weights)
     rev = json.loads((run_dir / "run.json").read_text()).get("git_revision", "unknown")
-    info = farm.export_trained(actor, cfg, out / "policy", label=f"{name} {rev[:10]} step {steps}")
+    info = farm.export_trained(actor, cfg, out / "policy", label=f"{name} {rev[:10]} step {policy_steps}")
     e = cfg["eval"]
     ctrl = farm.POLICY_CONTROLLER[algo]
     paper = closed_loop.run_cases(ctrl, farm.eval_wds(cfg), ws_mps=e["ws_mps"], ti=e["ti"], seed=e["seed"],
@@ -151,6 +168,7 @@ def final_eval(algo: str, seed: int, root: pathlib.Path, overrides: list) -> dic
                                   policy=info["policy_bin"], traces=True, tool="wakesteer reproduce", **farm.farm_kwargs(cfg))
     greedy = baseline(root, "greedy", cfg["eval"]["wds_deg"], e["seed"], cfg)
     result = {"algo": algo, "seed": seed, "env_steps": steps, "checkpoint": path.name, "policy": info,
+              "policy_env_steps": policy_steps, "selected": selected,
               "paper_cases": {**farm._summary(paper, greedy), "estimate_abs_error": farm._estimate_errors(paper)},
               "held_out": {}}
     for s in HELD_OUT_SEEDS:
@@ -473,6 +491,10 @@ def ship(root: pathlib.Path, summary: dict, argv: list) -> list:
         run = json.loads((root / "runs" / f"{algo}-s{seed}" / "run.json").read_text())
         (dst / "MODEL.md").write_text(
             f"# {algo.upper()} policy (seed {seed}, {ev['env_steps']} training steps)\n\n"
+            + (f"The policy of step {ev['selected']['env_steps']}, selected among the run's evaluated policies of its "
+               f"second half on validation seeds {', '.join(map(str, ev['selected']['validation_seeds']))} "
+               f"({ev['selected']['validation_gain_pct']:+.2f} % over greedy there; tools/experiments/selection.py).\n\n"
+               if ev.get("selected") else "") +
             f"Trained by `tools/wakesteer reproduce --run {root.name} --steps {summary['steps']} --seeds "
             f"{','.join(map(str, summary['algos'][algo]['seeds']))}` (the best of its seeds on the paper's cases; "
             f"shipped by `tools/wakesteer {' '.join(argv)}`; run folder results/{root.name}/runs/{algo}-s{seed}, "
@@ -502,6 +524,10 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="config override for every training")
     ap.add_argument("--skip-train", action="store_true", help="only evaluate and draw what is trained")
     ap.add_argument("--ship", action="store_true", help="copy each algorithm's best seed into models/<algo>/")
+    ap.add_argument("--select-seeds", metavar="SEEDS", default="",
+                    help="evaluate, per run, the kept policy of its second half that gains most on the paper's "
+                         "directions with these simulator seeds (validation; e.g. 11,12,13) instead of the final "
+                         "one (selection.py); default: the final one")
     ap.add_argument("--no-progress", action="store_true")
     ap.add_argument("--parallel", type=int, default=1, metavar="N",
                     help="trainings at once, each in its own process (default 1: one after the other, in this one)")
@@ -514,6 +540,13 @@ def main(argv=None) -> int:
         seeds = [int(s) for s in a.seeds.split(",") if s.strip()]
     except ValueError:
         ap.error(f"--seeds {a.seeds!r}: comma-separated integers")
+    try:
+        select_seeds = [int(s) for s in a.select_seeds.split(",") if s.strip()]
+    except ValueError:
+        ap.error(f"--select-seeds {a.select_seeds!r}: comma-separated integers")
+    if set(select_seeds) & {1, *HELD_OUT_SEEDS}:
+        ap.error(f"--select-seeds: the protocol's seed 1 and the held-out seeds {HELD_OUT_SEEDS} measure the selected "
+                 "policy; validation needs others")
     algos = [x.strip() for x in a.algos.split(",") if x.strip()]
     bad = [x for x in algos if x not in ALGOS]
     if bad or not seeds or a.steps < 1 or not 1 <= a.parallel <= 8:
@@ -559,7 +592,7 @@ def main(argv=None) -> int:
         for s in seeds:
             if not (root / "runs" / f"{algo}-s{s}" / "checkpoints").is_dir():
                 continue
-            ev = final_eval(algo, s, root, [])
+            ev = final_eval(algo, s, root, [], select_seeds)
             c = curves(root / "runs" / f"{algo}-s{s}")
             early, late = v30_early_late(c, ev["env_steps"])
             per[str(s)] = {**ev, "v30_early_pct": early, "v30_late_pct": late, "train_wall_s": c["wall_s"],
