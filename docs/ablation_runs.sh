@@ -8,7 +8,8 @@ RUNS="${1:-$HOME/wakesteer-ablation}"
 run() {  # name seed overrides...
   local name=$1 seed=$2; shift 2
   tools/wakesteer train --config trainer/configs/sac-mpc.toml --no-progress \
-    --set run.total_steps=100000 --set run.runs_dir="$RUNS" --set run.name="$name" --set sac.seed="$seed" "$@"
+    --set run.total_steps=100000 --set run.runs_dir="$RUNS" --set run.name="$name" --set sac.seed="$seed" \
+    --set farm.inflow_action=estimate --set sac.action_prior_l2=0 --set farm.reward_offset=0.65 "$@"  # that day's config
 }
 ABS="--set farm.wd_action=absolute --set farm.reward_offset=0"
 REL="--set farm.wd_action=relative --set farm.obs_window_s=300 --set farm.reward_offset=0"
@@ -17,7 +18,7 @@ for s in 1 2; do
   run mean60-s$s $s $ABS --set farm.obs_window_s=60
   run mean300-rel-s$s $s $REL --set farm.wd_relative_deg=5
   run mean300-rel2-s$s $s $REL --set farm.wd_relative_deg=2
-  run mean300-rel2-off-s$s $s                                  # the shipped config
+  run mean300-rel2-off-s$s $s                                  # the shipped config of that day
   run mean300-rel2-off-lag0-s$s $s --set sac.update_lag=0      # issue 12: lockstep
 done
 tools/wakesteer ablation "$RUNS" --json docs/ablation.json \

@@ -61,10 +61,14 @@ def test_each_failure_is_flagged_on_its_turbine_only(report, kind):
         assert case["yaw_deg_max_abs"] <= 33.0 + 1e-9, case
 
 
-def test_a_cleaned_vane_beats_trusting_the_biased_one(report):
-    # The policy reads the healthy vanes' median instead: +10 deg on one vane would shift its wd.
+def test_a_biased_vane_costs_the_checked_farm_nothing(report):
+    # The policy reads the healthy vanes' median instead of T1's +10 deg. The shipped correction
+    # policy's estimate comes from the free-stream vane (T0 here), so trusting T1's costs it little
+    # too (README: +0.00 % both ways; the policy shipped before it lost 0.98 point unchecked): the
+    # checked farm is held to a bound, and cleaning must never cost more than trusting.
     row = next(r for r in report["failures"] if r["failure"]["kind"] == "vane-bias")
-    assert row["power_vs_no_failure_pct"] > row["power_vs_no_failure_unchecked_pct"] + 0.25, row
+    assert row["power_vs_no_failure_pct"] >= -0.25, row
+    assert row["power_vs_no_failure_pct"] >= row["power_vs_no_failure_unchecked_pct"] - 0.1, row
 
 
 def test_a_garbage_anemometer_costs_the_checked_farm_nothing(report):

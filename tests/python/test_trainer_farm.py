@@ -181,7 +181,8 @@ def test_relative_wd_action_trains_and_runs_in_the_controller(tmp_path):
     _need_namespace()
     cmd = [sys.executable, "-m", "wakesteer.trainer.farm", "--config", str(REPO_ROOT / "trainer" / "configs" / "sac-mpc.toml"),
            "--no-progress", "--set", f"run.runs_dir={tmp_path}", "--set", "run.name=rel", "--set", "run.total_steps=60",
-           "--set", "sac.eval_every=60", "--set", "farm.wd_action=relative", "--set", "farm.wd_relative_deg=3",
+           "--set", "sac.eval_every=60", "--set", "farm.inflow_action=estimate", "--set", "farm.wd_action=relative",
+           "--set", "farm.wd_relative_deg=3",
            *sum((["--set", s] for s in TINY), [])]
     env = dict(_env(7926))
     r = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
