@@ -277,7 +277,10 @@ void test_correction_adds_to_the_classical_estimate() {
     CHECK(om.solved == oc.solved && om.solved == oq.solved);
     if (om.solved) {
       ++compared;
-      CHECK(oc.solve.ok && oq.solve.ok && oc.fallback_flags == 0);
+      // Solved on an inflow (the safety layer's clipping flags depend on each core's own farm)
+      CHECK(oc.solve.ok && oq.solve.ok);
+      CHECK(!(oc.fallback_flags & (ctrl::kFallbackInflowStale | ctrl::kFallbackSolver)));
+      CHECK(!(oq.fallback_flags & (ctrl::kFallbackInflowStale | ctrl::kFallbackSolver)));
       CHECK_NEAR(oc.inflow.ws_mps, om.inflow.ws_mps + dx.ws_mps, 1e-12);
       CHECK_NEAR(oc.inflow.wd_deg, om.inflow.wd_deg + dx.wd_deg, 1e-12);
       CHECK_NEAR(oc.inflow.ti, std::clamp(om.inflow.ti + dx.ti, measured.estimator.ti_min, measured.estimator.ti_max), 1e-12);
