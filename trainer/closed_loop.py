@@ -50,10 +50,15 @@ class FarmError(ValueError):
         self.flag, self.reason = flag, reason
 
 
+PAPER_ROW_TURBINES = 3  # libwake's row3: the paper's row of DTU 10 MW at 5 D
+
+
 def farm_turbines(layout: str = "", turbine: str = "") -> int:
     """The turbine count of a farm as the processes' --layout / --turbine take it ("": row3,
     dtu10mw), checked as they check it (libwake's lw_layout_from_spec, 1 .. 128 turbines), so that
     a bad one is refused before any process starts. FarmError names the flag and the reason."""
+    if (layout or "row3") == "row3" and (turbine or "dtu10mw") == "dtu10mw":
+        return PAPER_ROW_TURBINES  # the default needs no libwake (a controller built alone has none)
     from wakesteer.libwake import LibwakeError
     from wakesteer.libwake import layout as libwake_layout
     try:

@@ -264,12 +264,7 @@ class WakeFarmVecEnv(VectorEnv):
             # the handshake: the processes leave the other 5 s samples' out (issue 12).
             start_sim_and_controller(
                 lambda argv, name: self._start(argv, penv, name), self.num_envs, self.run_id,
-                # The simulator waits for a step's yaw command longer than the controller waits for
-                # the trainer's estimate or rates: an input lost on the bus is then answered by the
-                # controller's flagged fallback (FALLBACK_INFLOW_STALE), not by a refused STEP that
-                # ends the training (seen at load 12: ERR_TIMEOUT at 10 s, the input timeout 30 s)
-                ["--truth", "replies", "--lockstep-timeout", repr(float(input_timeout_s) + 30.0), *farm_args,
-                 *extra_sim_args],
+                ["--truth", "replies", *farm_args, *extra_sim_args],
                 ["--mode", ctrl_mode, "--status", "events", "--start-after", repr(self.burn_in_s), "--model", model,
                  "--yaw-limit", repr(float(yaw_limit_deg)), "--input-timeout", repr(float(input_timeout_s)),
                  *farm_args, *extra_controller_args], sim_workers=self.sim_workers, build=self._bdir)
