@@ -62,6 +62,7 @@ import os
 import pathlib
 import struct
 import subprocess
+import sys
 import tempfile
 import time
 from typing import Optional
@@ -77,6 +78,7 @@ from .protocol import ProtocolClient
 from .simbus import private_lcm_url, start_sim_and_controller, worker_env_ids  # noqa: F401  (private_lcm_url: part of the env's API)
 
 DT_S = 5.0
+RESET_RETRIES = 2  # resets of an env whose burn-in lost a datagram (ERR_TIMEOUT) before the env gives up
 MODES = {"sac-mpc": ("mpc-estimate", 60.0), "sac-rl": ("rl-direct", 10.0)}
 SCENARIOS = scenarios.SIM_SCENARIO_IDS  # the named ones; [farm] scenario may mix them with specs
 _instances = itertools.count()
@@ -355,14 +357,19 @@ class WakeFarmVecEnv(VectorEnv):
     def _control(self, env: int, cmd: int, **fields) -> int:
         return self._bus.control(env, cmd, episode=self._slots[env].episode, **fields)
 
-    def _await(self, seqs: dict, what: str) -> dict:
+    def _await(self, seqs: dict, what: str, timed_out: Optional[set] = None) -> dict:
         """seqs: env -> command seq. Waits for all replies (the client sends a command again when
-        its reply does not come), checks them; env -> sim_state_t."""
+        its reply does not come), checks them; env -> sim_state_t. With timed_out, an env whose
+        step the simulator refused for a yaw command that never came (ERR_TIMEOUT: a datagram the
+        bus lost) is added to it instead of raising."""
         self._bus.timeout_s = self.timeout_s
         replies = self._bus.replies(list(seqs.values()), what)
         st = self._m["sim_state_t"]
         out = {}
         for e, r in zip(seqs, replies):
+            if timed_out is not None and r.state == st.STATE_ERROR and r.error == st.ERR_TIMEOUT:
+                timed_out.add(e)
+                continue
             if r.state not in (st.STATE_READY, st.STATE_DONE):
                 raise RuntimeError(f"wakesteer env: {what} of env {e} failed (state {r.state}, error {r.error})\n"
                                    + self._log_tail())
@@ -444,7 +451,24 @@ class WakeFarmVecEnv(VectorEnv):
 
     # ------------------------------------------------------------------ episodes
     def _reset_envs(self, envs, options: Optional[dict] = None) -> dict:
-        """Reset the given envs (batched) through their burn-in; returns env -> info."""
+        """Reset the given envs (batched) through their burn-in; returns env -> info. An env whose
+        burn-in the simulator refuses for a lost datagram (ERR_TIMEOUT) is reset again, logged, up
+        to RESET_RETRIES times (its episode's draw is made anew): no transition is lost, only
+        wall time."""
+        envs = list(envs)
+        infos: dict = {}
+        for attempt in range(RESET_RETRIES + 1):
+            timed_out: set = set()
+            infos.update(self._reset_once(envs, options, timed_out if attempt < RESET_RETRIES else None))
+            if not timed_out:
+                return infos
+            print(f"wakesteer env: burn-in of env(s) {sorted(timed_out)} refused by the simulator (a lost "
+                  f"datagram: no yaw command came); resetting again ({attempt + 1}/{RESET_RETRIES})", file=sys.stderr)
+            envs = sorted(timed_out)
+        return infos
+
+    def _reset_once(self, envs, options: Optional[dict], timed_out: Optional[set]) -> dict:
+        """One reset and burn-in of the given envs; those that time out are added to timed_out and left out."""
         options = {**self.reset_options, **(options or {})}
         per = lambda key, e: (options[key][e] if np.ndim(options[key]) else options[key]) if key in options else None  # noqa
         seqs = {}
@@ -463,12 +487,14 @@ class WakeFarmVecEnv(VectorEnv):
         self._await(seqs, "reset")  # the reset's t = 0 measurement stays: the controller steps it too
         sc = self._m["sim_control_t"]
         done = 0
-        while done < self.burn_in_steps:  # in pieces of 12 steps: bounded bursts of LCM traffic
+        live = list(envs)
+        while done < self.burn_in_steps and live:  # in pieces of 12 steps: bounded bursts of LCM traffic
             k = min(12, self.burn_in_steps - done)
-            replies = self._await({e: self._control(e, sc.CMD_STEP, n_steps=k) for e in envs}, "burn-in")
+            replies = self._await({e: self._control(e, sc.CMD_STEP, n_steps=k) for e in live}, "burn-in", timed_out)
+            live = [e for e in live if e in replies]
             done += k
         infos = {}
-        for e in envs:
+        for e in live:
             s = self._slots[e]
             self._take_decision(e, replies[e])
             self._obs[e] = self._observe(s)
