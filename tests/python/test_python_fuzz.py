@@ -146,13 +146,18 @@ def test_python_clients_survive_a_fuzzed_url(tmp_path):
 
     # Every evaluation: its counters, its measurements, the quiet run's power.
     eval_figures = []
+    fuzzed_evaluations = 0
     for result, t0, t1 in evaluations:
         eval_figures.append(_check_accounting("eval", result["lcm_bad_messages"], report,
                                               (channels.SIM_STATE, channels.MEAS, channels.CTRL_STATUS), t0, t1))
         _check_evaluation(baseline, result)
         # the simulator and the controller got the garbage too, counted what they refused and went on
         rejected = [c["rejected"] for c in result["cases"]]
-        assert sum(r["sim_cmds"] for r in rejected) > 0 and sum(r["ctrl_meas"] for r in rejected) > 0, rejected
+        # (only where the fuzzer was still sending: the last evaluation may start as it stops)
+        if sum(_sent_between(report, ch, t0, t1) for ch in report["times"]) >= 1000:
+            fuzzed_evaluations += 1
+            assert sum(r["sim_cmds"] for r in rejected) > 0 and sum(r["ctrl_meas"] for r in rejected) > 0, rejected
+    assert fuzzed_evaluations >= 1
     print(json.dumps({"fuzz_messages_sent": report["total"], "fuzz_wall_s": round(report["wall_s"], 1),
                       "sent_while_evaluating": while_evaluating,
                       "sent_while_training": sum(_sent_between(report, ch, training["t_start"], training["t_end"])
