@@ -221,6 +221,19 @@ class Controller {
     e->truth_valid = t.ws_mps > 0.0;
   }
 
+  // Why a checked estimate cannot be used here (null: it can), and its check code: a correction
+  // where an estimate is due, or the other way round, would be read as what it is not.
+  const char *estimate_mismatch(const msg::inflow_estimate_t &est, int *code) const {
+    const bool is_correction = est.source == msg::inflow_estimate_t::SOURCE_CORRECTION;
+    *code = WAKESTEER_CHECK_BAD_ENUM;
+    if (is_correction && !cc_.estimate_correction)
+      return "a correction, but this controller takes estimates (no --estimate-correction)";
+    if (!is_correction && cc_.estimate_correction)
+      return "an estimate, but this controller takes corrections (--estimate-correction)";
+    *code = WAKESTEER_CHECK_OUT_OF_RANGE;
+    return (!is_correction && !(est.ws_mps > 0.0)) ? "zero wind" : nullptr;
+  }
+
   void on_estimate(const lcm::ReceiveBuffer *rbuf, const std::string &) {
     msg::inflow_estimate_t est{};
     if (est.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0)
@@ -230,19 +243,11 @@ class Controller {
     EnvState *e = env_of(est.header.env_id);
     if (!e) return log_reject("inflow_estimate_t of unknown env");
     const int rc = msg::check::inflow_estimate(est);
-    // A correction where an estimate is due, or the other way round, would be read as what it is not.
-    const bool is_correction = est.source == msg::inflow_estimate_t::SOURCE_CORRECTION;
-    const char *why = rc ? wakesteer_check_name(rc)
-                      : is_correction != cc_.estimate_correction
-                          ? (is_correction ? "a correction, but this controller takes estimates (no --estimate-correction)"
-                                           : "an estimate, but this controller takes corrections (--estimate-correction)")
-                      : (!is_correction && !(est.ws_mps > 0.0)) ? "zero wind"
-                                                                 : nullptr;
+    int code = rc;
+    const char *why = rc ? wakesteer_check_name(rc) : estimate_mismatch(est, &code);
     if (why) {
       ++e->n_rejected_inflow;
-      e->last_reject = rc                                          ? rc
-                       : is_correction != cc_.estimate_correction ? WAKESTEER_CHECK_BAD_ENUM
-                                                                  : WAKESTEER_CHECK_OUT_OF_RANGE;
+      e->last_reject = code;
       return log_reject(std::string("inflow_estimate_t: ") + why);
     }
     if (stale(*e, "inflow_estimate_t", est.header, e->estimate_seq, &EnvState::n_rejected_inflow)) return;

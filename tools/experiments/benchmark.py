@@ -87,9 +87,7 @@ def run_one(closed_loop, controller: str, scenario: str, seed: int, timeout_s: f
     spec, wds = SCENARIOS[scenario]
     policy = None
     if controller in POLICIES:
-        policy = policies[controller]
-        if not policy.is_file():
-            raise SystemExit(f"wakesteer benchmark: {controller} needs {policy} (ship a model, give it, or leave it out)")
+        policy = policies[controller]  # main() checked that it is there
     return closed_loop.run_cases(controller, list(wds), seed=seed, burn_in_s=BURN_IN_S, duration_s=DURATION_S,
                                  policy=str(policy) if policy else None, scenario=spec,
                                  traces=controller in ESTIMATORS, timeout_s=timeout_s, tool="wakesteer benchmark")
