@@ -333,7 +333,11 @@ def trial_controller(rng: random.Random, work: pathlib.Path, url: str, run_id: i
             r = bus.reply(q, 30.0, resend=False)
             need(r.state == bus.sim_state_t.STATE_READY, f"the STEP ended in state {r.state} error {r.error}")
             answered = {c.meas_seq for _, c in bus.snapshot(bus.cmds)}
-            gap = [m for t, m in bus.snapshot(bus.meas) if t > t_kill and m.header.seq not in answered]
+            # The held stretch ends where the restarted controller's first command reaches the bus:
+            # a measurement after it may already show the farm turning to the new command.
+            t_resumed = min((t for t, c in bus.snapshot(bus.cmds) if t > t_kill), default=float("inf"))
+            gap = [m for t, m in bus.snapshot(bus.meas)
+                   if t_kill < t < t_resumed and m.header.seq not in answered]
             need(len(gap) >= 2, f"only {len(gap)} unanswered steps while the controller was down")
             need(r.n_late_cmds >= len(gap) - 1, f"n_late_cmds {r.n_late_cmds} for {len(gap)} unanswered steps")
             # The farm holds the last valid command: headings move towards it, never away.
