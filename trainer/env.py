@@ -78,7 +78,7 @@ from .protocol import ProtocolClient
 from .simbus import private_lcm_url, start_sim_and_controller, worker_env_ids  # noqa: F401  (private_lcm_url: part of the env's API)
 
 DT_S = 5.0
-RESET_RETRIES = 2  # resets of an env whose burn-in lost a datagram (ERR_TIMEOUT) before the env gives up
+STEP_RESUMES = 2   # resumptions of an env's STEP that lost a datagram (ERR_TIMEOUT) before the env gives up
 MODES = {"sac-mpc": ("mpc-estimate", 60.0), "sac-rl": ("rl-direct", 10.0)}
 SCENARIOS = scenarios.SIM_SCENARIO_IDS  # the named ones; [farm] scenario may mix them with specs
 _instances = itertools.count()
@@ -141,6 +141,7 @@ class _EnvSlot:
         self.ws_nominal = 10.0
         self.p_ref_w = 1.0
         self.scenario = "constant"    # the episode's scenario entry (scenarios.py)
+        self.newest_meas_seq = -1     # of the episode's measurements taken (a repeat is dropped)
 
 
 class WakeFarmVecEnv(VectorEnv):
@@ -213,6 +214,7 @@ class WakeFarmVecEnv(VectorEnv):
         # The simulator publishes a step's measurement before its reply, on the same socket: a
         # measurement missing once the reply is here is lost, so it is waited for only briefly.
         self.meas_grace_s = 0.02
+        self.n_step_resumes = 0  # steps resumed after a lost datagram (_await_steps)
         self.n_dropped_meas = 0  # decision measurements lost by the socket (the env used the latest it had)
         self.autoreset = autoreset
         self.reset_options = dict(reset_options or {})  # defaults under every reset's options
@@ -327,8 +329,12 @@ class WakeFarmVecEnv(VectorEnv):
             return "foreign_run"
         m = _Meas(data, head)
         e = m.env_id
-        if 0 <= e < self.num_envs and m.episode == self._slots[e].episode:
-            self._slots[e].meas.append((m, self._slots[e].truth))
+        slot = self._slots[e] if 0 <= e < self.num_envs else None
+        # the episode's, and newer than any taken: the simulator sends its latest measurement again
+        # when a yaw command for it was lost (_await_steps), and a sample must count once
+        if slot is not None and m.episode == slot.episode and m.seq > slot.newest_meas_seq:
+            slot.newest_meas_seq = m.seq
+            slot.meas.append((m, slot.truth))
         return None
 
     def _on_truth(self, data):
@@ -357,18 +363,18 @@ class WakeFarmVecEnv(VectorEnv):
     def _control(self, env: int, cmd: int, **fields) -> int:
         return self._bus.control(env, cmd, episode=self._slots[env].episode, **fields)
 
-    def _await(self, seqs: dict, what: str, timed_out: Optional[set] = None) -> dict:
+    def _await(self, seqs: dict, what: str, timed_out: Optional[dict] = None) -> dict:
         """seqs: env -> command seq. Waits for all replies (the client sends a command again when
         its reply does not come), checks them; env -> sim_state_t. With timed_out, an env whose
         step the simulator refused for a yaw command that never came (ERR_TIMEOUT: a datagram the
-        bus lost) is added to it instead of raising."""
+        bus lost) goes into it (env -> its reply) instead of raising."""
         self._bus.timeout_s = self.timeout_s
         replies = self._bus.replies(list(seqs.values()), what)
         st = self._m["sim_state_t"]
         out = {}
         for e, r in zip(seqs, replies):
             if timed_out is not None and r.state == st.STATE_ERROR and r.error == st.ERR_TIMEOUT:
-                timed_out.add(e)
+                timed_out[e] = r
                 continue
             if r.state not in (st.STATE_READY, st.STATE_DONE):
                 raise RuntimeError(f"wakesteer env: {what} of env {e} failed (state {r.state}, error {r.error})\n"
@@ -383,6 +389,35 @@ class WakeFarmVecEnv(VectorEnv):
                 if not have(e, r):
                     self.n_dropped_meas += 1
         return out
+
+    def _await_steps(self, seqs: dict, what: str, t_end_s: dict, inputs: Optional[dict] = None) -> dict:
+        """Replies to STEPs (env -> command seq) that end at t_end_s[env]. A STEP the simulator
+        refused with ERR_TIMEOUT lost a datagram: the controller's yaw command (the simulator
+        sends its measurement again, and the controller its command) or, at a decision, the env's
+        input (inputs: env -> (channel, bytes)). Lockstep never advances without an answer, so the
+        STEP is resumed where it stopped, the input published again if it stopped at the
+        decision: the episode goes on as if nothing was lost (logged, counted in n_step_resumes)."""
+        replies: dict = {}
+        for attempt in range(STEP_RESUMES + 1):
+            timed_out: dict = {}
+            replies.update(self._await(seqs, what, timed_out if attempt < STEP_RESUMES else None))
+            if not timed_out:
+                return replies
+            seqs = {}
+            for e, r in sorted(timed_out.items()):
+                left = int(round((t_end_s[e] - float(r.header.t_s)) / DT_S))
+                if left < 1:
+                    raise RuntimeError(f"wakesteer env: {what} of env {e} refused at t = {r.header.t_s} s, "
+                                       f"after its last step\n" + self._log_tail())
+                decision = self._slots[e].decision
+                if inputs and e in inputs and decision and int(r.meas_seq) == decision[0]:
+                    self._bus.lc.publish(*inputs[e])
+                self.n_step_resumes += 1
+                print(f"wakesteer env: {what} of env {e} refused by the simulator at t = {r.header.t_s:.0f} s (a "
+                      f"lost datagram: no yaw command came); resuming its {left} steps left "
+                      f"({attempt + 1}/{STEP_RESUMES})", file=sys.stderr)
+                seqs[e] = self._control(e, self._m["sim_control_t"].CMD_STEP, n_steps=left)
+        return replies
 
     def _handshake(self) -> int:
         """Make sure the controller listens: reset every env and wait for its status answer to the
@@ -405,6 +440,7 @@ class WakeFarmVecEnv(VectorEnv):
         s = self._slots[e]
         s.episode += 1
         s.meas, s.truth, s.decision = [], None, None
+        s.newest_meas_seq = -1
         s.window.clear()
         s.prev_action[:] = 0.0
         self._bus.episodes[e] = s.episode
@@ -451,24 +487,8 @@ class WakeFarmVecEnv(VectorEnv):
 
     # ------------------------------------------------------------------ episodes
     def _reset_envs(self, envs, options: Optional[dict] = None) -> dict:
-        """Reset the given envs (batched) through their burn-in; returns env -> info. An env whose
-        burn-in the simulator refuses for a lost datagram (ERR_TIMEOUT) is reset again, logged, up
-        to RESET_RETRIES times (its episode's draw is made anew): no transition is lost, only
-        wall time."""
-        envs = list(envs)
-        infos: dict = {}
-        for attempt in range(RESET_RETRIES + 1):
-            timed_out: set = set()
-            infos.update(self._reset_once(envs, options, timed_out if attempt < RESET_RETRIES else None))
-            if not timed_out:
-                return infos
-            print(f"wakesteer env: burn-in of env(s) {sorted(timed_out)} refused by the simulator (a lost "
-                  f"datagram: no yaw command came); resetting again ({attempt + 1}/{RESET_RETRIES})", file=sys.stderr)
-            envs = sorted(timed_out)
-        return infos
-
-    def _reset_once(self, envs, options: Optional[dict], timed_out: Optional[set]) -> dict:
-        """One reset and burn-in of the given envs; those that time out are added to timed_out and left out."""
+        """Reset the given envs (batched) through their burn-in; returns env -> info. A burn-in
+        that lost a datagram is resumed (_await_steps): the episode is the one drawn."""
         options = {**self.reset_options, **(options or {})}
         per = lambda key, e: (options[key][e] if np.ndim(options[key]) else options[key]) if key in options else None  # noqa
         seqs = {}
@@ -487,14 +507,14 @@ class WakeFarmVecEnv(VectorEnv):
         self._await(seqs, "reset")  # the reset's t = 0 measurement stays: the controller steps it too
         sc = self._m["sim_control_t"]
         done = 0
-        live = list(envs)
-        while done < self.burn_in_steps and live:  # in pieces of 12 steps: bounded bursts of LCM traffic
+        envs = list(envs)
+        while done < self.burn_in_steps and envs:  # in pieces of 12 steps: bounded bursts of LCM traffic
             k = min(12, self.burn_in_steps - done)
-            replies = self._await({e: self._control(e, sc.CMD_STEP, n_steps=k) for e in live}, "burn-in", timed_out)
-            live = [e for e in live if e in replies]
+            t_end = {e: (done + k) * DT_S for e in envs}
+            replies = self._await_steps({e: self._control(e, sc.CMD_STEP, n_steps=k) for e in envs}, "burn-in", t_end)
             done += k
         infos = {}
-        for e in live:
+        for e in envs:
             s = self._slots[e]
             self._take_decision(e, replies[e])
             self._obs[e] = self._observe(s)
@@ -548,6 +568,7 @@ class WakeFarmVecEnv(VectorEnv):
         M = self._m
         sent = {}
         seqs = {}
+        inputs = {}  # env -> (channel, bytes) of its estimate or rates, for a step resumed after a loss
         for e in range(self.num_envs):
             s = self._slots[e]
             d_seq, d_t = s.decision[0], s.decision[1]
@@ -559,7 +580,7 @@ class WakeFarmVecEnv(VectorEnv):
                 est.header = self._header(e, d_t)
                 est.meas_seq, est.source = d_seq, est.SOURCE_CORRECTION if self.correction else est.SOURCE_TRAINER
                 est.ws_mps, est.wd_deg, est.ti = ws, wd, ti
-                self._bus.lc.publish(M["channels"].INFLOW_EST, est.encode())
+                inputs[e] = (M["channels"].INFLOW_EST, est.encode())
                 sent[e] = {"est_wd_deg": wd, "est_ws_mps": ws, "est_ti": ti}
             else:
                 rates = obsmod.denormalise_rates(actions[e])
@@ -567,10 +588,12 @@ class WakeFarmVecEnv(VectorEnv):
                 a.header = self._header(e, d_t)
                 a.meas_seq, a.period_s, a.n_turbines = d_seq, self.period_s, n
                 a.yaw_rate_deg_per_s = list(rates) + [0.0] * (128 - n)
-                self._bus.lc.publish(M["channels"].YAW_RATE, a.encode())
+                inputs[e] = (M["channels"].YAW_RATE, a.encode())
                 sent[e] = {"yaw_rate_deg_s": rates}
+            self._bus.lc.publish(*inputs[e])
             seqs[e] = self._control(e, M["sim_control_t"].CMD_STEP, n_steps=self.steps_per_action)
-        replies = self._await(seqs, "step")
+        t_end = {e: self._slots[e].decision[1] + self.steps_per_action * DT_S for e in seqs}
+        replies = self._await_steps(seqs, "step", t_end, inputs)
         st = M["sim_state_t"]
         rewards = np.zeros(self.num_envs, np.float64)
         truncs = np.zeros(self.num_envs, bool)

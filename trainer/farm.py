@@ -396,7 +396,7 @@ def main(argv=None) -> int:
     try:
         s = run_training(cfg, make_vec_env, progress=not a.no_progress, resume=not a.no_resume,
                          make_evaluate=make_evaluate, step_hook=RollingV30(cfg["run"]["v30_window"]),
-                         postfix="gain%", wall_hook=procstat.peak_rss_of_run)
+                         postfix="gain%", wall_hook=procstat.wall_record)
     except SystemExit as e:  # a process died / a timeout in the evaluation: one line, exit 1
         print(str(e), file=sys.stderr)
         return 1

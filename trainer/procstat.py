@@ -43,3 +43,10 @@ def peak_rss_of_run(envs) -> dict:
     rss = {"trainer": self_peak_rss_mb(), **{k: peak_rss_mb(p) for k, p in env_processes(envs).items()}}
     rss = {k: round(v, 1) for k, v in rss.items()}
     return {"peak_rss_mb": rss, "peak_rss_mb_total": round(sum(v for v in rss.values() if v == v), 1)}
+
+
+def wall_record(envs) -> dict:
+    """A training's "wall" log line: peak_rss_of_run, and what the bus lost so far (steps resumed
+    after a lost datagram, decision measurements lost, commands sent again)."""
+    losses = {k: int(getattr(envs, k, 0)) for k in ("n_step_resumes", "n_dropped_meas", "n_retransmits")}
+    return {**peak_rss_of_run(envs), "lcm_losses": losses}

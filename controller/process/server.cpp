@@ -65,6 +65,11 @@ struct EnvState {
   std::vector<double> ws, wd, yaw, heading, power;
   std::vector<int32_t> status;
   int64_t cmd_seq = -1, status_seq = -1;
+  // The last command sent, for a simulator that repeats the measurement it answers (its answer was
+  // lost): the same message goes out again, so the simulator takes it once whatever arrived.
+  msg::yaw_command_t last_cmd{};
+  bool have_last_cmd = false;
+  int64_t n_repeats_answered = 0;
   int8_t status_mode = -1;        // the mode, flags and episode of the last status sent (--status events)
   int32_t status_flags = 0;
   int64_t status_episode = -1;
@@ -301,6 +306,27 @@ class Controller {
       c.valid[i] = valid ? 1 : 0;
     }
     lcm_.publish(WAKESTEER_CHANNEL_YAW_CMD, &c);
+    e.last_cmd = c;  // fixed-size arrays: a copy, no allocation
+    e.have_last_cmd = true;
+  }
+
+  // The simulator sends its latest measurement again when its answer did not come within its
+  // lockstep timeout (a lost datagram). Answered already: the same command goes out again (the
+  // control law is not stepped twice). Still waiting for the trainer's input: nothing to send yet.
+  // True when `m` was such a repeat.
+  bool answered_repeat(int id, EnvState &e, const msg::farm_measurements_t &m) {
+    if (msg::check::header(m.header) != WAKESTEER_CHECK_OK || m.header.episode != e.episode ||
+        m.header.seq != e.meas_seq)
+      return false;
+    if (e.pending) return true;
+    if (!e.have_last_cmd || e.last_cmd.meas_seq != m.header.seq || e.last_cmd.header.episode != m.header.episode)
+      return false;
+    lcm_.publish(WAKESTEER_CHANNEL_YAW_CMD, &e.last_cmd);
+    if (++e.n_repeats_answered <= 20 || e.n_repeats_answered % 1000 == 0)
+      std::fprintf(stderr, "wakesteer-controller: env %d: measurement %lld came again (its answer was lost): "
+                   "the same command sent again (%lld so far)\n", id, static_cast<long long>(m.header.seq),
+                   static_cast<long long>(e.n_repeats_answered));
+    return true;
   }
 
   void publish_status(int id, const msg::farm_measurements_t &m, int8_t mode, int32_t flags) {
@@ -440,8 +466,9 @@ class Controller {
     EnvState *ep = env_of(id);
     if (!ep) return log_reject("farm_measurements_t of unknown env");
     EnvState &e = *ep;
-    // A duplicate (its answer went out already) or an older one (the simulator has moved on):
-    // dropped unanswered, so no measurement is ever answered, or steps the control law, twice.
+    if (answered_repeat(id, e, m)) return;
+    // An older one (the simulator has moved on), or a repeat of one not answered as such: dropped
+    // unanswered and counted, so no measurement steps the control law twice.
     if (msg::check::header(m.header) == WAKESTEER_CHECK_OK &&
         stale(e, "farm_measurements_t", m.header, e.meas_seq, &EnvState::n_rejected_meas))
       return;

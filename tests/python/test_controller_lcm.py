@@ -150,7 +150,8 @@ def _truth(seq, run_id=77):
 
 
 def test_repeated_stale_and_foreign_messages_are_dropped_and_counted(controller):
-    """A measurement is answered once: its repeat, an older one and another run's are dropped
+    """A measurement steps the control law once. Its repeat (the simulator's, when the answer was
+    lost) gets the same command message again; an older one and another run's are dropped
     unanswered and counted, as is a repeated truth message; the next new one is answered. The
     truth that precedes an episode's first measurement is used by it (a solve, not a fallback)."""
     lc, got, pump, proc = controller
@@ -160,17 +161,22 @@ def test_repeated_stale_and_foreign_messages_are_dropped_and_counted(controller)
     first = got["status"][0]
     assert first.n_solves == 1 and not first.fallback_flags & controller_status_t.FALLBACK_INFLOW_STALE
     lc.publish(channels.MEAS, _meas(1).encode())            # the same measurement again
+    assert pump(lambda: len(got["cmd"]) == 2)
+    assert got["cmd"][1].encode() == got["cmd"][0].encode()  # the same message: the simulator takes it once
     lc.publish(channels.MEAS, _meas(0).encode())            # an older one
     lc.publish(channels.MEAS, _meas(2, run_id=5).encode())  # another experiment's env 0
     lc.publish(channels.TRUTH, _truth(1).encode())          # truth again
     lc.publish(channels.TRUTH, _truth(2).encode())
     lc.publish(channels.MEAS, _meas(2).encode())
-    assert pump(lambda: len(got["cmd"]) == 2 and len(got["status"]) == 2)
+    assert pump(lambda: len(got["cmd"]) == 3 and len(got["status"]) == 2)
     pump(lambda: False, timeout=0.3)
-    assert [c.meas_seq for c in got["cmd"]] == [1, 2]
+    assert [c.meas_seq for c in got["cmd"]] == [1, 1, 2]
     s = got["status"][-1]
-    assert (s.n_rejected_meas, s.n_rejected_truth) == (3, 1)
+    assert (s.n_solves, s.n_rejected_meas, s.n_rejected_truth) == (1, 2, 1)  # the repeat solved nothing
     assert proc.poll() is None
+    proc.terminate()
+    proc.wait(timeout=10)
+    assert "measurement 1 came again (its answer was lost)" in proc.stderr.read()
 
 
 def test_controller_answers_every_measurement_safely(controller):
@@ -207,9 +213,14 @@ def test_mpc_estimate_waits_for_the_trainer_then_falls_back(controller):
     est.header = header_t()
     est.header.run_id, est.header.env_id, est.header.episode, est.header.seq = 77, 0, 1, 0
     est.meas_seq, est.source, est.ws_mps, est.wd_deg, est.ti = 0, inflow_estimate_t.SOURCE_TRAINER, 10.0, 265.0, 0.07
+    lc.publish(channels.MEAS, _meas(0).encode())        # the simulator's repeat while it waits: still waiting
+    pump(lambda: False, timeout=0.2)
+    assert not got["cmd"]
     lc.publish(channels.INFLOW_EST, est.encode())
     assert pump(lambda: len(got["cmd"]) == 1)
     assert got["cmd"][0].mode == yaw_command_t.MODE_MPC and got["cmd"][0].yaw_offset_deg[0] < 0   # steering
+    pump(lambda: False, timeout=0.2)
+    assert len(got["cmd"]) == 1                          # one answer, one solve
     assert pump(lambda: got["status"] and got["status"][-1].n_solves == 1)
     # Between solves the plan streams without an estimate.
     lc.publish(channels.MEAS, _meas(1, yaw=tuple(got["cmd"][0].yaw_offset_deg[:3])).encode())

@@ -299,6 +299,97 @@ def test_reward_offset_shifts_every_reward():
     np.testing.assert_allclose(out[0.6], np.array(out[0.0]) - 0.6, rtol=0, atol=1e-12)
 
 
+class _LosesOneInput:
+    """The env's LCM handle, but the n-th estimate or rates message it publishes is lost."""
+
+    def __init__(self, lc, channels, n):
+        self._lc, self._channels, self._left, self.lost = lc, channels, n, 0
+
+    def publish(self, channel, data):
+        if channel in (self._channels.INFLOW_EST, self._channels.YAW_RATE):
+            self._left -= 1
+            if self._left == 0:
+                self.lost += 1
+                return None
+        return self._lc.publish(channel, data)
+
+    def __getattr__(self, name):
+        return getattr(self._lc, name)
+
+
+@pytest.mark.parametrize("mode", ["sac-mpc", "sac-rl"])
+def test_a_lost_input_resumes_the_step_and_changes_nothing(mode):
+    """The trainer's estimate (or rates) of the second decision is lost: the controller waits, the
+    simulator refuses the STEP with ERR_TIMEOUT (--lockstep-timeout 0.5 s) and sends its
+    measurement again; the env publishes the input again and resumes the step. Observations and
+    rewards equal those of the run that lost nothing (lockstep never advances without an answer)."""
+    _needs_lcm()
+    from wakesteer.trainer.env import WakeFarmVecEnv
+    from wakesteer_msgs import channels
+    actions = np.array([[0.3, -0.2, -0.5], [-0.4, 0.1, 0.2], [0.0, 0.5, -0.1]], np.float32)
+    out = {}
+    for lose in (False, True):
+        with WakeFarmVecEnv(1, mode, episode_s=180.0, burn_in_s=60.0, extra_sim_args=("--lockstep-timeout", "0.5"),
+                            **FAST) as env:
+            obs0, _ = env.reset(seed=5)
+            if lose:
+                env._bus.lc = lossy = _LosesOneInput(env._bus.lc, channels, 2)
+            steps = [env.step(a[None, :])[:2] for a in actions[: (3 if mode == "sac-mpc" else 2)]]
+            out[lose] = (obs0, [o for o, _ in steps], [float(r[0]) for _, r in steps], env.n_step_resumes)
+    assert lossy.lost == 1 and out[True][3] == 1 and out[False][3] == 0
+    np.testing.assert_array_equal(out[True][0], out[False][0])
+    for a, b in zip(out[True][1], out[False][1]):
+        np.testing.assert_array_equal(a, b)
+    assert out[True][2] == out[False][2]
+
+
+class _StallsTheController:
+    """The env's LCM handle; the n-th simulator command it sends stops the controller (SIGSTOP) for
+    stall_s: its answers come after the simulator's lockstep timeout, as lost ones would."""
+
+    def __init__(self, lc, channels, controller, n, stall_s):
+        self._lc, self._channels, self._ctrl, self._left, self._stall_s = lc, channels, controller, n, stall_s
+
+    def publish(self, channel, data):
+        if channel == self._channels.SIM_CTRL:
+            self._left -= 1
+            if self._left == 0:
+                import signal
+                import threading
+                os.kill(self._ctrl.pid, signal.SIGSTOP)
+                threading.Timer(self._stall_s, os.kill, (self._ctrl.pid, signal.SIGCONT)).start()
+        return self._lc.publish(channel, data)
+
+    def __getattr__(self, name):
+        return getattr(self._lc, name)
+
+
+def test_a_stalled_burn_in_resumes_and_changes_nothing():
+    """The controller stops for 1.2 s in the first burn-in (--lockstep-timeout 0.5 s): the STEP
+    is refused with ERR_TIMEOUT, the env resumes it where it stopped, and the episode is the one
+    drawn: its observations and rewards equal those of the run without the stall."""
+    _needs_lcm()
+    from wakesteer.trainer.env import WakeFarmVecEnv
+    from wakesteer_msgs import channels
+    out = {}
+    for stall in (False, True):
+        with WakeFarmVecEnv(1, "sac-mpc", episode_s=180.0, burn_in_s=120.0,
+                            extra_sim_args=("--lockstep-timeout", "0.5"), **FAST) as env:
+            if stall:
+                ctrl = next(p for name, p, _ in env._bus.watched if "controller" in name)
+                env._bus.lc = _StallsTheController(env._bus.lc, channels, ctrl, 2, 1.2)  # 1: reset, 2: burn-in
+            obs0, info = env.reset(seed=6)
+            steps = [env.step(np.full((1, 3), 0.2, np.float32))[:2] for _ in range(2)]
+            out[stall] = (obs0, info["episode_wd_deg"], [o for o, _ in steps], [float(r[0]) for _, r in steps],
+                          env.n_step_resumes)
+    assert out[True][4] >= 1 and out[False][4] == 0
+    np.testing.assert_array_equal(out[True][0], out[False][0])
+    assert out[True][1] == out[False][1]
+    for a, b in zip(out[True][2], out[False][2]):
+        np.testing.assert_array_equal(a, b)
+    assert out[True][3] == out[False][3]
+
+
 def test_scenario_mix_draws_per_episode():
     """[farm] scenario as a weighted mix: each episode draws one entry from the env's own stream; a
     spec entry reaches the simulator with the drawn wd as base (its inflow moves as the spec says),

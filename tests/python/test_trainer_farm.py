@@ -73,6 +73,7 @@ def test_farm_training_evaluates_against_greedy_and_resumes(tmp_path):
     assert r.returncode == 0, r.stderr[-3000:]
     summary = json.loads(r.stdout.strip().splitlines()[-1])
     assert summary["env_steps"] == 120 and summary["updates"] > 0
+    assert set(summary["lcm_losses"]) == {"n_step_resumes", "n_dropped_meas", "n_retransmits"}  # counted, normally 0
     d = tmp_path / "tiny"
     recs = [json.loads(x) for x in (d / "log.jsonl").read_text().splitlines()]
     evals = [x for x in recs if x["type"] == "eval_detail"]

@@ -81,7 +81,7 @@ def train_one(algo: str, seed: int, steps: int, root: pathlib.Path, overrides: l
     log(f"{name}: training to {steps} steps (resumes from its checkpoints)")
     s = sac.run_training(cfg, farm.make_vec_env, progress=progress, make_evaluate=farm.make_evaluate,
                          step_hook=farm.RollingV30(cfg["run"]["v30_window"]), postfix="gain%",
-                         wall_hook=procstat.peak_rss_of_run)  # the "wall" lines carry the peak RSS
+                         wall_hook=procstat.wall_record)  # the "wall" lines carry the peak RSS
     log(f"{name}: {s['env_steps']} steps in {s['wall_s']:.0f} s, last evaluation {s['last_eval']:+.2f} %")
     return run_dir
 
