@@ -60,7 +60,6 @@ import collections
 import itertools
 import os
 import pathlib
-import struct
 import subprocess
 import sys
 import tempfile
@@ -75,6 +74,7 @@ from gymnasium.vector.utils import batch_space
 from . import obs as obsmod
 from . import scenarios
 from .protocol import ProtocolClient
+from .wire import MEAS_HEAD, TRUTH, Meas, Truth, meas_dtype
 from .simbus import private_lcm_url, start_sim_and_controller, worker_env_ids  # noqa: F401  (private_lcm_url: part of the env's API)
 
 DT_S = 5.0
@@ -82,48 +82,6 @@ STEP_RESUMES = 2   # resumptions of an env's STEP that lost a datagram (ERR_TIME
 MODES = {"sac-mpc": ("mpc-estimate", 60.0), "sac-rl": ("rl-direct", 10.0)}
 SCENARIOS = scenarios.SIM_SCENARIO_IDS  # the named ones; [farm] scenario may mix them with specs
 _instances = itertools.count()
-
-
-def _meas_dtype():
-    """farm_measurements_t's wire layout (LCM: big-endian, fixed arrays) as a numpy record."""
-    return np.dtype([("fp", ">u8"), ("run_id", ">i8"), ("env_id", ">i4"), ("episode", ">i8"), ("seq", ">i8"),
-                     ("t_s", ">f8"), ("n_turbines", ">i4"), ("ws_mps", ">f8", 128), ("wd_deg", ">f8", 128),
-                     ("yaw_offset_deg", ">f8", 128), ("nacelle_heading_deg", ">f8", 128), ("power_w", ">f8", 128),
-                     ("status", ">i4", 128)])
-
-
-# The fixed head of both messages the env reads per 5 s sample: the fingerprint and header_t
-# (run_id, env_id, episode, seq, t_s), then farm_measurements_t's n_turbines or inflow_truth_t's
-# (ws, wd, ti). Read with one struct call a message: the generated Python decoders cost about
-# 20 us a message, and 30 farms send 24 of them an agent step each (issue 12).
-_MEAS_HEAD = struct.Struct(">Qqiqqdi")
-_TRUTH = struct.Struct(">Qqiqqdddd")
-
-
-class _Meas:
-    """A farm_measurements_t's header, its per-turbine arrays read from the bytes when used."""
-    __slots__ = ("env_id", "episode", "seq", "t_s", "_data")
-    _OFFSETS = {k: _meas_dtype().fields[k][1] for k in ("ws_mps", "wd_deg", "yaw_offset_deg", "power_w")}
-
-    def __init__(self, data: bytes, head):
-        _, _, self.env_id, self.episode, self.seq, self.t_s, _ = head
-        self._data = data
-
-    def _array(self, name: str) -> np.ndarray:
-        return np.frombuffer(self._data, ">f8", count=128, offset=self._OFFSETS[name])
-
-    ws_mps = property(lambda self: self._array("ws_mps"))
-    wd_deg = property(lambda self: self._array("wd_deg"))
-    yaw_offset_deg = property(lambda self: self._array("yaw_offset_deg"))
-    power_w = property(lambda self: self._array("power_w"))
-
-
-class _Truth:
-    """An inflow_truth_t's values (ws_mps, wd_deg, ti) and header fields."""
-    __slots__ = ("run_id", "env_id", "episode", "ws_mps", "wd_deg", "ti")
-
-    def __init__(self, fields):
-        _, self.run_id, self.env_id, self.episode, _, _, self.ws_mps, self.wd_deg, self.ti = fields
 
 
 class _EnvSlot:
@@ -253,7 +211,7 @@ class WakeFarmVecEnv(VectorEnv):
         if self.attached:
             for slot in self._slots:
                 slot.episode = int(time.time() * 1000.0)
-        self._meas_dt = _meas_dtype()
+        self._meas_dt = meas_dtype()
         self._meas_fp_bytes = farm_measurements_t._get_packed_fingerprint()
         self._truth_fp_bytes = inflow_truth_t._get_packed_fingerprint()
         self._meas_fp = int.from_bytes(self._meas_fp_bytes, "big")
@@ -322,12 +280,12 @@ class WakeFarmVecEnv(VectorEnv):
     def _on_meas(self, data):
         if len(data) != self._meas_dt.itemsize:
             return "malformed" if len(data) < 8 or data[:8] == self._meas_fp_bytes else "wrong_fingerprint"
-        head = _MEAS_HEAD.unpack_from(data)
+        head = MEAS_HEAD.unpack_from(data)
         if head[0] != self._meas_fp:
             return "wrong_fingerprint"
         if head[1] != self.run_id:
             return "foreign_run"
-        m = _Meas(data, head)
+        m = Meas(data, head)
         e = m.env_id
         slot = self._slots[e] if 0 <= e < self.num_envs else None
         # the episode's, and newer than any taken: the simulator sends its latest measurement again
@@ -338,12 +296,12 @@ class WakeFarmVecEnv(VectorEnv):
         return None
 
     def _on_truth(self, data):
-        if len(data) != _TRUTH.size:
+        if len(data) != TRUTH.size:
             return "malformed" if len(data) < 8 or data[:8] == self._truth_fp_bytes else "wrong_fingerprint"
-        fields = _TRUTH.unpack_from(data)
+        fields = TRUTH.unpack_from(data)
         if fields[0] != self._truth_fp:
             return "wrong_fingerprint"
-        t = _Truth(fields)
+        t = Truth(fields)
         if t.run_id != self.run_id:
             return "foreign_run"
         e = t.env_id
