@@ -496,7 +496,8 @@ def ship(root: pathlib.Path, summary: dict, argv: list) -> list:
                f"({ev['selected']['validation_gain_pct']:+.2f} % over greedy there; tools/experiments/selection.py).\n\n"
                if ev.get("selected") else "") +
             f"Trained by `tools/wakesteer reproduce --run {root.name} --steps {summary['steps']} --seeds "
-            f"{','.join(map(str, summary['algos'][algo]['seeds']))}` (the best of its seeds on the paper's cases; "
+            f"{','.join(map(str, summary['algos'][algo]['seeds']))}` (the best of its seeds "
+            f"{'on the validation seeds' if ev.get('selected') else 'on the paper cases'}; "
             f"shipped by `tools/wakesteer {' '.join(argv)}`; run folder results/{root.name}/runs/{algo}-s{seed}, "
             f"git {run.get('git_revision', 'unknown')[:10]}), config in config.toml.\n\n"
             f"- actor.pt: TorchScript, raw observation (ws, wd, yaw per turbine) -> action in [-1, 1]\n"
@@ -601,7 +602,11 @@ def main(argv=None) -> int:
         if not trained:
             continue
         wds = list(per[str(trained[0])]["paper_cases"]["gain_pct"])
-        best = max(trained, key=lambda s: per[str(s)]["paper_cases"]["gain_mean_pct"])
+        # The seed shipped: the one that gains most on the validation seeds where the policies were
+        # selected there (the protocol's cases then stay a measurement), else on the protocol's cases.
+        validated = all("selected" in per[str(s)] for s in trained)
+        best = max(trained, key=lambda s: per[str(s)]["selected"]["validation_gain_pct"] if validated
+                   else per[str(s)]["paper_cases"]["gain_mean_pct"])
         summary["algos"][algo] = {
             "seeds": trained, "best_seed": best,
             "gain_mean_pct": stats([per[str(s)]["paper_cases"]["gain_mean_pct"] for s in trained]),
