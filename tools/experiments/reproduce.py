@@ -604,7 +604,7 @@ def main(argv=None) -> int:
         wds = list(per[str(trained[0])]["paper_cases"]["gain_pct"])
         # The seed shipped: the one that gains most on the validation seeds where the policies were
         # selected there (the protocol's cases then stay a measurement), else on the protocol's cases.
-        validated = all("selected" in per[str(s)] for s in trained)
+        validated = all(per[str(s)].get("selected") for s in trained)
         best = max(trained, key=lambda s: per[str(s)]["selected"]["validation_gain_pct"] if validated
                    else per[str(s)]["paper_cases"]["gain_mean_pct"])
         summary["algos"][algo] = {
