@@ -133,8 +133,22 @@ def test_reproduce_in_miniature(tmp_path):
         assert (root / f).stat().st_size > 10_000, f
     # Again: everything is done, so nothing is retrained; this time the evaluated policy is the one
     # of the kept evaluations at 40 and 80 steps that gains most on validation seed 11 (selection.py)
-    r2 = subprocess.run([*args, "--select-seeds", "11"], capture_output=True, text=True, env=_env(7923), timeout=900)
+    # ... and it publishes into a docs folder: results.json, the figures, the block of results.md
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    (docs / "results.md").write_text("# Results\n\nbefore\n<!-- reproduce: generated from results.json, do not edit -->\n"
+                                     "old numbers\n<!-- reproduce: end -->\nafter\n")
+    r2 = subprocess.run([*args, "--select-seeds", "11", "--publish", str(docs)], capture_output=True, text=True,
+                        env=_env(7923), timeout=900)
     assert r2.returncode == 0 and r2.stdout.count("skipped") == 2, r2.stdout[-2000:]
+    assert json.loads((docs / "results.json").read_text()) == json.loads((root / "results.json").read_text())
+    text = (docs / "results.md").read_text()
+    assert "old numbers" not in text and text.startswith("# Results\n\nbefore\n") and text.endswith("after\n")
+    assert "| idealised MPC |" in text and "(the policy of step" in text
+    assert all((docs / "figures" / "results" / f).stat().st_size > 10_000 for f in ("power_comp.png", "v30.png"))
+    nodocs = subprocess.run([*args, "--skip-train", "--publish", str(tmp_path / "nowhere")], capture_output=True,
+                            text=True, env=_env(7924), timeout=60)
+    assert nodocs.returncode == 2 and "no generated block" in nodocs.stderr, nodocs.stderr[-2000:]  # before any work
     for algo, a in json.loads((root / "results.json").read_text())["algos"].items():
         sel = a["per_seed"]["1"]["selected"]
         assert sel["validation_seeds"] == [11] and set(sel["candidates_gain_pct"]) == {"40", "80"}
@@ -156,7 +170,7 @@ def test_reproduce_in_miniature(tmp_path):
     assert all(p["train_wall_s"] > 0 for a in res2["algos"].values() for p in a["per_seed"].values())
     md = (root / "results.md").read_text()
     assert f"{res2['wall_s_all_invocations'] / 3600:.1f} h for the whole reproduction over its 2 invocation(s)" in md
-    assert "| idealised MPC |" in md and "SAC-MPC seed 1:" in md
+    assert "| idealised MPC |" in md and "SAC-MPC seed 1 (the policy of step" in md
 
 
 @pytest.mark.parametrize("controller,model", [("mpc-policy", "sac-mpc"), ("rl-policy", "sac-rl")])

@@ -18,6 +18,7 @@ used), and writes results/<run>/:
 Resumable: run it again with the same --run and it continues every training from its newest
 checkpoint and skips what is done (a larger --steps extends the trainings).
 --ship copies each algorithm's best seed (paper cases) into models/<algo>/.
+--publish docs: results.json, the figures and the results block into docs/ (results_doc.py).
 --select-seeds 11,12,13: per run, the policy evaluated (and shipped) is the one of its kept
 evaluations from the second half of training that gains most on those validation seeds
 (selection.py), not the final checkpoint; results.json records the choice and every candidate.
@@ -44,6 +45,7 @@ from wakesteer.trainer import procstat
 from wakesteer.trainer.loop import read_log, run_wall_s
 from wakesteer.trainer.simbus import die_with_parent
 
+import results_doc  # noqa: E402  (tools/experiments/results_doc.py, beside this script)
 import selection  # noqa: E402  (tools/experiments/selection.py, beside this script)
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
@@ -228,63 +230,6 @@ def record_invocation(root: pathlib.Path, argv: list, wall_s: float) -> float:
         except (ValueError, KeyError):
             pass
     return total
-
-
-GENERATED_BEGIN = "<!-- reproduce: generated from results.json, do not edit -->"
-GENERATED_END = "<!-- reproduce: end -->"
-
-
-def results_markdown(summary: dict) -> str:
-    """The wall times, the results table and the per-seed lines, computed from the summary."""
-    h = lambda s: s / 3600.0  # noqa: E731
-    lines = [GENERATED_BEGIN, "",
-             f"Command: `{summary['command']}` ({summary['steps']} transitions a run). Wall time: "
-             f"{h(summary['wall_s_all_invocations']):.1f} h for the whole reproduction over its "
-             f"{summary['invocations']} invocation(s), {h(summary['train_wall_s_total']):.1f} h of it training "
-             f"(evaluations during training included); machine: {summary['machine']['cpus']} cores."]
-    for algo, a in summary["algos"].items():
-        walls = ", ".join(f"seed {s}: {a['per_seed'][str(s)]['train_wall_s']:.0f} s" for s in a["seeds"])
-        lines.append(f"{algo.upper()} trainings: {walls}.")
-    bi = summary["baselines"]["mpc-ideal"]
-    wds = list(bi["gain_pct"])
-    lines += ["", "| controller | " + " | ".join(f"wd {w}" for w in wds) + " | mean | held-out mean | V30 early → late | paper |",
-              "|---|" + "---|" * (len(wds) + 4)]
-    held = [v["gain_mean_pct"] for k, v in bi.items() if k.startswith("held_out_seed")]
-    lines.append("| idealised MPC | " + " | ".join(f"{bi['gain_pct'][w]:+.1f} %" for w in wds) +
-                 f" | **{bi['gain_mean_pct']:+.1f} %** | {sum(held) / max(1, len(held)):+.1f} % | — | "
-                 f"{summary['paper']['mpc-ideal_gain_pct']:+.1f} % |")
-    for algo, a in summary["algos"].items():
-        g = a["gain_mean_pct"]
-        lines.append(f"| {algo.upper()} ({g['n']} seeds) | " +
-                     " | ".join(f"{a['gain_pct_per_wd'][w]['mean']:+.1f} ± {a['gain_pct_per_wd'][w]['std']:.1f} %" for w in wds) +
-                     f" | **{g['mean']:+.1f} ± {g['std']:.1f} %** | {a['held_out_gain_mean_pct']['mean']:+.1f} % | "
-                     f"{a['v30_early_pct']['mean']:.1f} → {a['v30_late_pct']['mean']:.1f} % | "
-                     f"{summary['paper'][algo + '_gain_pct']:+.1f} % |")
-    lines.append("")
-    for algo, a in summary["algos"].items():
-        for sd in a["seeds"]:
-            p = a["per_seed"][str(sd)]
-            pc = p["paper_cases"]
-            err = pc.get("estimate_abs_error") or {}
-            est = (f", mean |estimate − truth| wd {err['wd_deg']:.2f} deg, ws {err['ws_mps']:.2f} m/s, TI {err['ti']:.3f}"
-                   if err.get("wd_deg") is not None else "")
-            lines.append(f"- {algo.upper()} seed {sd}: {pc['gain_mean_pct']:+.2f} % (" +
-                         ", ".join(f"{w}: {v:+.1f}" for w, v in pc["gain_pct"].items()) +
-                         f"; vs idealised {pc['gain_mean_pct'] - bi['gain_mean_pct']:+.2f} pt), held-out " +
-                         ", ".join(f"{k} {v['gain_mean_pct']:+.1f} %" for k, v in p["held_out"].items()) +
-                         f", V30 {pc['v30_pct']:.1f} %{est}, training {p['train_wall_s']:.0f} s; curve " +
-                         ", ".join(f"{st // 1000}k {gg:+.1f}" for st, gg in zip(p["curve"]["steps"], p["curve"]["gain_pct"])))
-    return "\n".join(lines + ["", GENERATED_END])
-
-
-def splice_markdown(doc: pathlib.Path, block: str) -> bool:
-    """Replaces the generated block of `doc` (between the markers) with `block`; False if it has none."""
-    text = doc.read_text()
-    a, b = text.find(GENERATED_BEGIN), text.find(GENERATED_END)
-    if a < 0 or b < a:
-        return False
-    doc.write_text(text[:a] + block + text[b + len(GENERATED_END):])
-    return True
 
 
 def stats(values):
@@ -525,6 +470,9 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="config override for every training")
     ap.add_argument("--skip-train", action="store_true", help="only evaluate and draw what is trained")
     ap.add_argument("--ship", action="store_true", help="copy each algorithm's best seed into models/<algo>/")
+    ap.add_argument("--publish", metavar="DOCS", default="",
+                    help="copy results.json, the figures and the results block into the docs folder DOCS "
+                         "(DOCS/results.json, DOCS/figures/results/, the generated block of DOCS/results.md)")
     ap.add_argument("--select-seeds", metavar="SEEDS", default="",
                     help="evaluate, per run, the kept policy of its second half that gains most on the paper's "
                          "directions with these simulator seeds (validation; e.g. 11,12,13) instead of the final "
@@ -553,6 +501,11 @@ def main(argv=None) -> int:
     if bad or not seeds or a.steps < 1 or not 1 <= a.parallel <= 8:
         ap.error(f"--algos from {ALGOS}, >= 1 seed, --steps >= 1, --parallel 1 .. 8")
     closed_loop.farm_arguments_or_exit(ap, a)
+    if a.publish:
+        try:
+            results_doc.check_docs(pathlib.Path(a.publish))
+        except (OSError, ValueError) as e:
+            ap.error(f"--publish: {e}")
     from wakesteer.trainer import config as config_mod
     from wakesteer.trainer import farm
     overrides = [*a.set, *farm_overrides(a.layout, a.turbine)]  # --layout / --turbine over any --set farm.*
@@ -626,10 +579,16 @@ def main(argv=None) -> int:
     summary["train_wall_s_total"] = round(sum(p["train_wall_s"] for al in summary["algos"].values()
                                               for p in al["per_seed"].values()), 1)
     (root / "results.json").write_text(json.dumps(summary, indent=1) + "\n")
-    block = results_markdown(summary)
+    block = results_doc.results_markdown(summary)
     (root / "results.md").write_text(block + "\n")
-    if a.ship and splice_markdown(REPO / "docs" / "results.md", block):
+    if a.ship and results_doc.splice_markdown(REPO / "docs" / "results.md", block):
         print("docs/results.md: its generated block is this reproduction's")
+    if a.publish:
+        try:
+            wrote = results_doc.publish(root, pathlib.Path(a.publish))
+        except (OSError, ValueError) as e:
+            raise SystemExit(f"wakesteer reproduce: --publish {a.publish}: {e}")
+        print(f"published: {', '.join(wrote)}")
     print(f"{'':<14}{'mean gain':>12}{'± seeds':>9}" + "".join(f"{'wd ' + w:>10}" for w in
                                                              summary["baselines"]["mpc-ideal"]["gain_pct"]) + f"{'held-out':>10}{'V30 late':>10}")
     bi = summary["baselines"]["mpc-ideal"]
