@@ -160,6 +160,9 @@ def test_reproduce_in_miniature(tmp_path):
     assert protocol_seed.returncode == 2 and "--select-seeds" in protocol_seed.stderr
     bad = subprocess.run([*args, "--parallel", "0"], capture_output=True, text=True, env=_env(7924), timeout=60)
     assert bad.returncode == 2 and "--parallel 1 .. 8" in bad.stderr
+    unshippable = subprocess.run([*args, "--algos", "sac-rl", "--ship", "sac-mpc"], capture_output=True, text=True,
+                                 env=_env(7924), timeout=60)
+    assert unshippable.returncode == 2 and "--ship sac-mpc: algorithms of --algos sac-rl only" in unshippable.stderr
     other = subprocess.run(base_args, capture_output=True, text=True, env=_env(7924), timeout=60)
     assert other.returncode != 0 and other.stderr.strip().splitlines() == [
         f"wakesteer reproduce: {root / 'runs' / 'sac-mpc-s1'} was trained on --layout 0,0;400,0;800,0 --turbine v80, "

@@ -17,7 +17,7 @@ used), and writes results/<run>/:
   final/<algo>-s<seed>/  its exported policy (TorchScript, WSPOLICY, C source) and evaluations
 Resumable: run it again with the same --run and it continues every training from its newest
 checkpoint and skips what is done (a larger --steps extends the trainings).
---ship copies each algorithm's best seed (paper cases) into models/<algo>/.
+--ship copies each algorithm's best seed (paper cases) into models/<algo>/; --ship sac-rl only that one.
 --publish docs: results.json, the figures and the results block into docs/ (results_doc.py).
 --select-seeds 11,12,13: per run, the policy evaluated (and shipped) is the one of its kept
 evaluations from the second half of training that gains most on those validation seeds
@@ -412,10 +412,10 @@ def check_run_farm(root: pathlib.Path, cfg: dict) -> None:
                              f"{f['turbine']}, not {want[0]} / {want[1]}: give another --run")
 
 
-def ship(root: pathlib.Path, summary: dict, argv: list) -> list:
+def ship(root: pathlib.Path, summary: dict, argv: list, algos: list) -> list:
     shipped = []
     for algo, a in summary["algos"].items():
-        if a.get("best_seed") is None:
+        if algo not in algos or a.get("best_seed") is None:
             continue
         seed = a["best_seed"]
         src = root / "final" / f"{algo}-s{seed}"
@@ -469,7 +469,8 @@ def main(argv=None) -> int:
     ap.add_argument("--algos", default="sac-mpc,sac-rl")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="config override for every training")
     ap.add_argument("--skip-train", action="store_true", help="only evaluate and draw what is trained")
-    ap.add_argument("--ship", action="store_true", help="copy each algorithm's best seed into models/<algo>/")
+    ap.add_argument("--ship", nargs="?", const=",".join(ALGOS), default="", metavar="ALGOS",
+                    help="copy each algorithm's best seed into models/<algo>/ (--ship sac-rl: only the algorithms named)")
     ap.add_argument("--publish", metavar="DOCS", default="",
                     help="copy results.json, the figures and the results block into the docs folder DOCS "
                          "(DOCS/results.json, DOCS/figures/results/, the generated block of DOCS/results.md)")
@@ -497,6 +498,9 @@ def main(argv=None) -> int:
         ap.error(f"--select-seeds: the protocol's seed 1 and the held-out seeds {HELD_OUT_SEEDS} measure the selected "
                  "policy; validation needs others")
     algos = [x.strip() for x in a.algos.split(",") if x.strip()]
+    ship_algos = [x.strip() for x in a.ship.split(",") if x.strip()]
+    if [x for x in ship_algos if x not in algos]:
+        ap.error(f"--ship {a.ship}: algorithms of --algos {a.algos} only")
     bad = [x for x in algos if x not in ALGOS]
     if bad or not seeds or a.steps < 1 or not 1 <= a.parallel <= 8:
         ap.error(f"--algos from {ALGOS}, >= 1 seed, --steps >= 1, --parallel 1 .. 8")
@@ -572,7 +576,7 @@ def main(argv=None) -> int:
             "per_seed": per}
     summary["figures"] = figures(root, summary, cfg0)
     if a.ship:
-        summary["shipped"] = ship(root, summary, ["reproduce", *argv])
+        summary["shipped"] = ship(root, summary, ["reproduce", *argv], ship_algos)
     summary["wall_s"] = round(time.time() - t0, 1)  # this invocation
     summary["wall_s_all_invocations"] = round(record_invocation(root, ["reproduce", *argv], summary["wall_s"]), 1)
     summary["invocations"] = len((root / "invocations.jsonl").read_text().splitlines())
