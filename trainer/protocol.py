@@ -140,6 +140,8 @@ class ProtocolClient:
             check, handlers = MessageCheck(msg_type), []
 
             def on_message(_channel, data, check=check, handlers=handlers):
+                if not handlers:  # unsubscribed: the LCM subscription stays (below), nothing is decoded
+                    return
                 bad = check.check(data, self.run_id)
                 msg = check.decode(data) if bad is None else None
                 if msg is None:
@@ -168,12 +170,11 @@ class ProtocolClient:
         return handler
 
     def unsubscribe(self, channel: str, handler: Callable) -> None:
-        """Remove one handler; the channel's LCM subscription goes with its last (less to decode)."""
-        sub, handlers = self._subs[channel]
-        handlers.remove(handler)
-        if not handlers:
-            self.lc.unsubscribe(sub)
-            del self._subs[channel]
+        """Remove one handler. The channel's LCM subscription stays, with nothing decoded while it
+        has no handler: lcm-python 1.5.3 crashed (SIGSEGV inside handle_timeout, after about 200 s
+        of a benchmark's subscribe/unsubscribe cycles) and lcm-proj/lcm#616 reports segfaults
+        around unsubscribe, so this class never calls LCM's unsubscribe."""
+        self._subs[channel][1].remove(handler)
 
     def _on_state(self, s) -> None:
         if s.ack_seq < 0:

@@ -103,3 +103,25 @@ def test_a_port_it_cannot_listen_on_is_a_clear_error():
         holder.close()
     ports = {int(simbus.private_lcm_url().split(":")[2].split("?")[0]) for _ in range(200)}
     assert min(ports) >= 20000 and max(ports) < 32768
+
+
+def test_unsubscribe_stops_delivery_and_keeps_the_lcm_subscription(client):
+    """A handler removed gets nothing more, the channel is not decoded while it has none, and it
+    can subscribe again — all on the one LCM subscription (LCM's own unsubscribe, which lcm-python
+    1.5.3 crashed in, is never called)."""
+    status = controller_status_t()
+    status.header.run_id = RUN_ID
+    lcm_subscriptions = []  # the objects themselves: held, so an id cannot be reused
+    for cycle in range(3):
+        seen = []
+        handler = client.subscribe(channels.CTRL_STATUS, controller_status_t, seen.append)
+        lcm_subscriptions.append(client._subs[channels.CTRL_STATUS][0])
+        client.lc.publish(channels.CTRL_STATUS, status.encode())
+        _handle_all(client)
+        client.unsubscribe(channels.CTRL_STATUS, handler)
+        client.lc.publish(channels.CTRL_STATUS, status.encode())
+        client.lc.publish(channels.CTRL_STATUS, b"not decoded while nobody listens")
+        _handle_all(client)
+        assert len(seen) == 1, cycle
+    assert all(sub is lcm_subscriptions[0] for sub in lcm_subscriptions)
+    assert channels.CTRL_STATUS not in client.bad.by_channel  # the malformed ones were never checked
