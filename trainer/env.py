@@ -427,6 +427,8 @@ class WakeFarmVecEnv(VectorEnv):
                     p.wait()
             for log in self._logs:
                 log.close()
+            if hasattr(self, "_bus"):
+                self._bus.close()
             if hasattr(self, "_logdir"):
                 self._logdir.cleanup()
 

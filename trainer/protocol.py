@@ -315,6 +315,14 @@ class ProtocolClient:
             self.unsubscribe(self._channels.CTRL_STATUS, self._on_status)
         raise TimeoutError(f"{self.what}: no controller of run {self.run_id} answered on {self.url}\n" + self.log_tail())
 
+    def close(self) -> None:
+        """Let go of the LCM instance (its sockets and pipes). The subscriptions' handlers refer back
+        to their owners, a cycle that lcm-python's objects keep out of the garbage collector's
+        reach: without this, every client left 6 descriptors open, and past 1024 LCM's select()
+        wrote beyond its fd_set (a benchmark of 250 runs died with SIGSEGV in handle_timeout)."""
+        self._subs.clear()
+        self.lc = None
+
     def close_simulator(self) -> None:
         """CMD_CLOSE to every env of the run (the controller exits with the simulator)."""
         self.control(self._header_t.ENV_ALL, self._sim_control_t.CMD_CLOSE, episode=0)

@@ -1,6 +1,8 @@
 """The one protocol client (wakesteer.trainer.protocol), in-process on LCM's memq:// provider: bad
 messages counted per channel and dropped, replies matched, commands sent again on the monotonic
 clock, the constants the tools name taken from the generated types."""
+import gc
+import os
 import struct
 
 import pytest
@@ -125,3 +127,19 @@ def test_unsubscribe_stops_delivery_and_keeps_the_lcm_subscription(client):
         assert len(seen) == 1, cycle
     assert all(sub is lcm_subscriptions[0] for sub in lcm_subscriptions)
     assert channels.CTRL_STATUS not in client.bad.by_channel  # the malformed ones were never checked
+
+
+def test_close_lets_go_of_the_lcm_instance():
+    """Without close() every client left its LCM's 6 descriptors open (its handlers refer back to
+    it, a cycle lcm-python keeps from the collector); past 1024 LCM's select() overran its fd_set."""
+    url = os.environ.get("LCM_DEFAULT_URL", "")
+    if "ttl=0" not in url:
+        pytest.skip("needs the private LCM URL of tools/wakesteer test")
+    n_fds = lambda: len(os.listdir("/proc/self/fd"))  # noqa: E731
+    before = n_fds()
+    for _ in range(20):
+        c = protocol.ProtocolClient(url, RUN_ID, what="test")
+        c.subscribe(channels.CTRL_STATUS, controller_status_t, lambda _msg: None)
+        c.close()
+    gc.collect()
+    assert n_fds() == before

@@ -106,6 +106,8 @@ class Bus:
     def close(self):
         self._stop = True
         self._thread.join(timeout=2)
+        if not self._thread.is_alive():  # its LCM instance's descriptors (protocol.ProtocolClient.close)
+            self.client.close()
 
     def snapshot(self, box):
         with self.lock:
