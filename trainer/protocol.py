@@ -170,10 +170,10 @@ class ProtocolClient:
         return handler
 
     def unsubscribe(self, channel: str, handler: Callable) -> None:
-        """Remove one handler. The channel's LCM subscription stays, with nothing decoded while it
-        has no handler: lcm-python 1.5.3 crashed (SIGSEGV inside handle_timeout, after about 200 s
-        of a benchmark's subscribe/unsubscribe cycles) and lcm-proj/lcm#616 reports segfaults
-        around unsubscribe, so this class never calls LCM's unsubscribe."""
+        """Remove one handler. The channel's LCM subscription stays for the client's life, with
+        nothing decoded while it has no handler: one subscription a channel, never LCM's own
+        unsubscribe (lcm-proj/lcm#616 reports segfaults around it; the crash that made us look,
+        a descriptor leak, is fixed in close())."""
         self._subs[channel][1].remove(handler)
 
     def _on_state(self, s) -> None:

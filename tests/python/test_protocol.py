@@ -109,8 +109,7 @@ def test_a_port_it_cannot_listen_on_is_a_clear_error():
 
 def test_unsubscribe_stops_delivery_and_keeps_the_lcm_subscription(client):
     """A handler removed gets nothing more, the channel is not decoded while it has none, and it
-    can subscribe again — all on the one LCM subscription (LCM's own unsubscribe, which lcm-python
-    1.5.3 crashed in, is never called)."""
+    can subscribe again — all on the one LCM subscription (LCM's own unsubscribe is never called)."""
     status = controller_status_t()
     status.header.run_id = RUN_ID
     lcm_subscriptions = []  # the objects themselves: held, so an id cannot be reused
