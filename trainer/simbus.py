@@ -139,7 +139,8 @@ class SimBus(ProtocolClient):
             raise SystemExit(str(e).splitlines()[0]) from None
 
     def close(self) -> None:
-        """Close the simulator (the controller exits with it) and make sure both are gone."""
+        """Close the simulator (the controller exits with it), make sure both are gone, and let go
+        of the LCM instance (ProtocolClient.close)."""
         try:
             self.close_simulator()
             for p in self.processes:
@@ -148,3 +149,4 @@ class SimBus(ProtocolClient):
             for p in self.processes:
                 if p.poll() is None:
                     p.kill()
+            super().close()

@@ -142,3 +142,17 @@ def test_close_lets_go_of_the_lcm_instance():
         c.close()
     gc.collect()
     assert n_fds() == before
+
+
+def test_simbus_close_lets_go_of_the_lcm_instance_too():
+    """SimBus (closed_loop's client) overrides close(); a benchmark of 250 runs leaked 6 descriptors
+    a run through it until LCM's select() crashed the process."""
+    from wakesteer.trainer.simbus import SimBus
+    url = os.environ.get("LCM_DEFAULT_URL", "")
+    if "ttl=0" not in url:
+        pytest.skip("needs the private LCM URL of tools/wakesteer test")
+    before = len(os.listdir("/proc/self/fd"))
+    for _ in range(20):
+        SimBus(url, RUN_ID, 1.0, "test").close()
+    gc.collect()
+    assert len(os.listdir("/proc/self/fd")) == before
