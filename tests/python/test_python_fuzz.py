@@ -32,6 +32,7 @@ FUZZ_MIN_WHILE_EVALUATING = 100_000
 WDS_DEG = (265.0, 270.0, 275.0)
 EVAL = dict(burn_in_s=60.0, duration_s=1800.0, seed=3)
 TRAIN_TRANSITIONS = 300
+FUZZED_EVALUATION_MIN = 2000  # messages sent during an evaluation for its processes to have met some
 COUNT_MARGIN_S = 1.0         # a client's first and last second: it may not be handling yet / any more
 MIN_COUNTED_SHARE = 0.8      # of what the fuzzer sent a channel a client listened to (the rest: socket drops)
 
@@ -153,8 +154,9 @@ def test_python_clients_survive_a_fuzzed_url(tmp_path):
         _check_evaluation(baseline, result)
         # the simulator and the controller got the garbage too, counted what they refused and went on
         rejected = [c["rejected"] for c in result["cases"]]
-        # (only where the fuzzer was still sending: the last evaluation may start as it stops)
-        if sum(_sent_between(report, ch, t0, t1) for ch in report["times"]) >= 1000:
+        # (only where the fuzzer was still sending: the last evaluation may start as it stops). The
+        # whole span, not less the margins: on a fast machine an evaluation lasts about 2 s, all margin
+        if sum(t0 <= t <= t1 for ch in report["times"] for t in report["times"][ch]) >= FUZZED_EVALUATION_MIN:
             fuzzed_evaluations += 1
             assert sum(r["sim_cmds"] for r in rejected) > 0 and sum(r["ctrl_meas"] for r in rejected) > 0, rejected
     assert fuzzed_evaluations >= 1
