@@ -469,7 +469,7 @@ def main(argv=None) -> int:
     ap.add_argument("--algos", default="sac-mpc,sac-rl")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="config override for every training")
     ap.add_argument("--skip-train", action="store_true", help="only evaluate and draw what is trained")
-    ap.add_argument("--ship", nargs="?", const=",".join(ALGOS), default="", metavar="ALGOS",
+    ap.add_argument("--ship", nargs="?", const="*", default="", metavar="ALGOS",  # bare: every one of --algos
                     help="copy each algorithm's best seed into models/<algo>/ (--ship sac-rl: only the algorithms named)")
     ap.add_argument("--publish", metavar="DOCS", default="",
                     help="copy results.json, the figures and the results block into the docs folder DOCS "
@@ -498,7 +498,7 @@ def main(argv=None) -> int:
         ap.error(f"--select-seeds: the protocol's seed 1 and the held-out seeds {HELD_OUT_SEEDS} measure the selected "
                  "policy; validation needs others")
     algos = [x.strip() for x in a.algos.split(",") if x.strip()]
-    ship_algos = [x.strip() for x in a.ship.split(",") if x.strip()]
+    ship_algos = algos if a.ship == "*" else [x.strip() for x in a.ship.split(",") if x.strip()]
     if [x for x in ship_algos if x not in algos]:
         ap.error(f"--ship {a.ship}: algorithms of --algos {a.algos} only")
     bad = [x for x in algos if x not in ALGOS]
