@@ -7,7 +7,7 @@ wakesteer_msgs.jar) and decodes every message, re-encoding it to its own bytes; 
 under Xvfb, has to find all the project's types and stay up inside the run's namespace.
 
 It never skips: spy needs the Debian packages `tools/wakesteer setup` installs (liblcm-java,
-libjchart2d-java, default-jdk-headless, xvfb); a missing one fails the test, naming it.
+libjchart2d-java, default-jdk (AWT with X11), xvfb); a missing one fails the test, naming it.
 """
 import json
 import os
