@@ -94,6 +94,47 @@ def farm_arguments_or_exit(parser, args) -> int:
         parser.exit(2, f"{parser.prog}: {e}\n")
 
 
+# The controller's classical estimator and re-plan cadence, as its command line takes them:
+# flag -> (controller flag, low, high, help). The ranges are the controller's (options.cpp).
+ESTIMATOR_FLAGS = {
+    "estimate_window": ("--estimate-window", 1.0, 3600.0,
+                        "mpc-measured / lut: the vanes' and anemometers' means over S seconds (default 60)"),
+    "estimate_ema": ("--estimate-ema", 0.01, 1.0,
+                     "mpc-measured / lut: the estimate's EMA weight a decision (default 0.3, 'smooth'; 1: the "
+                     "window mean alone, 'fast')"),
+    "mpc_period": ("--period", 5.0, 3600.0, "the MPC's re-plan period and the table's decision period [s] "
+                                            "(default 60, the paper's)"),
+}
+ESTIMATE_WD_SOURCES = ("free-stream", "all")
+
+
+def add_estimator_arguments(parser) -> None:
+    """--estimate-window, --estimate-ema, --estimate-wd and --mpc-period (controller_settings_args)."""
+    for key, (_, low, high, text) in ESTIMATOR_FLAGS.items():
+        parser.add_argument("--" + key.replace("_", "-"), type=float, metavar="X", help=f"{text}; {low:g} .. {high:g}")
+    parser.add_argument("--estimate-wd", choices=ESTIMATE_WD_SOURCES,
+                        help="mpc-measured / lut: the wd from the free-stream vanes (default) or from all")
+
+
+def controller_settings_args(args, parser=None) -> list:
+    """The controller's arguments for add_estimator_arguments' flags ([] for none given); a value
+    out of range exits with one line (parser.exit) or raises ValueError."""
+    out = []
+    for key, (flag, low, high, _) in ESTIMATOR_FLAGS.items():
+        v = getattr(args, key, None)
+        if v is None:
+            continue
+        if not low <= v <= high:
+            msg = f"--{key.replace('_', '-')} {v:g}: not in [{low:g}, {high:g}]"
+            if parser is not None:
+                parser.exit(2, f"{parser.prog}: {msg}\n")
+            raise ValueError(msg)
+        out += [flag, repr(float(v))]
+    if getattr(args, "estimate_wd", None):
+        out += ["--estimate-wd", args.estimate_wd]
+    return out
+
+
 def solve_budget_args(budget_ms: Optional[float]) -> list:
     """The controller's arguments for a solve budget ([]: its default, 1000 ms)."""
     return [] if budget_ms is None else ["--solve-budget-ms", repr(float(budget_ms))]
@@ -124,8 +165,12 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
               share_url: bool = False, attach: Optional[int] = None, lcm_log: Optional[str] = None,
               on_ready: Optional[Callable[[], None]] = None, tool: str = "wakesteer eval",
               failures: Sequence[dict] = (), controller_args: Sequence[str] = (),
-              scenario: str = "", lut: Optional[str] = None, layout: str = "", turbine: str = "") -> dict:
+              scenario: str = "", lut: Optional[str] = None, layout: str = "", turbine: str = "",
+              field: Optional[int] = None, fields: Optional[Sequence[int]] = None) -> dict:
     """Evaluate `controller` at each wind direction (one simulator env each, the same seed).
+    field: the turbulence field of every case (None: the seed's own, field = seed). fields: one
+    case per (field, wd), each with that field and seed = its field id (a test set: fields.py), all
+    in one simulator process; `seed` and `field` are then unused.
     scenario: "" (constant inflow) or a spec in wakesteer-sim's --scenario syntax, the inflow of
     every case following it from its base (ws_mps, its wd, ti) and randomness (seed).
     layout, turbine: the farm ("" the paper's row of DTU 10 MW), as the processes' --layout /
@@ -171,7 +216,16 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
     turbine_faults = flag_names(controller_status_t, "TFAULT_")  # {1: "ws_stuck", ...}
     fallbacks = flag_names(controller_status_t, "FALLBACK_")     # {1: "inflow_stale", ...}
 
-    wds = [float(w) for w in wds_deg]
+    if fields is not None:
+        fields = [int(f) for f in fields]
+        if not fields or min(fields) < 0:
+            raise SystemExit(f"{tool}: fields: one or more ids >= 0")
+        case_of_env = [(f, f, float(w)) for f in fields for w in wds_deg]  # (seed, field, wd)
+    else:
+        if field is not None and int(field) < 0:
+            raise SystemExit(f"{tool}: --field: an id >= 0")
+        case_of_env = [(int(seed), None if field is None else int(field), float(w)) for w in wds_deg]
+    wds = [c[2] for c in case_of_env]
     run_id = int(attach) if attach is not None else int.from_bytes(os.urandom(4), "little")
     n_steps = int(round((burn_in_s + duration_s) / DT_S))
     for attempt in range(3):  # a port another socket holds: the next one (our own port only)
@@ -244,7 +298,8 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
             bus.start_processes(len(wds), sim_args=farm_args, ctrl_args=[*ctrl_args, *farm_args])
         def reset(e: int, attempt: int) -> int:  # a new episode each try
             bus.episodes[e] = attempt + 1
-            return bus.control(e, sim_control_t.CMD_RESET, seed=int(seed), scenario_id=0, ws_mps=float(ws_mps),
+            seed_e, field_e, _ = case_of_env[e]
+            return bus.control(e, sim_control_t.CMD_RESET, seed=seed_e, field=field_e, scenario_id=0, ws_mps=float(ws_mps),
                                wd_deg=wds[e], ti=float(ti), duration_s=burn_in_s + duration_s, **spec_fields)
         bus.handshake(range(len(wds)), reset)  # reset until the controller is seen to answer
         for e in range(len(wds)):  # what came before the handshake's episode is not the run
@@ -295,7 +350,9 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
         travel_deg = sum(abs((b.nacelle_heading_deg[i] - a.nacelle_heading_deg[i] + 180.0) % 360.0 - 180.0)
                          for a, b in zip(ms, ms[1:]) for i in range(n))
         span_h = max(ms[-1].header.t_s - ms[0].header.t_s, 1e-9) / 3600.0
-        case = {"wd_deg": wd, "ws_mps": ws_mps, "ti": ti, "mean_farm_power_w": sum(turbine),
+        seed_e, field_e, _ = case_of_env[e]
+        case = {"wd_deg": wd, "seed": seed_e, "field": seed_e if field_e is None else field_e,
+                "ws_mps": ws_mps, "ti": ti, "mean_farm_power_w": sum(turbine),
                 "mean_turbine_power_w": turbine, "v30_pct": 100.0 * sum(y > 30.0 for y in yaws) / len(yaws),
                 "yaw_deg_max_abs": max(yaws), "yaw_travel_deg_per_h": travel_deg / n / span_h,
                 "deadline_misses": int(lates[e]), "samples": len(ms),
@@ -323,7 +380,8 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
     extra = {}
     if controller in MPC_CONTROLLERS:
         extra["estimate_abs_error"] = estimate_errors(all_used)
-    return {"controller": controller, "model": model, "seed": int(seed), "burn_in_s": burn_in_s, "run_id": run_id,
+    return {"controller": controller, "model": model, "seed": int(seed) if fields is None else None,
+            "fields": sorted({c["field"] for c in cases}), "burn_in_s": burn_in_s, "run_id": run_id,
             "scenario": scenario or "constant", **farm_named,
             **extra,
             "lcm_retransmits": bus.n_retransmits, "lcm_bad_messages": bus.bad.as_dict(),
@@ -331,16 +389,26 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
             "wall_s": round(time.time() - t_wall, 2), "cases": cases}
 
 
+def case_key(case: dict, with_field: bool = True) -> tuple:
+    """A case's identity across controllers: its wind direction and turbulence field (results
+    written before cases had fields: the direction alone)."""
+    return round(case["wd_deg"], 6), case.get("field") if with_field else None
+
+
 def gains_over(result: dict, baseline: dict) -> dict:
-    """Power gain [%] of `result` over `baseline` (same cases, e.g. greedy): per case and of the
-    summed farm power (the paper's mean)."""
-    base = {round(c["wd_deg"], 6): c["mean_farm_power_w"] for c in baseline["cases"]}
-    per = {}
+    """Power gain [%] of `result` over `baseline` (same cases, e.g. greedy): per wd (the summed
+    power of its fields), per case (wd, field) and of the summed farm power (the paper's mean)."""
+    with_field = all("field" in c for c in [*result["cases"], *baseline["cases"]])
+    base = {case_key(c, with_field): c["mean_farm_power_w"] for c in baseline["cases"]}
+    per_case, sums = {}, {}
     for c in result["cases"]:
-        b = base.get(round(c["wd_deg"], 6))
+        b = base.get(case_key(c, with_field))
         if b is None:
-            raise ValueError(f"baseline has no case at wd {c['wd_deg']}")
-        per[f"{c['wd_deg']:g}"] = 100.0 * (c["mean_farm_power_w"] / b - 1.0)
-    total = sum(c["mean_farm_power_w"] for c in result["cases"])
-    total_b = sum(base[round(c["wd_deg"], 6)] for c in result["cases"])
-    return {"per_wd_pct": per, "mean_pct": 100.0 * (total / total_b - 1.0)}
+            raise ValueError(f"baseline has no case at wd {c['wd_deg']} field {c.get('field')}")
+        per_case[f"{c['wd_deg']:g}/{c.get('field')}"] = 100.0 * (c["mean_farm_power_w"] / b - 1.0)
+        p, q = sums.get(f"{c['wd_deg']:g}", (0.0, 0.0))
+        sums[f"{c['wd_deg']:g}"] = (p + c["mean_farm_power_w"], q + b)
+    per = {wd: 100.0 * (p / q - 1.0) for wd, (p, q) in sums.items()}
+    total = sum(p for p, _ in sums.values())
+    total_b = sum(q for _, q in sums.values())
+    return {"per_wd_pct": per, "per_case_pct": per_case, "mean_pct": 100.0 * (total / total_b - 1.0)}

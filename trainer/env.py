@@ -40,9 +40,11 @@ reset within the same step(); its last observation and info are in infos["final_
 infos["final_info"] (masks "_final_obs" / "_final_info"), as SyncVectorEnv does.
 
 reset(options=...) accepts, for evaluation: "wd_deg" (scalar or one per env: fixed directions),
-"sim_seed" (scalar or per env), "scenario" (as the constructor's, e.g. "constant"); the constructor's
-reset_options are the defaults (autoresets use them too). The simulator pools its turbulence boxes
-by sim_seed mod 4 (built once per process, about a second each), so the first resets are slower.
+"sim_seed" (scalar or per env; its own turbulence field unless "field" is given), "field" (scalar or
+per env: the turbulence field id, fields.py), "scenario" (as the constructor's, e.g. "constant"); the
+constructor's reset_options are the defaults (autoresets use them too). Without them an episode
+draws its field from `training_fields` (default 1000-1015; reserved validation and test ids are
+refused); the simulator makes each field once (about 1.5 s, 48 MiB) and keeps 16 idle ones.
 
 infos (arrays over envs, with Gymnasium's "_key" masks): t_s, meas_lost (5 s samples of the step the
 LCM socket dropped under load: left out of the reward's mean; a lost decision measurement is
@@ -71,6 +73,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from . import fields as fieldsmod
 from . import obs as obsmod
 from . import scenarios
 from .protocol import ProtocolClient
@@ -99,6 +102,7 @@ class _EnvSlot:
         self.ws_nominal = 10.0
         self.p_ref_w = 1.0
         self.scenario = "constant"    # the episode's scenario entry (scenarios.py)
+        self.sim_seed, self.field = 0, 0  # the episode's seed and turbulence field
         self.newest_meas_seq = -1     # of the episode's measurements taken (a repeat is dropped)
 
 
@@ -117,10 +121,15 @@ class WakeFarmVecEnv(VectorEnv):
                  obs_window_s: Optional[float] = None, obs_prev_action: bool = False,
                  inflow_ranges: Optional[dict] = None, wd_action: str = "absolute", wd_relative_deg: float = 5.0,
                  inflow_action: str = "estimate", correction_ranges: Optional[dict] = None,
-                 reward_offset: float = 0.0, share_url: bool = False, layout: str = "", turbine: str = ""):
+                 reward_offset: float = 0.0, share_url: bool = False, layout: str = "", turbine: str = "",
+                 training_fields=fieldsmod.DEFAULT_TRAINING):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {sorted(MODES)}")
         self.scenario_mix = scenarios.parse_mix(scenario)  # ValueError: a clear one-line reason
+        # The turbulence fields an episode draws from (without a "field" reset option): training
+        # ids only (fields.py); the simulator keeps 16 idle fields in memory, so a set of up to 16
+        # costs each field's making (about 1.5 s) once per process.
+        self.training_fields = fieldsmod.check_training(fieldsmod.parse(training_fields), "training_fields")
         self.scenario_p = scenarios.probabilities(self.scenario_mix)
         if not 1 <= num_envs <= 256:
             raise ValueError("num_envs must be in 1 .. 256")
@@ -394,7 +403,7 @@ class WakeFarmVecEnv(VectorEnv):
         p = p or scenarios.probabilities(mix)
         return mix[int(slot.rng.choice(len(mix), p=p))]
 
-    def _reset_cmd(self, e: int, seed: int, wd: float, scenario_id: int, spec: str = "") -> int:
+    def _reset_cmd(self, e: int, seed: int, field: int, wd: float, scenario_id: int, spec: str = "") -> int:
         s = self._slots[e]
         s.episode += 1
         s.meas, s.truth, s.decision = [], None, None
@@ -403,7 +412,8 @@ class WakeFarmVecEnv(VectorEnv):
         s.prev_action[:] = 0.0
         self._bus.episodes[e] = s.episode
         sc = self._m["sim_control_t"]
-        return self._control(e, sc.CMD_RESET, seed=int(seed), scenario_id=int(scenario_id), ws_mps=self.ws_mps,
+        return self._control(e, sc.CMD_RESET, seed=int(seed), field=int(field), scenario_id=int(scenario_id),
+                             ws_mps=self.ws_mps,
                              wd_deg=float(wd), ti=self.ti, duration_s=self.duration_s, n_turbines=0,
                              **({"scenario_spec": spec} if spec else {}))
 
@@ -456,14 +466,18 @@ class WakeFarmVecEnv(VectorEnv):
             s = self._slots[e]
             wd = float(s.rng.uniform(*self.wd_range_deg))
             sim_seed = int(s.rng.integers(0, 2**31 - 1))
+            field = self.training_fields[int(s.rng.integers(len(self.training_fields)))]
             entry = self._draw_scenario(s, options.get("scenario"))
             wd = float(per("wd_deg", e)) if per("wd_deg", e) is not None else (270.0 if entry.name == "wander" else wd)
-            sim_seed = int(per("sim_seed", e)) if per("sim_seed", e) is not None else sim_seed
+            if per("sim_seed", e) is not None:  # an evaluation's seed: its own field unless one is given
+                sim_seed, field = int(per("sim_seed", e)), None
+            if per("field", e) is not None:
+                field = int(per("field", e))
             s.ws_nominal = self.ws_mps
             s.p_ref_w = self._wake.turbine_power_ct(self.ws_mps)[0]
-            s.wd_episode, s.sim_seed = wd, sim_seed
+            s.wd_episode, s.sim_seed, s.field = wd, sim_seed, (sim_seed if field is None else field)
             s.scenario = entry.name
-            seqs[e] = self._reset_cmd(e, sim_seed, wd, entry.scenario_id, entry.spec)
+            seqs[e] = self._reset_cmd(e, sim_seed, s.field, wd, entry.scenario_id, entry.spec)
         self._await(seqs, "reset")  # the reset's t = 0 measurement stays: the controller steps it too
         sc = self._m["sim_control_t"]
         done = 0
@@ -480,7 +494,7 @@ class WakeFarmVecEnv(VectorEnv):
             self._obs[e] = self._observe(s)
             self._needs_reset[e] = False
             infos[e] = {"t_s": s.decision[1], "episode_wd_deg": s.wd_episode, "sim_seed": s.sim_seed,
-                        "scenario": s.scenario}
+                        "field": s.field, "scenario": s.scenario}
         return infos
 
     def _take_decision(self, e: int, reply) -> None:

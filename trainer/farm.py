@@ -30,6 +30,7 @@ import numpy as np
 
 from . import closed_loop
 from . import config as config_mod
+from . import fields as fieldsmod
 from . import scenarios
 from . import obs as obsmod
 from . import procstat
@@ -50,6 +51,8 @@ FARM_DEFAULTS = {
         "turbine": "dtu10mw",       # its turbine (--turbine: dtu10mw | v80 | PATH:D=<m>:hub=<m>)
         "yaw_limit_deg": 33.0,
         "sim_workers": 1,           # simulator processes the envs are split over (--env-ids blocks)
+        "training_fields": fieldsmod.DEFAULT_TRAINING,  # turbulence field ids episodes draw from
+                                    # (ids >= 1000: validation and test ids are refused; fields.py)
         "obs_window_s": 0.0,        # observation: rolling means over this many seconds of 5 s
                                     # measurements (obs.py; 5: the latest alone; 0: the decision period)
         "obs_prev_action": False,   # the previous action after the means
@@ -69,7 +72,8 @@ FARM_DEFAULTS = {
         "ti": 0.07,
         "burn_in_s": 300.0,
         "duration_s": 1000.0,
-        "seed": 1,                  # the simulator's seed (turbulence, noise) of every case
+        "seed": 500,                # the simulator's seed and field of every case: a validation field
+                                    # (fields.py; a test field is refused)
         "traces": True,             # write eval/eval_<steps>.json with the traces
         "baselines": "greedy,mpc-ideal",  # evaluated once per run; the first is the gain's reference
     },
@@ -113,6 +117,10 @@ def load_config(path=None, overrides=()) -> dict:
     if not f["wd_min_deg"] <= f["wd_max_deg"]:
         raise config_mod.ConfigError("config: farm.wd_min_deg > farm.wd_max_deg")
     try:
+        check_fields(cfg)
+    except ValueError as err:
+        raise config_mod.ConfigError(f"config: {err}") from None
+    try:
         wds = eval_wds(cfg)
     except ValueError:
         raise config_mod.ConfigError(f"config: eval.wds_deg = {e['wds_deg']!r}: comma-separated degrees") from None
@@ -147,7 +155,14 @@ def make_vec_env(cfg: dict):
                           obs_window_s=obs_window_s(cfg), obs_prev_action=f["obs_prev_action"],
                           wd_action=f["wd_action"], wd_relative_deg=f["wd_relative_deg"],
                           inflow_action=f["inflow_action"], correction_ranges=correction_ranges(cfg),
-                          reward_offset=f["reward_offset"], layout=f["layout"], turbine=f["turbine"])
+                          reward_offset=f["reward_offset"], layout=f["layout"], turbine=f["turbine"],
+                          training_fields=f["training_fields"])
+
+
+def check_fields(cfg: dict) -> None:
+    """ValueError unless the training draws training fields only and evaluates on no test field."""
+    fieldsmod.check_training(fieldsmod.parse(cfg["farm"]["training_fields"]), "farm.training_fields")
+    fieldsmod.check_selection([int(cfg["eval"]["seed"])], "eval.seed")
 
 
 def obs_window_s(cfg: dict) -> float:

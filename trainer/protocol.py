@@ -252,6 +252,8 @@ class ProtocolClient:
         c.header = self.header(env, episode)
         c.cmd = cmd
         c.n_steps = fields.pop("n_steps", 1)
+        field = fields.pop("field", None)  # CMD_RESET's turbulence field; None: the seed's own
+        c.field = self._sim_control_t.FIELD_OF_SEED if field is None else int(field)
         if "scenario_spec" in fields:  # a str: the message's fixed byte array and its length
             c.scenario_spec_len, c.scenario_spec = scenario_spec_field(fields.pop("scenario_spec"))
         for k, v in fields.items():

@@ -632,7 +632,7 @@ Farm::~Farm() {
   if (m.sun) SUNContext_Free(&m.sun);
 }
 
-bool Farm::reset(uint64_t seed, const Scenario &scenario, const double *initial_yaw_offset_deg,
+bool Farm::reset(uint64_t seed, uint64_t field, const Scenario &scenario, const double *initial_yaw_offset_deg,
                  std::string *error) {
   std::string why;
   if (!validate_scenario(scenario, &why)) {
@@ -658,9 +658,10 @@ bool Farm::reset(uint64_t seed, const Scenario &scenario, const double *initial_
   m.step_t0 = 0.0;
   m.box_offset_x = m.box_offset_y = 0.0;
 
-  // Turbulence: a pooled box per (seed mod pool), entered at a seeded random place.
+  // Turbulence: the field's own box (shared by the envs of this process that run the same field,
+  // kept in a bounded cache), entered at a seeded random place.
   TurbulenceConfig tc = m.cfg.turbulence;
-  tc.seed = splitmix64(static_cast<uint64_t>(seed % static_cast<uint64_t>(std::max(1, m.cfg.turbulence_pool))));
+  tc.seed = splitmix64(field);
   m.box = m.cfg.ambient_turbulence ? shared_turbulence_box(tc) : nullptr;
   if (m.cfg.added_turbulence && m.cfg.ambient_turbulence) {
     TurbulenceConfig small;

@@ -44,8 +44,7 @@ struct FarmConfig {
   bool ambient_turbulence = true;                // false: no fluctuations, no meandering (TI still
                                                  // feeds the eddy viscosity, as DYNAMIKS' UniformSite)
   bool added_turbulence = true;                  // wake-added small-scale turbulence at the rotors
-  TurbulenceConfig turbulence;                   // ambient box (the seed is set per reset)
-  int turbulence_pool = 4;                       // distinct boxes kept per process (seed % pool)
+  TurbulenceConfig turbulence;                   // ambient box (its seed is the episode's field id)
   // Sensors (seeded): measured = true + bias + N(0, std).
   double ws_noise_std_mps = 0.0, ws_bias_mps = 0.0;
   double wd_noise_std_deg = 0.0, wd_bias_deg = 0.0;
@@ -82,8 +81,15 @@ class Farm {
 
   // Start an episode at t = 0 (nacelles aligned with wd - initial offset; no wake until particles
   // have been released: use a burn-in). False and a reason if the scenario is impossible.
-  bool reset(uint64_t seed, const Scenario &scenario, const double *initial_yaw_offset_deg,
+  // `seed` draws the box's entry point, the sensor noise, the failures' draws and a wander's path;
+  // `field` alone makes the turbulence box: distinct ids give distinct fields, and an evaluation
+  // can hold its field fixed while the seed varies (or the other way round).
+  bool reset(uint64_t seed, uint64_t field, const Scenario &scenario, const double *initial_yaw_offset_deg,
              std::string *error);
+  // The same with the seed's own field (field = seed).
+  bool reset(uint64_t seed, const Scenario &scenario, const double *initial_yaw_offset_deg, std::string *error) {
+    return reset(seed, seed, scenario, initial_yaw_offset_deg, error);
+  }
   // Yaw offset setpoints relative to the ambient wd now (heading target = wd - offset); valid[i] == 0
   // keeps turbine i's previous target. Rejects NaN/Inf and |offset| > 90 deg without changing anything.
   bool set_yaw_command(const double *yaw_offset_deg, const int8_t *valid, std::string *error);

@@ -483,7 +483,8 @@ class Server {
                     msg::sim_state_t::ERR_BAD_SCENARIO);
     std::vector<double> yaw0(n, 0.0);
     for (int i = 0; i < c.n_turbines; ++i) yaw0[i] = c.yaw_offset_init_deg[i];
-    if (!e.farm->reset(static_cast<uint64_t>(c.seed), scenario, yaw0.data(), &error))
+    const int64_t field = c.field == msg::sim_control_t::FIELD_OF_SEED ? c.seed : c.field;
+    if (!e.farm->reset(static_cast<uint64_t>(c.seed), static_cast<uint64_t>(field), scenario, yaw0.data(), &error))
       return refuse(error, msg::sim_state_t::ERR_BAD_SCENARIO);
     e.ready = true;
     e.episode = c.header.episode;

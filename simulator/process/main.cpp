@@ -4,6 +4,7 @@
 
 #include "lcm_server.hpp"
 #include "options.hpp"
+#include "shared_tables.hpp"
 #include "standalone.hpp"
 
 int main(int argc, char **argv) {
@@ -17,6 +18,7 @@ int main(int argc, char **argv) {
     std::fputs(sim::sim_usage(), stdout);
     return 0;
   }
+  sim::set_idle_turbulence_box_limit(options.field_cache);
   try {
     if (options.standalone) return sim::run_standalone(options);
     return sim::run_lcm_server(options);

@@ -36,7 +36,10 @@ const char *sim_usage() {
          "                    3 m/s), anemometer-garbage (upper bound, 40 m/s), vane-bias (10 deg), yaw-stuck,\n"
          "                    yaw-slow (rate factor, 0.2), trip, silent; DURATION 0: to the end\n"
          "  --burn-in S --duration S   statistics over [burn-in, burn-in + duration] (300, 1000)\n"
-         "  --seed N          seed of every random input (default 1)\n"
+         "  --seed N          seed of the random inputs but the turbulence field (default 1)\n"
+         "  --field N         standalone: the turbulence field id (default: the seed's own, field = seed)\n"
+         "  --field-cache N   turbulence fields kept in memory while no farm uses them (default 16; 48 MiB\n"
+         "                    each at the default box size; the fields in use are kept in any case)\n"
          "  --trace FILE      per-step CSV trace   --flow FILE  final hub-height flow field CSV\n"
          "LCM:\n"
          "  --envs N          farms served (default 1)   --run-id ID   run id of the messages (0)\n"
@@ -124,6 +127,12 @@ bool parse_sim_options(int argc, char **argv, SimOptions *o, std::string *error)
     } else if (arg == "--seed") {
       if (!args.integer(&whole, 0, 9000000000000000)) return false;
       o->seed = static_cast<uint64_t>(whole);
+    } else if (arg == "--field") {
+      if (!args.integer(&whole, 0, 9000000000000000)) return false;
+      o->field = whole;
+    } else if (arg == "--field-cache") {
+      if (!args.integer(&whole, 0, 4096)) return false;
+      o->field_cache = static_cast<int>(whole);
     } else if (arg == "--trace") {
       if (!value(&o->trace_csv)) return false;
     } else if (arg == "--flow") {

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "farm.hpp"
+#include "shared_tables.hpp"
 
 namespace sim {
 
@@ -21,6 +22,8 @@ struct SimOptions {
   std::string scenario = "constant";
   double burn_in_s = 300.0, duration_s = 1000.0;
   uint64_t seed = 1;
+  int64_t field = -1;         // standalone: the turbulence field (-1: the seed's own)
+  int field_cache = kDefaultIdleBoxes;  // idle turbulence boxes kept (shared_tables.hpp)
   std::string trace_csv;      // per-step trace (t, per-turbine power, ws, yaw)
   std::string flow_csv;       // hub-height flow field at the end (x_m, y_m, ws_mps)
   std::string yaw_step;       // "T:TURBINE:DEG": change one turbine's hold yaw at time T

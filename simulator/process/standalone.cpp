@@ -64,7 +64,8 @@ int run_standalone(const SimOptions &o) {
   std::vector<double> yaw(o.hold_yaw_deg);
   yaw.resize(n, 0.0);
   const auto wall0 = std::chrono::steady_clock::now();
-  if (!farm.reset(o.seed, scenario, yaw.data(), &error)) {
+  const uint64_t field = o.field < 0 ? o.seed : static_cast<uint64_t>(o.field);
+  if (!farm.reset(o.seed, field, scenario, yaw.data(), &error)) {
     std::fprintf(stderr, "wakesteer-sim: %s\n", error.c_str());
     return 2;
   }
@@ -140,9 +141,10 @@ int run_standalone(const SimOptions &o) {
   }
   const double sim_s = farm.t_s();
   std::printf("{\"mean_turbine_power_w\":%s,\"mean_farm_power_w\":%.3f,\"mean_turbine_ws_mps\":%s,"
-              "\"samples\":%ld,\"sim_s\":%.3f,\"wall_s\":%.6f,\"rtf\":%.1f,\"seed\":%llu,\"dt_s\":%g}\n",
+              "\"samples\":%ld,\"sim_s\":%.3f,\"wall_s\":%.6f,\"rtf\":%.1f,\"seed\":%llu,\"field\":%llu,\"dt_s\":%g}\n",
               json_list(mean_power).c_str(), farm_power, json_list(mean_ws).c_str(), samples, sim_s, wall_s,
-              wall_s > 0 ? sim_s / wall_s : 0.0, static_cast<unsigned long long>(o.seed), o.farm.dt_s);
+              wall_s > 0 ? sim_s / wall_s : 0.0, static_cast<unsigned long long>(o.seed),
+              static_cast<unsigned long long>(field), o.farm.dt_s);
   return 0;
 }
 

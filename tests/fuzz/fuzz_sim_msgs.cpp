@@ -15,7 +15,11 @@ void mutate_control(Rng &rng, msg::sim_control_t *c, int n_envs, int n_turbines)
       case 0: mutate_header(rng, &c->header, n_envs); break;
       case 1: c->cmd = static_cast<int8_t>(rng.chance(0.5) ? rng.between(-1, 6) : any_int8(rng)); break;
       case 2: c->n_steps = nasty_int32(rng, 1, 1000); break;
-      case 3: c->seed = nasty_int64(rng, 0, 1000); break;
+      case 3:  // a few fields only: every new one costs a box (about a second)
+        c->seed = nasty_int64(rng, 0, 1000);
+        c->field = rng.between(-3, 3);  // FIELD_OF_SEED, fields 0-3 and bad ids
+        if (c->field == msg::sim_control_t::FIELD_OF_SEED) c->seed = rng.between(0, 3);
+        break;
       case 4: c->scenario_id = rng.chance(0.5) ? static_cast<int32_t>(rng.between(-2, 6)) : nasty_int32(rng, 0, 3); break;
       case 5: {  // wind speeds the check lets through but a farm may not like, and worse
         const double ws[] = {0.0, 1e-9, 0.5, 30.0, 60.0, 99.999, 100.0};

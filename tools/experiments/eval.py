@@ -35,7 +35,7 @@ def wd_list(text: str) -> list:
 
 
 def main(argv=None) -> int:
-    from wakesteer.trainer import closed_loop
+    from wakesteer.trainer import closed_loop, fields
     ap = argparse.ArgumentParser(prog="wakesteer eval", description=__doc__.split("\n\n")[0],
                                  epilog=__doc__.split("\n\n", 1)[1],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -51,8 +51,17 @@ def main(argv=None) -> int:
     ap.add_argument("--ti", type=float, default=0.07)
     ap.add_argument("--burn-in", type=float, default=300.0)
     ap.add_argument("--duration", type=float, default=1000.0)
-    ap.add_argument("--seed", type=int, default=1, help="the simulator's seed (turbulence, a wander's path)")
+    ap.add_argument("--seed", type=int, default=1,
+                    help="the simulator's seed: the turbulence box's entry point, the sensor noise, a wander's path, "
+                         "and the turbulence field unless --field is given")
+    ap.add_argument("--field", type=int, metavar="N",
+                    help="the turbulence field id, 0 .. 2^31-1 (default: the seed's own, N = seed); 0-499 are test "
+                         "fields, 500-999 validation, 1000 and up training (wakesteer.trainer.fields)")
+    ap.add_argument("--fields", metavar="IDS",
+                    help="one case per field and wd, each with seed = its field id, e.g. 1-20 or 500,501 (instead "
+                         "of --seed / --field)")
     closed_loop.add_farm_arguments(ap)
+    closed_loop.add_estimator_arguments(ap)
     ap.add_argument("--scenario", default="", metavar="SPEC",
                     help="time-varying inflow in wakesteer-sim's --scenario syntax, e.g. wd-ramp:260:280:300:1300, "
                          "wd-wander:260:280, ws-step:8:11:800, ti-step:0.05:0.1:800, joined with ','; the clock "
@@ -84,13 +93,25 @@ def main(argv=None) -> int:
     if args.solve_budget_ms is not None and args.attach is not None:
         ap.error("--solve-budget-ms with --attach: give it to the controller that was started")
     closed_loop.farm_arguments_or_exit(ap, args)
+    settings_args = closed_loop.controller_settings_args(args, ap)
+    if args.field is not None and not 0 <= args.field <= fields.FIELD_MAX:
+        ap.error(f"--field {args.field}: not in 0 .. {fields.FIELD_MAX}")
+    field_set = None
+    if args.fields:
+        if args.field is not None:
+            ap.error("--fields or --field, not both")
+        try:
+            field_set = fields.parse(args.fields)
+        except ValueError as e:
+            ap.error(f"--fields: {e}")
     wds = [w for group in args.wd for w in group] if args.wd else [270.0]
     result = closed_loop.run_cases(args.controller, wds, ws_mps=args.ws, ti=args.ti, seed=args.seed,
                                    burn_in_s=args.burn_in, duration_s=args.duration, model=args.model,
                                    policy=args.policy, yaw=args.yaw, traces=args.traces, timeout_s=args.timeout,
                                    share_url=args.share_url, attach=args.attach, lcm_log=args.lcm_log,
                                    scenario=args.scenario, lut=args.lut,
-                                   layout=args.layout, turbine=args.turbine, controller_args=closed_loop.solve_budget_args(args.solve_budget_ms))
+                                   layout=args.layout, turbine=args.turbine, field=args.field, fields=field_set,
+                                   controller_args=[*closed_loop.solve_budget_args(args.solve_budget_ms), *settings_args])
     if args.solve_budget_ms is not None:
         result["solve_budget_ms"] = args.solve_budget_ms
     emit(result, args.json)

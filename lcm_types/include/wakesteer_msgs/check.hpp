@@ -163,6 +163,7 @@ int sim_control(const M& m)
     default: return WAKESTEER_CHECK_BAD_ENUM;
     }
     if (m.scenario_id < 0) return WAKESTEER_CHECK_BAD_ENUM;
+    if (m.field < 0 && m.field != WAKESTEER_MSGS_SIM_CONTROL_T_FIELD_OF_SEED) return WAKESTEER_CHECK_OUT_OF_RANGE;
     WAKESTEER_CHECK_RETURN(count(m.scenario_spec_len, 0, extent(m.scenario_spec)));
     if (m.scenario_spec_len > 0 && m.scenario_id != WAKESTEER_MSGS_SIM_CONTROL_T_SCENARIO_CONSTANT)
         return WAKESTEER_CHECK_BAD_ENUM;  // a spec and a scenario id: which one?
