@@ -102,10 +102,21 @@ ESTIMATOR_FLAGS = {
     "estimate_ema": ("--estimate-ema", 0.01, 1.0,
                      "mpc-measured / lut: the estimate's EMA weight a decision (default 0.3, 'smooth'; 1: the "
                      "window mean alone, 'fast')"),
+    "estimate_segment": ("--estimate-segment", 10.0, 3600.0,
+                         "--estimate-filter adaptive: the longest segment [s] (default 600)"),
+    "estimate_fast_window": ("--estimate-fast-window", 5.0, 1800.0,
+                             "--estimate-filter adaptive: the change test's window [s] (default 60)"),
+    "estimate_wd_change": ("--estimate-wd-change", 0.01, 90.0,
+                           "--estimate-filter adaptive: a change of wd [deg] (default 2)"),
+    "estimate_ws_change": ("--estimate-ws-change", 0.01, 30.0,
+                           "--estimate-filter adaptive: a change of ws [m/s] (default 0.5)"),
+    "estimate_wd_lead": ("--estimate-wd-lead", 0.0, 3600.0,
+                         "--estimate-filter adaptive: a trending wd read this far ahead [s] (default 30)"),
     "mpc_period": ("--period", 5.0, 3600.0, "the MPC's re-plan period and the table's decision period [s] "
                                             "(default 60, the paper's)"),
 }
 ESTIMATE_WD_SOURCES = ("free-stream", "all")
+ESTIMATE_FILTERS = ("ema", "adaptive")
 
 
 def add_estimator_arguments(parser) -> None:
@@ -114,6 +125,9 @@ def add_estimator_arguments(parser) -> None:
         parser.add_argument("--" + key.replace("_", "-"), type=float, metavar="X", help=f"{text}; {low:g} .. {high:g}")
     parser.add_argument("--estimate-wd", choices=ESTIMATE_WD_SOURCES,
                         help="mpc-measured / lut: the wd from the free-stream vanes (default) or from all")
+    parser.add_argument("--estimate-filter", choices=ESTIMATE_FILTERS,
+                        help="mpc-measured / lut: window means and an EMA (ema, default) or the means since the "
+                             "last detected change (adaptive; the controller's --help)")
 
 
 def controller_settings_args(args, parser=None) -> list:
@@ -132,6 +146,8 @@ def controller_settings_args(args, parser=None) -> list:
         out += [flag, repr(float(v))]
     if getattr(args, "estimate_wd", None):
         out += ["--estimate-wd", args.estimate_wd]
+    if getattr(args, "estimate_filter", None):
+        out += ["--estimate-filter", args.estimate_filter]
     return out
 
 
@@ -373,6 +389,8 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
                 "t_s": [m.header.t_s for m in ms],
                 "yaw_deg": [list(m.yaw_offset_deg[:n]) for m in ms],
                 "power_w": [list(m.power_w[:n]) for m in ms],
+                "ws_mps": [list(m.ws_mps[:n]) for m in ms],   # the anemometers and vanes: what an
+                "wd_deg": [list(m.wd_deg[:n]) for m in ms],   # estimator from measurements sees
                 "true_inflow": [truth[e].get(round(m.header.t_s, 6)) for m in ms],  # (ws, wd, TI)
             }
             case["mpc_inflow"] = used

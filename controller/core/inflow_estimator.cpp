@@ -37,6 +37,20 @@ InflowEstimator::InflowEstimator(const InflowEstimatorConfig &config, const std:
   ws_ok_.assign(cells, 0);
   wd_ok_.assign(cells, 0);
   free_.assign(static_cast<size_t>(n_), 1);
+  if (cfg_.filter == InflowEstimatorConfig::Filter::kAdaptive) {
+    SegmentTrackerConfig t;
+    t.capacity_steps = steps_of(cfg_.segment_max_s, cfg_.dt_s);
+    t.fast_steps = steps_of(cfg_.fast_window_s, cfg_.dt_s);
+    if (t.fast_steps >= t.capacity_steps) throw std::invalid_argument("inflow estimator: fast window >= segment");
+    if (!(cfg_.wd_change_deg > 0.0 && cfg_.ws_change_mps > 0.0 && cfg_.wd_lead_s >= 0.0))
+      throw std::invalid_argument("inflow estimator: change thresholds > 0, lead >= 0");
+    t.threshold = cfg_.ws_change_mps;
+    ws_track_ = std::make_unique<SegmentTracker>(t);
+    t.threshold = cfg_.wd_change_deg;
+    t.trend = true;
+    t.lead_steps = cfg_.wd_lead_s / cfg_.dt_s;
+    wd_track_ = std::make_unique<SegmentTracker>(t);
+  }
 }
 
 void InflowEstimator::clear() {
@@ -44,6 +58,9 @@ void InflowEstimator::clear() {
   have_ema_ = false;
   ema_ = window_ = Inflow{0.0, 0.0, 0.0};
   std::fill(free_.begin(), free_.end(), 1);
+  if (wd_track_) wd_track_->clear(), ws_track_->clear();
+  have_wd_unwrapped_ = false;
+  wd_unwrapped_deg_ = 0.0;
 }
 
 int InflowEstimator::slot(int age) const { return ((head_ - 1 - age) % cap_ + cap_) % cap_; }
@@ -59,6 +76,32 @@ void InflowEstimator::push(const double *ws_mps, const double *wd_deg, const uns
   }
   head_ = (head_ + 1) % cap_;
   count_ = std::min(count_ + 1, cap_);
+  if (wd_track_) push_farm_means(ws_mps, wd_deg, base);
+}
+
+// kAdaptive: this step's farm means into the trackers: the usable vanes' circular mean (every
+// vane's, or the free-stream ones' as of the last update), unwrapped against the series so far,
+// and the usable free-stream anemometers' mean.
+void InflowEstimator::push_farm_means(const double *ws_mps, const double *wd_deg, size_t base) {
+  double ref = 0.0, wd_sum = 0.0, ws_sum = 0.0;
+  int n_wd = 0, n_ws = 0;
+  double wd_now = 0.0;  // before the first update: which turbines are free from this step's vanes
+  if (!have_ema_ && mean_wd_deg(false, &wd_now)) find_free_stream(wd_now, nullptr);
+  for (int i = 0; i < n_; ++i) {
+    if (wd_ok_[base + i] && (cfg_.wd_from_all_vanes || free_[i])) {
+      if (n_wd == 0) ref = wd_deg[i];
+      wd_sum += wrap180_deg(wd_deg[i] - ref);
+      ++n_wd;
+    }
+    if (ws_ok_[base + i] && free_[i]) ws_sum += ws_mps[i], ++n_ws;
+  }
+  if (n_wd > 0) {
+    const double mean = ref + wd_sum / n_wd;
+    wd_unwrapped_deg_ = have_wd_unwrapped_ ? wd_unwrapped_deg_ + wrap180_deg(mean - wd_unwrapped_deg_) : wrap360_deg(mean);
+    have_wd_unwrapped_ = true;
+  }
+  wd_track_->push(wd_unwrapped_deg_, n_wd > 0);
+  ws_track_->push(n_ws > 0 ? ws_sum / n_ws : 0.0, n_ws > 0);
 }
 
 // Circular mean over the ws/wd window: the mean of the differences to the newest usable sample.
@@ -104,7 +147,7 @@ void InflowEstimator::find_free_stream(double wd_deg, const unsigned char *out_o
 
 // The free-stream anemometers: the mean over the ws window and TI over the TI window, each turbine's
 // own statistics averaged over those that have samples.
-bool InflowEstimator::ws_stats(double *ws_mean_mps, double *ti) const {
+bool InflowEstimator::ws_stats(int ti_steps, double *ws_mean_mps, double *ti) const {
   double ws_sum = 0.0, ti_sum = 0.0;
   int n_ws = 0, n_ti = 0;
   for (int i = 0; i < n_; ++i) {
@@ -115,7 +158,7 @@ bool InflowEstimator::ws_stats(double *ws_mean_mps, double *ti) const {
       const size_t c = static_cast<size_t>(slot(a)) * static_cast<size_t>(n_) + static_cast<size_t>(i);
       if (!ws_ok_[c]) continue;
       if (a < k_) s += ws_[c], ++m;
-      if (a < k_ti_) s_ti += ws_[c], ss_ti += ws_[c] * ws_[c], ++m_ti;
+      if (a < ti_steps) s_ti += ws_[c], ss_ti += ws_[c] * ws_[c], ++m_ti;
     }
     if (m > 0) ws_sum += s / m, ++n_ws;
     if (m_ti >= kMinTiSamples) {
@@ -136,10 +179,17 @@ bool InflowEstimator::update(const unsigned char *out_of_service, Inflow *out) {
   else if (!mean_wd_deg(false, &wd_ref)) return false;
   find_free_stream(wd_ref, out_of_service);
   Inflow w{};
+  if (wd_track_) {
+    if (!update_adaptive(&w)) return false;
+    window_ = ema_ = w;
+    have_ema_ = true;
+    if (out) *out = ema_;
+    return true;
+  }
   // Faulted free-stream sensors: the wd from every usable vane (waked vanes still point along the
   // flow), the ws and TI kept from the estimate so far (waked anemometers read the deficit).
   if (!mean_wd_deg(!cfg_.wd_from_all_vanes, &w.wd_deg) && !mean_wd_deg(false, &w.wd_deg)) return false;
-  if (!ws_stats(&w.ws_mps, &w.ti)) {
+  if (!ws_stats(k_ti_, &w.ws_mps, &w.ti)) {
     if (!have_ema_) return false;
     w.ws_mps = ema_.ws_mps;
     w.ti = ema_.ti;
@@ -155,6 +205,25 @@ bool InflowEstimator::update(const unsigned char *out_of_service, Inflow *out) {
     ema_.wd_deg = wrap360_deg(ema_.wd_deg + a * wrap180_deg(w.wd_deg - ema_.wd_deg));
   }
   if (out) *out = ema_;
+  return true;
+}
+
+// kAdaptive: wd and ws from their trackers; TI as the EMA filter's but over the ws segment when
+// that is shorter than the TI window (never under two fast windows: a std needs samples).
+bool InflowEstimator::update_adaptive(Inflow *w) {
+  double wd = 0.0, ws = 0.0, ws_window = 0.0, ti = 0.0;
+  if (!wd_track_->update(&wd)) {
+    if (!have_ema_) return false;
+    wd = ema_.wd_deg;
+  }
+  const bool have_ws = ws_track_->update(&ws);
+  const int ti_steps = std::min(k_ti_, std::max(ws_track_->segment_steps(), 2 * ws_track_->config().fast_steps));
+  if (!have_ws || !ws_stats(ti_steps, &ws_window, &ti)) {
+    if (!have_ema_) return false;
+    ws = ema_.ws_mps;
+    ti = ema_.ti;
+  }
+  *w = Inflow{ws, wrap360_deg(wd), ti};
   return true;
 }
 

@@ -11,14 +11,22 @@
 //                over them, clipped to [ti_min, ti_max], then the EMA
 // Faulted sensors (the plausibility monitor's findings, the measurement's own fault bits) are left
 // out sample by sample; with no usable free-stream vane the wd comes from every usable vane, with no
-// usable free-stream anemometer ws and TI stay where the estimate was. Pure C++, no LCM: memory at construction, push() and update() allocate
-// nothing; every loop is bounded by the turbine count and the window.
+// usable free-stream anemometer ws and TI stay where the estimate was.
+// filter kAdaptive replaces the window means and the EMA by two SegmentTrackers (segment_tracker.hpp)
+// on the per-step farm means: the vanes' (unwrapped; from every usable vane with wd_from_all_vanes)
+// with a trend read wd_lead_s ahead, and the free-stream anemometers'; TI over the ws segment when
+// it is shorter than ti_window_s (a step in ws is no turbulence). Long means in steady wind, short
+// ones after a change: the bandwidth adapts to what the measurements show.
+// Pure C++, no LCM: memory at construction, push() and update() allocate nothing; every loop is
+// bounded by the turbine count and the window.
 #ifndef WAKESTEER_CTRL_INFLOW_ESTIMATOR_HPP
 #define WAKESTEER_CTRL_INFLOW_ESTIMATOR_HPP
 
+#include <memory>
 #include <vector>
 
 #include "mpc.hpp"
+#include "segment_tracker.hpp"
 
 namespace ctrl {
 
@@ -35,6 +43,15 @@ struct InflowEstimatorConfig {
   double wake_spread = 0.1;       // its growth per unit of downstream distance (about 6 deg)
 
   bool wd_from_all_vanes = false; // wd from every usable vane, not only the free-stream ones
+
+  enum class Filter { kEma, kAdaptive };
+  Filter filter = Filter::kEma;
+  double segment_max_s = 600.0;   // kAdaptive: the longest segment (steady wind's averaging time)
+  double fast_window_s = 60.0;    //   the change test's window and a new segment's length
+  double wd_change_deg = 2.0;     //   a change of wd: the newest window this far from the segment's
+                                  //   prediction (the 60 s mean of all vanes scatters ~0.6 deg)
+  double ws_change_mps = 0.5;     //   likewise for ws
+  double wd_lead_s = 30.0;        //   a trending wd read this far ahead (half the MPC's period)
 };
 
 class InflowEstimator {
@@ -54,6 +71,8 @@ class InflowEstimator {
   const Inflow &window_mean() const { return window_; }  // of the latest update, before the EMA
   bool free_stream(int i) const { return free_[i] != 0; }
   int window_steps() const { return k_; }
+  const SegmentTracker *wd_tracker() const { return wd_track_.get(); }  // kAdaptive; else null
+  const SegmentTracker *ws_tracker() const { return ws_track_.get(); }
   int ti_window_steps() const { return k_ti_; }
 
  private:
@@ -67,7 +86,13 @@ class InflowEstimator {
   int slot(int age) const;  // age 0: the newest sample
   bool mean_wd_deg(bool free_only, double *out) const;
   void find_free_stream(double wd_deg, const unsigned char *out_of_service);
-  bool ws_stats(double *ws_mean_mps, double *ti) const;
+  bool ws_stats(int ti_steps, double *ws_mean_mps, double *ti) const;
+  // kAdaptive
+  std::unique_ptr<SegmentTracker> wd_track_, ws_track_;
+  bool have_wd_unwrapped_ = false;
+  double wd_unwrapped_deg_ = 0.0;
+  void push_farm_means(const double *ws_mps, const double *wd_deg, size_t base);
+  bool update_adaptive(Inflow *w);
 };
 
 }  // namespace ctrl

@@ -25,6 +25,12 @@ const char *controller_usage() {
          "  --estimate-window S, --estimate-ti-window S, --estimate-ema W, --estimate-wd free-stream|all\n"
          "                    mpc-measured / lut's estimate: ws and wd means over S (60), TI over S (600),\n"
          "                    EMA weight a decision (0.3), the vanes the wd is read from (free-stream)\n"
+         "  --estimate-filter ema|adaptive  ema (default): window means, then the EMA; adaptive: the\n"
+         "                    farm means since the last detected change (segment_tracker.hpp), wd with\n"
+         "                    its trend; --estimate-segment S (600) the longest segment,\n"
+         "                    --estimate-fast-window S (60) the change test's window, --estimate-wd-change\n"
+         "                    DEG (2) and --estimate-ws-change MPS (0.5) its thresholds, --estimate-wd-lead\n"
+         "                    S (30) how far ahead a trending wd is read\n"
          "  --estimate-correction  mpc-estimate: the trainer's inflow_estimate_t (SOURCE_CORRECTION) is a\n"
          "                    correction (dws, dwd, dti) to that classical estimate, not the estimate\n"
          "  --policy FILE     policy file (WSPOLICY) for mpc-policy / rl-policy; default: the compiled-in one\n"
@@ -88,6 +94,23 @@ bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::
         return false;
       }
       o->estimator.wd_from_all_vanes = text == "all";
+    } else if (arg == "--estimate-filter") {
+      if (!value(&text)) return false;
+      if (text != "ema" && text != "adaptive") {
+        *error = "--estimate-filter: '" + text + "' is neither ema nor adaptive";
+        return false;
+      }
+      o->estimator.filter = text == "adaptive" ? InflowEstimatorConfig::Filter::kAdaptive : InflowEstimatorConfig::Filter::kEma;
+    } else if (arg == "--estimate-segment") {
+      if (!number(&o->estimator.segment_max_s, 10, 3600)) return false;
+    } else if (arg == "--estimate-fast-window") {
+      if (!number(&o->estimator.fast_window_s, 5, 1800)) return false;
+    } else if (arg == "--estimate-wd-change") {
+      if (!number(&o->estimator.wd_change_deg, 0.01, 90)) return false;
+    } else if (arg == "--estimate-ws-change") {
+      if (!number(&o->estimator.ws_change_mps, 0.01, 30)) return false;
+    } else if (arg == "--estimate-wd-lead") {
+      if (!number(&o->estimator.wd_lead_s, 0, 3600)) return false;
     } else if (arg == "--estimate-correction") {
       o->estimate_correction = true;
     } else if (arg == "--rl-period") {

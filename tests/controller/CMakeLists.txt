@@ -35,3 +35,8 @@ add_executable(test_ctrl_estimator test_estimator.cpp)
 target_link_libraries(test_ctrl_estimator PRIVATE wakesteer_ctrl_core)
 wakesteer_strict(test_ctrl_estimator)
 add_test(NAME ctrl_estimator COMMAND test_ctrl_estimator)
+
+add_executable(test_ctrl_segment_tracker test_segment_tracker.cpp)
+target_link_libraries(test_ctrl_segment_tracker PRIVATE wakesteer_ctrl_core)
+wakesteer_strict(test_ctrl_segment_tracker)
+add_test(NAME ctrl_segment_tracker COMMAND test_ctrl_segment_tracker)
