@@ -1,49 +1,67 @@
 #!/usr/bin/env python3
-"""benchmark: the controllers an operator could deploy, in constant and in changing wind.
+"""benchmark: the test protocol — every controller an operator could deploy, on test fields.
 
-Every controller (greedy, the steady look-up table, the idealised MPC, the MPC on a classical
-estimate, SAC-MPC, SAC-RL) runs every scenario with every simulator seed, on the paper's farm (3 x DTU
+Every variant (greedy, the look-up table and the MPC on a measured estimate, each with the smooth
+and the fast classical estimate, the MPC on the adaptive estimate, the idealised MPC, the shipped
+SAC-MPC and SAC-RL) runs every scenario on the same turbulence fields (test fields, which no
+shipped policy was trained or selected on: wakesteer.trainer.fields), on the paper's farm (3 x DTU
 10 MW at 5 D), 300 s of greedy burn-in then 1000 s evaluated; the scenario clock starts with the
-burn-in. Per run: the gain of the summed farm power over greedy in the same scenario and seed, V30
-(% of turbine samples with |yaw| > 30 deg), the nacelles' yaw travel [deg/h] (the actuator-duty
-proxy) and, for the controllers that estimate the inflow, the mean |estimate - truth| over their
-MPC solves. Writes the JSON (every run and the mean +- std over seeds) and, with --markdown, the
-table; with --figure a bar chart. Runs inside an LCM namespace (tools/wakesteer benchmark makes one).
-  tools/wakesteer benchmark --json docs/benchmark.json --markdown docs/benchmark.md \\
-      --figure docs/figures/benchmark.png
+burn-in. Per field: the gain of the farm power summed over the scenario's wind directions over
+greedy on the same field; per variant the mean, std, n and 95 % interval of those gains, and the
+paired differences against the smooth and the fast table and the idealised MPC, with the verdict
+"ahead" / "behind" only where the interval excludes zero ("level" otherwise); V30 and the
+nacelles' yaw travel [deg/h]. Runs inside an LCM namespace (tools/wakesteer benchmark makes one);
+--parallel N evaluations at a time, each its own simulator and controller.
+  tools/wakesteer benchmark --parallel 2 --json docs/benchmark.json --markdown docs/benchmark.md
 """
 from __future__ import annotations
 
 import argparse
-import json
+import concurrent.futures as futures
 import os
 import pathlib
-import platform
 import statistics
-import subprocess
 import sys
 import time
 
-from wakesteer.jsonreport import emit
+from wakesteer.jsonreport import emit, provenance
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 BURN_IN_S, DURATION_S = 300.0, 1000.0
 T_MID_S = BURN_IN_S + DURATION_S / 2
-# name -> (spec, the cases' base wind directions). The constant cases are the paper's; in the
-# time-varying ones the spec sets what it names and the base the rest.
+T_END_S = BURN_IN_S + DURATION_S
+# name -> (spec, base wind directions, fields: 1 = the protocol's count, 2 = twice as many). The
+# wander's spread over fields is about four times the others', hence twice the fields.
 SCENARIOS = {
-    "constant": ("", (265.0, 270.0, 275.0)),
-    "wd-ramp": (f"wd-ramp:260:280:{BURN_IN_S:g}:{BURN_IN_S + DURATION_S:g}", (270.0,)),
-    "wd-wander": ("wd-wander:260:280", (270.0,)),
-    "ws-step": (f"ws-step:8:11:{T_MID_S:g}", (265.0, 270.0, 275.0)),
-    "ti-step": (f"ti-step:0.05:0.10:{T_MID_S:g}", (265.0, 270.0, 275.0)),
+    "paper": ("", (265.0, 270.0, 275.0), 1),
+    "inside": ("", (262.0, 268.0, 272.0, 278.0), 1),
+    "outside": ("", (255.0, 285.0), 1),
+    "wd-ramp": (f"wd-ramp:260:280:{BURN_IN_S:g}:{T_END_S:g}", (270.0,), 1),
+    "wd-wander": ("wd-wander:260:280", (270.0,), 2),
+    "wd-step-up": (f"wd-step:265:275:{T_MID_S:g}", (265.0,), 1),
+    "wd-step-down": (f"wd-step:275:265:{T_MID_S:g}", (275.0,), 1),
+    "ws-step": (f"ws-step:8:11:{T_MID_S:g}", (270.0,), 1),
+    "ti-step": (f"ti-step:0.05:0.10:{T_MID_S:g}", (270.0,), 1),
+    "wander-unseen": ("wd-wander:255:285:300", (270.0,), 1),  # wider and faster than any training's
 }
-# controller -> the shipped policy it runs (models/<name>/policy.bin)
-POLICIES = {"mpc-policy": "sac-mpc", "rl-policy": "sac-rl"}
-CONTROLLERS = ("greedy", "lut", "mpc-ideal", "mpc-measured", "mpc-policy", "rl-policy")
-LABELS = {"greedy": "greedy", "lut": "look-up table", "mpc-ideal": "MPC, true inflow (idealised)",
-          "mpc-measured": "MPC, measured inflow", "mpc-policy": "SAC-MPC", "rl-policy": "SAC-RL"}
-ESTIMATORS = ("mpc-measured", "mpc-policy")
+SMOOTH, FAST = [], ["--estimate-ema", "1.0"]  # the classical estimate's EMA weight 0.3 (default) / 1
+ADAPTIVE = ["--estimate-filter", "adaptive", "--estimate-wd", "all"]
+# variant -> (controller mode, controller arguments, shipped policy, label)
+VARIANTS = {
+    "greedy": ("greedy", [], None, "greedy"),
+    "lut": ("lut", SMOOTH, None, "look-up table, smooth estimate (shipped)"),
+    "lut-fast": ("lut", FAST, None, "look-up table, fast estimate"),
+    "mpc-ideal": ("mpc-ideal", [], None, "MPC, true inflow (idealised)"),
+    "mpc-measured": ("mpc-measured", SMOOTH, None, "MPC, smooth measured estimate (shipped)"),
+    "mpc-measured-fast": ("mpc-measured", FAST, None, "MPC, fast measured estimate"),
+    "mpc-adaptive": ("mpc-measured", ADAPTIVE, None, "MPC, adaptive measured estimate"),
+    "sac-mpc": ("mpc-policy", [], "sac-mpc", "SAC-MPC (shipped: a correction of the smooth estimate)"),
+    "sac-rl": ("rl-policy", [], "sac-rl", "SAC-RL (shipped)"),
+}
+REFERENCES = {"vs_lut": "lut", "vs_lut_fast": "lut-fast", "vs_mpc_ideal": "mpc-ideal"}
+# The fields every policy trained before fields were a protocol resource drew from (seed % 4).
+LEGACY_TRAINING_FIELDS = [0, 1, 2, 3]
+DEFAULT_FIRST_TEST_FIELD = 100  # clear of the legacy training fields and of eval's default seeds
 
 
 def _names(text: str, known, what: str) -> list:
@@ -54,184 +72,167 @@ def _names(text: str, known, what: str) -> list:
     return out
 
 
-def estimate_error(result: dict) -> dict | None:
-    """Mean |estimate - truth| of every MPC solve after the burn-in (traces), or None."""
-    errs = {"wd_deg": [], "ws_mps": [], "ti": []}
-    for case in result["cases"]:
-        for s in case.get("mpc_inflow", []):
-            if s.get("true"):
-                ws, wd, ti = s["true"]
-                errs["ws_mps"].append(abs(s["ws_mps"] - ws))
-                errs["wd_deg"].append(abs((s["wd_deg"] - wd + 180.0) % 360.0 - 180.0))
-                errs["ti"].append(abs(s["ti"] - ti))
-    return {k: statistics.fmean(v) for k, v in errs.items()} if errs["wd_deg"] else None
+def policy_files(overrides: dict) -> dict:
+    """shipped policy name -> its file (models/<name>/policy.bin unless overridden)."""
+    return {name: pathlib.Path(overrides.get(name) or REPO / "models" / name / "policy.bin").resolve()
+            for name in ("sac-mpc", "sac-rl")}
 
 
-def policy_files(sac_mpc: str | None = None, sac_rl: str | None = None) -> dict:
-    """controller -> the policy file it runs: the given ones, else the shipped models/<name>/policy.bin;
-    SystemExit naming a missing file."""
-    given = {"mpc-policy": sac_mpc, "rl-policy": sac_rl}
-    out = {}
-    for controller, model in POLICIES.items():
-        path = pathlib.Path(given[controller]) if given[controller] else REPO / "models" / model / "policy.bin"
-        out[controller] = path.resolve()
-    return out
+def training_fields_of(policy: pathlib.Path) -> list:
+    """The fields a shipped policy was trained on: its MODEL.md's 'training fields:' line, else the
+    legacy pool every earlier training drew from."""
+    model_md = policy.parent / "MODEL.md"
+    if model_md.is_file():
+        for line in model_md.read_text().splitlines():
+            if line.lower().startswith("training fields:"):
+                from wakesteer.trainer import fields
+                return fields.parse(line.split(":", 1)[1].strip())
+    return list(LEGACY_TRAINING_FIELDS)
 
 
-def _shown(path: pathlib.Path) -> str:
-    """A policy file as the report names it: relative to the repository when inside it."""
-    return str(path.relative_to(REPO)) if path.is_relative_to(REPO) else str(path)
+def run_job(job: dict) -> dict:
+    """One variant on one scenario over all its fields (a process of its own)."""
+    from wakesteer.trainer import closed_loop
+    spec, wds, _ = SCENARIOS[job["scenario"]]
+    mode, args, _, _ = VARIANTS[job["variant"]]
+    res = closed_loop.run_cases(mode, list(wds), fields=job["fields"], burn_in_s=BURN_IN_S, duration_s=DURATION_S,
+                                policy=job.get("policy"), scenario=spec, controller_args=args,
+                                timeout_s=job["timeout_s"], tool="wakesteer benchmark")
+    per_field = {}
+    for c in res["cases"]:
+        per_field.setdefault(c["field"], []).append(c)
+    return {"variant": job["variant"], "scenario": job["scenario"], "wall_s": res["wall_s"],
+            "estimate_abs_error": res.get("estimate_abs_error"),
+            "fields": {f: {"farm_power_w": sum(c["mean_farm_power_w"] for c in cs),
+                           "v30_pct": statistics.fmean(c["v30_pct"] for c in cs),
+                           "yaw_travel_deg_per_h": statistics.fmean(c["yaw_travel_deg_per_h"] for c in cs)}
+                       for f, cs in per_field.items()}}
 
 
-def run_one(closed_loop, controller: str, scenario: str, seed: int, timeout_s: float, policies: dict) -> dict:
-    spec, wds = SCENARIOS[scenario]
-    policy = None
-    if controller in POLICIES:
-        policy = policies[controller]  # main() checked that it is there
-    return closed_loop.run_cases(controller, list(wds), seed=seed, burn_in_s=BURN_IN_S, duration_s=DURATION_S,
-                                 policy=str(policy) if policy else None, scenario=spec,
-                                 traces=controller in ESTIMATORS, timeout_s=timeout_s, tool="wakesteer benchmark")
-
-
-def summarise(runs: list, controllers: list, scenarios: list) -> dict:
-    """controller -> scenario -> mean / std / n of each metric over the seeds."""
-    out: dict = {}
-    for c in controllers:
-        for sc in scenarios:
-            rows = [r for r in runs if r["controller"] == c and r["scenario"] == sc]
-            cell = {}
-            for key in ("gain_pct", "v30_pct", "yaw_travel_deg_per_h"):
-                v = [r[key] for r in rows]
-                cell[key] = {"mean": statistics.fmean(v), "std": statistics.stdev(v) if len(v) > 1 else 0.0, "n": len(v)}
-            errs = [r["estimate_abs_error"] for r in rows if r.get("estimate_abs_error")]
-            if errs:
-                cell["estimate_abs_error"] = {k: statistics.fmean(e[k] for e in errs) for k in errs[0]}
-            out.setdefault(c, {})[sc] = cell
+def scenario_report(results: dict, variants: list) -> dict:
+    """results: variant -> run_job's result of one scenario. The gains over greedy per field, their
+    summary and the paired differences against the references."""
+    from wakesteer.trainer.paired import paired, summary
+    greedy = results["greedy"]["fields"]
+    gains = {v: {f: 100.0 * (x["farm_power_w"] / greedy[f]["farm_power_w"] - 1.0)
+                 for f, x in results[v]["fields"].items()} for v in variants}
+    out = {"controllers": {}, "paired": {}}
+    for v in variants:
+        fl = results[v]["fields"]
+        out["controllers"][v] = {
+            "gain_pct": summary(list(gains[v].values())),
+            "gain_pct_per_field": {str(f): g for f, g in sorted(gains[v].items())},
+            "v30_pct": statistics.fmean(x["v30_pct"] for x in fl.values()),
+            "yaw_travel_deg_per_h": summary([x["yaw_travel_deg_per_h"] for x in fl.values()]),
+            "estimate_abs_error": results[v]["estimate_abs_error"], "wall_s": results[v]["wall_s"]}
+        if v != "greedy":
+            out["paired"][v] = {key: paired(gains[v], gains[ref]) for key, ref in REFERENCES.items()
+                                if ref in gains and ref != v}
     return out
 
 
 def markdown(report: dict) -> str:
-    s, cs, scs = report["summary"], report["controllers"], report["scenarios"]
-    lines = ["# The operator's benchmark (issue 16)", "",
-             "Generated by `tools/wakesteer benchmark` (tools/experiments/benchmark.py); do not edit by hand.",
-             "The paper's farm (3 × DTU 10 MW at 5 D), 300 s of greedy burn-in, then 1000 s evaluated; the "
-             "scenario clock starts with the burn-in. Controllers: greedy; `lut`, the steady look-up table on the "
-             "filtered measured wd (models/lut/row3.json); the idealised MPC, handed the true inflow; `mpc-measured`, "
-             "the same MPC on a classical estimate from the turbines' own measurements; SAC-MPC and SAC-RL, the "
-             "shipped policies (models/). None of the time-varying scenarios is one SAC-MPC was trained on.", "",
-             f"Gain of the summed farm power over greedy [%], mean ± std over simulator seeds "
-             f"{', '.join(map(str, report['seeds']))}; V30 [%] and yaw travel [deg/h] below.", "",
-             "| controller | " + " | ".join(scs) + " |", "|---|" + "---:|" * len(scs)]
-    for c in cs:
-        lines.append(f"| {LABELS[c]} | " + " | ".join(
-            f"{s[c][sc]['gain_pct']['mean']:+.2f} ± {s[c][sc]['gain_pct']['std']:.2f}" for sc in scs) + " |")
-    lines += ["", "| controller | V30 [%] | yaw travel [deg/h] | mean abs(estimate − truth): wd [deg], ws [m/s], TI |",
-              "|---|---:|---:|---|"]
-    for c in cs:
-        v30 = statistics.fmean(s[c][sc]["v30_pct"]["mean"] for sc in scs)
-        travel = ", ".join(f"{s[c][sc]['yaw_travel_deg_per_h']['mean']:.0f}" for sc in scs)
-        errs = [s[c][sc].get("estimate_abs_error") for sc in scs]
-        err = "; ".join(f"{e['wd_deg']:.2f}, {e['ws_mps']:.2f}, {e['ti']:.3f}" for e in errs if e) or "—"
-        lines.append(f"| {LABELS[c]} | {v30:.2f} | {travel} | {err} |")
-    lines += ["", f"Yaw travel per scenario in the order of the first table. Scenarios: " +
-              "; ".join(f"{k}: `{SCENARIOS[k][0] or 'constant'}` at wd {', '.join(f'{w:g}' for w in SCENARIOS[k][1])}"
-                        for k in scs) + ".", "", f"Command: `{report['command']}` ({report['wall_s'] / 60:.0f} min, "
-              f"{report['machine']}, git {report['git_revision'][:10]})."]
+    from wakesteer.trainer.paired import verdict  # noqa: F401  (the words come from the JSON)
+    lines = ["# The test protocol", "",
+             "Generated by `tools/wakesteer benchmark` (tools/experiments/benchmark.py) from "
+             "`docs/benchmark.json`; do not edit by hand.", "",
+             f"3 × DTU 10 MW at 5 D, 10 m/s, TI 7 % unless a scenario changes it; 300 s greedy burn-in, 1000 s "
+             f"evaluated. Test fields {report['protocol']['test_fields'][0]}–{report['protocol']['test_fields'][-1]} "
+             f"(no shipped policy was trained or selected on them). Gain of the farm power over greedy [%]: mean ± "
+             f"95 % interval over fields; the paired differences against the smooth table (`lut`), the fast table and "
+             f"the idealised MPC say *ahead* or *behind* only where their 95 % interval excludes 0, else *level*.", ""]
+    for sc, body in report["scenarios"].items():
+        spec, wds = report["protocol"]["scenarios"][sc]["spec"], report["protocol"]["scenarios"][sc]["wds_deg"]
+        lines += [f"## {sc}: `{spec or 'constant'}` at wd {', '.join(f'{w:g}' for w in wds)}", "",
+                  "| controller | gain [%] | n | vs lut | vs lut-fast | vs mpc-ideal | yaw travel [deg/h] | V30 [%] |",
+                  "|---|---:|---:|---|---|---|---:|---:|"]
+        for v, c in body["controllers"].items():
+            g = c["gain_pct"]
+            cells = []
+            for key in ("vs_lut", "vs_lut_fast", "vs_mpc_ideal"):
+                p = body["paired"].get(v, {}).get(key)
+                cells.append(f"{p['mean']:+.2f} ± {p['ci95']:.2f} {p['verdict']}" if p else "—")
+            lines.append(f"| {report['labels'][v]} | {g['mean']:+.2f} ± {g['ci95']:.2f} | {g['n']} | " +
+                         " | ".join(cells) + f" | {c['yaw_travel_deg_per_h']['mean']:.0f} | {c['v30_pct']:.2f} |")
+        lines.append("")
+    p = report["provenance"]
+    lines += [f"Command: `{p['command']}`; {report['wall_s'] / 60:.0f} min on {p['cpu_model']} "
+              f"({report['parallel']} at a time), git {p['git_revision'][:12]}, {p['date']}. Policies: " +
+              ", ".join(f"{k} sha256 {v['sha256'][:12]}" for k, v in p["policies"].items()) + "."]
     return "\n".join(lines) + "\n"
-
-
-def figure(report: dict, path: str) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    s, cs, scs = report["summary"], [c for c in report["controllers"] if c != "greedy"], report["scenarios"]
-    fig, ax = plt.subplots(figsize=(9, 4))
-    width = 0.8 / max(len(cs), 1)
-    for k, c in enumerate(cs):
-        x = [i + (k - (len(cs) - 1) / 2) * width for i in range(len(scs))]
-        ax.bar(x, [s[c][sc]["gain_pct"]["mean"] for sc in scs], width,
-               yerr=[s[c][sc]["gain_pct"]["std"] for sc in scs], label=LABELS[c], capsize=2)
-    ax.set_xticks(range(len(scs)), scs)
-    ax.set_ylabel("farm power over greedy [%]")
-    ax.axhline(0.0, color="k", lw=0.5)
-    ax.legend(fontsize=7, ncol=3)
-    ax.set_title(f"3 x DTU 10 MW at 5 D, {len(report['seeds'])} seeds, 1000 s after 300 s burn-in")
-    fig.tight_layout()
-    pathlib.Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-
-
-def git_revision() -> str:
-    r = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True)
-    return r.stdout.strip() or "unknown"
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="wakesteer benchmark", description=__doc__.split("\n\n")[0],
                                  epilog=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--controllers", default=",".join(CONTROLLERS))
-    ap.add_argument("--scenarios", default=",".join(SCENARIOS))
-    ap.add_argument("--seeds", default="1,2,3")
+    ap.add_argument("--variants", default=",".join(VARIANTS), help="controllers to run (greedy always runs first)")
+    ap.add_argument("--scenarios", default=",".join(SCENARIOS), help="scenarios to run")
+    ap.add_argument("--fields", type=int, default=20, metavar="N",
+                    help="test fields a scenario (the wander twice as many); from --first-field (default 20)")
+    ap.add_argument("--first-field", type=int, default=DEFAULT_FIRST_TEST_FIELD, metavar="ID",
+                    help=f"the first test field (default {DEFAULT_FIRST_TEST_FIELD}); the set must be test fields")
+    ap.add_argument("--parallel", type=int, default=2, help="evaluations at a time (default 2: this machine's cores)")
     ap.add_argument("--sac-mpc-policy", metavar="FILE", help="the SAC-MPC policy (default: models/sac-mpc/policy.bin)")
     ap.add_argument("--sac-rl-policy", metavar="FILE", help="the SAC-RL policy (default: models/sac-rl/policy.bin)")
     ap.add_argument("--json", help="write the report here (it is printed as well)")
     ap.add_argument("--markdown", help="write the tables here")
-    ap.add_argument("--figure", help="write the bar chart here (PNG)")
-    ap.add_argument("--timeout", type=float, default=600.0, help="wall seconds a run may take")
-    ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--timeout", type=float, default=1800.0, help="wall seconds an evaluation may take")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     a = ap.parse_args(argv)
     if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
         ap.error("no private LCM URL: run it as `tools/wakesteer benchmark`")
-    from wakesteer.trainer import closed_loop
-    controllers = _names(a.controllers, [c for c in CONTROLLERS if c in closed_loop.CONTROLLERS], "controllers")
-    if controllers[0] != "greedy":
-        controllers = ["greedy"] + [c for c in controllers if c != "greedy"]  # the reference runs first
+    from wakesteer.trainer import fields as fieldsmod
+    variants = _names(a.variants, list(VARIANTS), "variants")
+    variants = ["greedy"] + [v for v in variants if v != "greedy"]
     scenarios = _names(a.scenarios, list(SCENARIOS), "scenarios")
-    try:
-        seeds = [int(v) for v in a.seeds.split(",") if v.strip()]
-    except ValueError:
-        ap.error(f"--seeds {a.seeds!r}: comma-separated integers")
-    policies = policy_files(a.sac_mpc_policy, a.sac_rl_policy)
-    for c in controllers:
-        if c in policies and not policies[c].is_file():
-            ap.error(f"{c} needs {policies[c]} (ship a model, give it, or leave it out)")
-    jobs = [(c, sc, seed) for c in controllers for sc in scenarios for seed in seeds]
+    if not 1 <= a.parallel <= 64 or a.fields < 2:
+        ap.error("--parallel in 1 .. 64, --fields >= 2")
+    field_sets = {sc: list(range(a.first_field, a.first_field + a.fields * SCENARIOS[sc][2])) for sc in scenarios}
+    for fs in field_sets.values():
+        if any(fieldsmod.role(f) != "test" for f in fs):
+            ap.error(f"--first-field {a.first_field} with --fields {a.fields}: the set leaves the test ids "
+                     f"{fieldsmod.TEST.start}-{fieldsmod.TEST.stop - 1}")
+    policies = policy_files({"sac-mpc": a.sac_mpc_policy, "sac-rl": a.sac_rl_policy})
+    used = {VARIANTS[v][2]: policies[VARIANTS[v][2]] for v in variants if VARIANTS[v][2]}
+    for name, path in used.items():
+        if not path.is_file():
+            ap.error(f"{name} needs {path} (ship a model, give it, or leave the variant out)")
+        overlap = set(training_fields_of(path)) & {f for fs in field_sets.values() for f in fs}
+        if overlap:
+            ap.error(f"{name} was trained on test fields {sorted(overlap)}: choose other test fields")
+    jobs = [{"variant": v, "scenario": sc, "fields": field_sets[sc], "timeout_s": a.timeout,
+             "policy": str(used[VARIANTS[v][2]]) if VARIANTS[v][2] else None} for sc in scenarios for v in variants]
     bar = None
     if not a.no_progress:
         from tqdm import tqdm
-        bar = tqdm(total=len(jobs), desc="benchmark", unit="run", file=sys.stderr)
-    t0, runs, greedy = time.time(), [], {}
-    for c, sc, seed in jobs:
-        if bar:
-            bar.set_postfix_str(f"{c} {sc} seed {seed}")
-        res = run_one(closed_loop, c, sc, seed, a.timeout, policies)
-        if c == "greedy":
-            greedy[(sc, seed)] = res
-        gain = closed_loop.gains_over(res, greedy[(sc, seed)])
-        cases = res["cases"]
-        runs.append({"controller": c, "scenario": sc, "seed": seed, "spec": res["scenario"],
-                     "gain_pct": gain["mean_pct"], "gain_per_wd_pct": gain["per_wd_pct"],
-                     "farm_power_w": sum(x["mean_farm_power_w"] for x in cases),
-                     "v30_pct": statistics.fmean(x["v30_pct"] for x in cases),
-                     "yaw_travel_deg_per_h": statistics.fmean(x["yaw_travel_deg_per_h"] for x in cases),
-                     "deadline_misses": sum(x["deadline_misses"] for x in cases),
-                     "estimate_abs_error": estimate_error(res), "wall_s": res["wall_s"]})
-        if bar:
-            bar.update(1)
+        bar = tqdm(total=len(jobs), desc="benchmark", unit="evaluation", file=sys.stderr)
+    t0, done = time.time(), {}
+    with futures.ProcessPoolExecutor(max_workers=a.parallel) as pool:
+        pending = {pool.submit(run_job, j): j for j in jobs}
+        for fut in futures.as_completed(pending):
+            r = fut.result()  # an evaluation's SystemExit ends the benchmark with its line
+            done[(r["scenario"], r["variant"])] = r
+            if bar:
+                bar.set_postfix_str(f"{r['variant']} {r['scenario']}")
+                bar.update(1)
     if bar:
         bar.close()
-    report = {"type": "benchmark", "command": "tools/wakesteer benchmark " + " ".join(argv if argv is not None else sys.argv[1:]),
-              "controllers": controllers, "scenarios": scenarios, "seeds": seeds,
-              "policies": {c: _shown(p) for c, p in policies.items() if c in controllers},
-              "scenario_specs": {k: SCENARIOS[k][0] or "constant" for k in scenarios},
-              "scenario_wds_deg": {k: list(SCENARIOS[k][1]) for k in scenarios},
-              "burn_in_s": BURN_IN_S, "duration_s": DURATION_S, "machine": f"{platform.node()}, {os.cpu_count()} cores",
-              "git_revision": git_revision(), "wall_s": round(time.time() - t0, 1),
-              "summary": summarise(runs, controllers, scenarios), "runs": runs}
+    command = "tools/wakesteer benchmark " + " ".join(argv if argv is not None else sys.argv[1:])
+    report = {"type": "benchmark", "what": "the test protocol: every deployable controller on test fields, paired "
+                                           "95 % intervals against both tables and the idealised MPC",
+              "command": command, "variants": variants, "labels": {v: VARIANTS[v][3] for v in variants},
+              "controller_args": {v: [VARIANTS[v][0], *VARIANTS[v][1]] for v in variants},
+              "protocol": {"test_fields": sorted({f for fs in field_sets.values() for f in fs}),
+                           "fields_per_scenario": {sc: len(fs) for sc, fs in field_sets.items()},
+                           "training_fields": {name: training_fields_of(p) for name, p in used.items()},
+                           "scenarios": {sc: {"spec": SCENARIOS[sc][0], "wds_deg": list(SCENARIOS[sc][1])}
+                                         for sc in scenarios},
+                           "burn_in_s": BURN_IN_S, "duration_s": DURATION_S},
+              "parallel": a.parallel, "wall_s": round(time.time() - t0, 1),
+              "provenance": provenance(command, used, cwd=REPO),
+              "scenarios": {sc: scenario_report({v: done[(sc, v)] for v in variants}, variants) for sc in scenarios}}
     if a.markdown:
         pathlib.Path(a.markdown).write_text(markdown(report))
-    if a.figure:
-        figure(report, a.figure)
     emit(report, a.json)
     return 0
 
