@@ -37,8 +37,8 @@ from .simbus import SimBus, private_lcm_url
 DT_S = 5.0
 FAILURE_KINDS = ("anemometer-stuck", "anemometer-noisy", "anemometer-garbage", "vane-bias", "yaw-stuck",
                  "yaw-slow", "trip", "silent")
-CONTROLLERS = ("greedy", "fixed", "mpc-ideal", "mpc-measured", "mpc-policy", "rl-policy", "lut")
-MPC_CONTROLLERS = ("mpc-ideal", "mpc-measured", "mpc-policy")  # they report estimate_abs_error
+CONTROLLERS = ("greedy", "fixed", "mpc-ideal", "mpc-measured", "mpc-adaptive", "mpc-policy", "rl-policy", "lut")
+MPC_CONTROLLERS = ("mpc-ideal", "mpc-measured", "mpc-adaptive", "mpc-policy")  # they report estimate_abs_error
 SOLVE_BUDGET_MS_MIN, SOLVE_BUDGET_MS_MAX = 0.01, 1e7  # the controller's --solve-budget-ms range
 
 
@@ -105,9 +105,9 @@ ESTIMATOR_FLAGS = {
     "estimate_segment": ("--estimate-segment", 10.0, 3600.0,
                          "--estimate-filter adaptive: the longest segment [s] (default 600)"),
     "estimate_fast_window": ("--estimate-fast-window", 5.0, 1800.0,
-                             "--estimate-filter adaptive: the change test's window [s] (default 60)"),
+                             "--estimate-filter adaptive: the change test's window [s] (default 40)"),
     "estimate_wd_change": ("--estimate-wd-change", 0.01, 90.0,
-                           "--estimate-filter adaptive: a change of wd [deg] (default 2)"),
+                           "--estimate-filter adaptive: a change of wd [deg] (default 3.5)"),
     "estimate_ws_change": ("--estimate-ws-change", 0.01, 30.0,
                            "--estimate-filter adaptive: a change of ws [m/s] (default 0.5)"),
     "estimate_wd_lead": ("--estimate-wd-lead", 0.0, 3600.0,

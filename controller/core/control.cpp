@@ -15,7 +15,8 @@ constexpr struct {
   const char *name;
 } kModes[] = {{Mode::kGreedy, "greedy"},           {Mode::kFixed, "fixed"},         {Mode::kMpcIdeal, "mpc-ideal"},
               {Mode::kMpcEstimate, "mpc-estimate"}, {Mode::kMpcPolicy, "mpc-policy"}, {Mode::kRlDirect, "rl-direct"},
-              {Mode::kRlPolicy, "rl-policy"},      {Mode::kMpcMeasured, "mpc-measured"}, {Mode::kLut, "lut"}};
+              {Mode::kRlPolicy, "rl-policy"},      {Mode::kMpcMeasured, "mpc-measured"}, {Mode::kLut, "lut"},
+              {Mode::kMpcAdaptive, "mpc-adaptive"}};
 
 double wrap180_deg(double x) { return x - 360.0 * std::floor((x + 180.0) / 360.0); }
 
@@ -87,7 +88,8 @@ ControlCore::ControlCore(const ControlConfig &config)
     if (!yaw_table_fits(*cfg_.yaw_table, cfg_.x_m, cfg_.y_m, &why)) throw std::invalid_argument("control: " + why);
     lut_yaw_.assign(n_, 0.0);
   }
-  if (cfg_.mode == Mode::kMpcMeasured || cfg_.mode == Mode::kLut || correction_) {
+  if (cfg_.mode == Mode::kMpcAdaptive) cfg_.estimator.filter = InflowEstimatorConfig::Filter::kAdaptive;
+  if (cfg_.mode == Mode::kMpcMeasured || cfg_.mode == Mode::kMpcAdaptive || cfg_.mode == Mode::kLut || correction_) {
     cfg_.estimator.dt_s = cfg_.dt_s;
     lw_turbine turbine = cfg_.turbine;
     if (!(turbine.diameter_m > 0.0)) lw_turbine_dtu10mw(&turbine);
@@ -350,7 +352,7 @@ const double *ControlCore::step(const ControlInput &raw, ControlOutput *out) {
         if (have_inflow && correction_) have_inflow = corrected_inflow(inflow, &inflow);
       } else if (cfg_.mode == Mode::kMpcEstimate && correction_) {  // the trainer's correction
         if (have_inflow) have_inflow = corrected_inflow(inflow, &inflow);
-      } else if (cfg_.mode == Mode::kMpcMeasured) {  // the turbines' own measurements
+      } else if (cfg_.mode == Mode::kMpcMeasured || cfg_.mode == Mode::kMpcAdaptive) {  // the turbines' own measurements
         have_inflow = estimator_->update(out_of_service_.data(), &inflow);
       }
       if (have_inflow) {

@@ -3,7 +3,8 @@
 // mpc-estimate (inflow = the trainer's estimate), mpc-policy (inflow = the embedded C policy),
 // rl-direct (yaw rates from the trainer), rl-policy (yaw rates from the embedded C policy); issue 16:
 // mpc-measured (inflow = a classical estimate from the turbines' measurements, inflow_estimator.hpp),
-// lut (a steady yaw table scheduled on the filtered measured wd, with hysteresis, yaw_table.hpp).
+// lut (a steady yaw table scheduled on the filtered measured wd, with hysteresis, yaw_table.hpp);
+// mpc-adaptive (mpc-measured on the adaptive-bandwidth estimate: the estimator's kAdaptive filter).
 // Pure C++, no LCM, no clock: the process layer decodes, waits and publishes. All memory is
 // allocated by the constructor; step() allocates nothing (a test counts).
 #ifndef WAKESTEER_CTRL_CONTROL_HPP
@@ -24,11 +25,12 @@
 
 namespace ctrl {
 
-enum class Mode { kGreedy, kFixed, kMpcIdeal, kMpcEstimate, kMpcPolicy, kRlDirect, kRlPolicy, kMpcMeasured, kLut };
+enum class Mode { kGreedy, kFixed, kMpcIdeal, kMpcEstimate, kMpcPolicy, kRlDirect, kRlPolicy, kMpcMeasured, kLut, kMpcAdaptive };
 bool parse_mode(const std::string &name, Mode *out);
 const char *mode_name(Mode mode);
 inline bool is_mpc(Mode m) {
-  return m == Mode::kMpcIdeal || m == Mode::kMpcEstimate || m == Mode::kMpcPolicy || m == Mode::kMpcMeasured;
+  return m == Mode::kMpcIdeal || m == Mode::kMpcEstimate || m == Mode::kMpcPolicy || m == Mode::kMpcMeasured ||
+         m == Mode::kMpcAdaptive;
 }
 inline bool is_rl(Mode m) { return m == Mode::kRlDirect || m == Mode::kRlPolicy; }
 

@@ -48,6 +48,7 @@ InflowEstimator::InflowEstimator(const InflowEstimatorConfig &config, const std:
     ws_track_ = std::make_unique<SegmentTracker>(t);
     t.threshold = cfg_.wd_change_deg;
     t.trend = true;
+    t.trend_t = cfg_.wd_trend_t;
     t.lead_steps = cfg_.wd_lead_s / cfg_.dt_s;
     wd_track_ = std::make_unique<SegmentTracker>(t);
   }

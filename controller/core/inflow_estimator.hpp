@@ -46,12 +46,16 @@ struct InflowEstimatorConfig {
 
   enum class Filter { kEma, kAdaptive };
   Filter filter = Filter::kEma;
+  // kAdaptive's settings were chosen on validation fields (500-519) by the wd error of the
+  // estimate over each plan's period against the truth, steady wind counted twice, ramp and wander
+  // once (the offline replica of this filter over greedy runs' vanes); then checked in closed loop.
   double segment_max_s = 600.0;   // kAdaptive: the longest segment (steady wind's averaging time)
-  double fast_window_s = 60.0;    //   the change test's window and a new segment's length
-  double wd_change_deg = 2.0;     //   a change of wd: the newest window this far from the segment's
-                                  //   prediction (the 60 s mean of all vanes scatters ~0.6 deg)
+  double fast_window_s = 40.0;    //   the change test's window and a new segment's length
+  double wd_change_deg = 3.5;     //   a change of wd: the newest window this far from the segment's
+                                  //   prediction (a 40 s mean of all vanes scatters ~0.7 deg)
   double ws_change_mps = 0.5;     //   likewise for ws
   double wd_lead_s = 30.0;        //   a trending wd read this far ahead (half the MPC's period)
+  double wd_trend_t = 2.5;        //   a line when |slope| > this x its (inflated) standard error
 };
 
 class InflowEstimator {

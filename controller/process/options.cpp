@@ -17,7 +17,9 @@ const char *controller_usage() {
          "The supervisory controller: answers every farm_measurements_t of its run with a yaw_command_t.\n"
          "  --mode M          greedy | fixed | mpc-ideal | mpc-estimate | mpc-policy | rl-direct | rl-policy |\n"
          "                    mpc-measured (the MPC fed an estimate from the turbines' own measurements) |\n"
-         "                    lut (a steady yaw table on the filtered measured wd, with hysteresis)\n"
+         "                    lut (a steady yaw table on the filtered measured wd, with hysteresis) |\n"
+         "                    mpc-adaptive (mpc-measured on the adaptive estimate: --estimate-filter\n"
+         "                    adaptive, and --estimate-wd all unless given)\n"
          "  --yaw LIST        fixed offsets [deg] for --mode fixed\n"
          "  --lut FILE        yaw table for --mode lut (tools/wakesteer lut build; default: the shipped\n"
          "                    models/lut/row3.json of the source tree it was built from)\n"
@@ -28,8 +30,8 @@ const char *controller_usage() {
          "  --estimate-filter ema|adaptive  ema (default): window means, then the EMA; adaptive: the\n"
          "                    farm means since the last detected change (segment_tracker.hpp), wd with\n"
          "                    its trend; --estimate-segment S (600) the longest segment,\n"
-         "                    --estimate-fast-window S (60) the change test's window, --estimate-wd-change\n"
-         "                    DEG (2) and --estimate-ws-change MPS (0.5) its thresholds, --estimate-wd-lead\n"
+         "                    --estimate-fast-window S (40) the change test's window, --estimate-wd-change\n"
+         "                    DEG (3.5) and --estimate-ws-change MPS (0.5) its thresholds, --estimate-wd-lead\n"
          "                    S (30) how far ahead a trending wd is read\n"
          "  --estimate-correction  mpc-estimate: the trainer's inflow_estimate_t (SOURCE_CORRECTION) is a\n"
          "                    correction (dws, dwd, dti) to that classical estimate, not the estimate\n"
@@ -60,6 +62,7 @@ const char *controller_usage() {
 bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::string *error) {
   wakesteer::cli::ArgReader args(argc, argv, error);
   std::string turbine_spec, layout_spec;  // resolved after the loop: the layout needs the turbine's D
+  bool estimate_wd_given = false;         // mpc-adaptive reads every vane unless told otherwise
   while (args.next()) {
     const std::string &arg = args.arg();
     auto value = [&](std::string *v) { return args.value(v); };
@@ -94,6 +97,7 @@ bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::
         return false;
       }
       o->estimator.wd_from_all_vanes = text == "all";
+      estimate_wd_given = true;
     } else if (arg == "--estimate-filter") {
       if (!value(&text)) return false;
       if (text != "ema" && text != "adaptive") {
@@ -166,6 +170,7 @@ bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::
     }
   }
   if (o->help) return true;
+  if (o->mode == "mpc-adaptive" && !estimate_wd_given) o->estimator.wd_from_all_vanes = true;
   if (o->estimate_correction && o->mode != "mpc-estimate") {
     *error = "--estimate-correction is for --mode mpc-estimate (a correction policy file says so itself)";
     return false;

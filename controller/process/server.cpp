@@ -337,7 +337,7 @@ class Controller {
     s.inflow_source = cc_.mode == Mode::kMpcIdeal      ? msg::controller_status_t::INFLOW_TRUTH
                       : cc_.mode == Mode::kMpcEstimate ? msg::controller_status_t::INFLOW_ESTIMATE
                       : cc_.mode == Mode::kMpcPolicy   ? msg::controller_status_t::INFLOW_POLICY
-                      : cc_.mode == Mode::kMpcMeasured ? msg::controller_status_t::INFLOW_MEASURED
+                      : cc_.mode == Mode::kMpcMeasured || cc_.mode == Mode::kMpcAdaptive ? msg::controller_status_t::INFLOW_MEASURED
                                                        : msg::controller_status_t::INFLOW_NONE;
     s.fallback_flags = flags;
     s.cmd_seq = std::max<int64_t>(0, e.cmd_seq);

@@ -32,7 +32,8 @@ const double kYawLimitsDeg[] = {33.0, 10.0, 90.0, 25.0};
 std::vector<const char *> modes_of(Handler h) {
   switch (h) {
     case Handler::kMeas:
-      return {"greedy", "fixed", "mpc-ideal", "mpc-estimate", "mpc-policy", "rl-direct", "rl-policy", "mpc-measured", "lut"};
+      return {"greedy", "fixed", "mpc-ideal", "mpc-estimate", "mpc-policy", "rl-direct", "rl-policy", "mpc-measured", "lut",
+              "mpc-adaptive"};
     case Handler::kTruth: return {"mpc-ideal"};
     case Handler::kEstimate: return {"mpc-estimate", "mpc-estimate", "mpc-policy", "greedy"};
     case Handler::kRates: return {"rl-direct", "rl-direct", "rl-policy"};

@@ -94,6 +94,7 @@ static const field_t sim_control_fields[] = {
     SCALAR(sim_control_t, KIND_I8, cmd),
     SCALAR(sim_control_t, KIND_I32, n_steps),
     SCALAR(sim_control_t, KIND_I64, seed),
+    SCALAR(sim_control_t, KIND_I64, field),
     SCALAR(sim_control_t, KIND_I32, scenario_id),
     SCALAR(sim_control_t, KIND_F64, ws_mps),
     SCALAR(sim_control_t, KIND_F64, wd_deg),

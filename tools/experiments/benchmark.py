@@ -51,10 +51,11 @@ VARIANTS = {
     "greedy": ("greedy", [], None, "greedy"),
     "lut": ("lut", SMOOTH, None, "look-up table, smooth estimate (shipped)"),
     "lut-fast": ("lut", FAST, None, "look-up table, fast estimate"),
+    "lut-adaptive": ("lut", ADAPTIVE, None, "look-up table, adaptive estimate"),
     "mpc-ideal": ("mpc-ideal", [], None, "MPC, true inflow (idealised)"),
     "mpc-measured": ("mpc-measured", SMOOTH, None, "MPC, smooth measured estimate (shipped)"),
     "mpc-measured-fast": ("mpc-measured", FAST, None, "MPC, fast measured estimate"),
-    "mpc-adaptive": ("mpc-measured", ADAPTIVE, None, "MPC, adaptive measured estimate"),
+    "mpc-adaptive": ("mpc-adaptive", [], None, "MPC, adaptive measured estimate (mpc-adaptive)"),
     "sac-mpc": ("mpc-policy", [], "sac-mpc", "SAC-MPC (shipped: a correction of the smooth estimate)"),
     "sac-rl": ("rl-policy", [], "sac-rl", "SAC-RL (shipped)"),
 }
