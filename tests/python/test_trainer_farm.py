@@ -132,13 +132,13 @@ def test_reproduce_in_miniature(tmp_path):
     for f in ("power_comp.png", "yaw_270.png", "estimates.png", "flow.png", "v30.png"):
         assert (root / f).stat().st_size > 10_000, f
     # Again: everything is done, so nothing is retrained; this time the evaluated policy is the one
-    # of the kept evaluations at 40 and 80 steps that gains most on validation seed 11 (selection.py)
+    # of the kept evaluations at 40 and 80 steps that gains most on validation field 501 (selection.py)
     # ... and it publishes into a docs folder: results.json, the figures, the block of results.md
     docs = tmp_path / "docs"
     docs.mkdir()
     (docs / "results.md").write_text("# Results\n\nbefore\n<!-- reproduce: generated from results.json, do not edit -->\n"
                                      "old numbers\n<!-- reproduce: end -->\nafter\n")
-    r2 = subprocess.run([*args, "--select-seeds", "11", "--publish", str(docs)], capture_output=True, text=True,
+    r2 = subprocess.run([*args, "--select-seeds", "501", "--publish", str(docs)], capture_output=True, text=True,
                         env=_env(7923), timeout=900)
     assert r2.returncode == 0 and r2.stdout.count("skipped") == 2, r2.stdout[-2000:]
     assert json.loads((docs / "results.json").read_text()) == json.loads((root / "results.json").read_text())
@@ -151,13 +151,15 @@ def test_reproduce_in_miniature(tmp_path):
     assert nodocs.returncode == 2 and "no generated block" in nodocs.stderr, nodocs.stderr[-2000:]  # before any work
     for algo, a in json.loads((root / "results.json").read_text())["algos"].items():
         sel = a["per_seed"]["1"]["selected"]
-        assert sel["validation_seeds"] == [11] and set(sel["candidates_gain_pct"]) == {"40", "80"}
+        assert sel["validation_seeds"] == [501] and set(sel["candidates_gain_pct"]) == {"40", "80"}
         assert sel["env_steps"] in (40, 80) and a["per_seed"]["1"]["policy_env_steps"] == sel["env_steps"]
         assert sel["validation_gain_pct"] == max(sel["candidates_gain_pct"].values()) or \
             abs(sel["validation_gain_pct"] - max(sel["candidates_gain_pct"].values())) < 1e-3
         assert f"step {sel['env_steps']}" in a["per_seed"]["1"]["policy"]["label"]
-    protocol_seed = subprocess.run([*args, "--select-seeds", "1,11"], capture_output=True, text=True, env=_env(7924), timeout=60)
+    protocol_seed = subprocess.run([*args, "--select-seeds", "1,501"], capture_output=True, text=True, env=_env(7924), timeout=60)
     assert protocol_seed.returncode == 2 and "--select-seeds" in protocol_seed.stderr
+    test_field = subprocess.run([*args, "--select-seeds", "501,11"], capture_output=True, text=True, env=_env(7924), timeout=60)
+    assert test_field.returncode == 2 and "field 11 is a test field" in test_field.stderr
     bad = subprocess.run([*args, "--parallel", "0"], capture_output=True, text=True, env=_env(7924), timeout=60)
     assert bad.returncode == 2 and "--parallel 1 .. 8" in bad.stderr
     unshippable = subprocess.run([*args, "--algos", "sac-rl", "--ship", "sac-mpc"], capture_output=True, text=True,

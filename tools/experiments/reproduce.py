@@ -19,7 +19,7 @@ Resumable: run it again with the same --run and it continues every training from
 checkpoint and skips what is done (a larger --steps extends the trainings).
 --ship copies each algorithm's best seed (paper cases) into models/<algo>/; --ship sac-rl only that one.
 --publish docs: results.json, the figures and the results block into docs/ (results_doc.py).
---select-seeds 11,12,13: per run, the policy evaluated (and shipped) is the one of its kept
+--select-seeds 501,502,503: per run, the policy evaluated (and shipped) is the one of its kept
 evaluations from the second half of training that gains most on those validation seeds
 (selection.py), not the final checkpoint; results.json records the choice and every candidate.
 --layout L / --turbine T: the whole reproduction on another farm (default the paper's row of 3
@@ -476,7 +476,7 @@ def main(argv=None) -> int:
                          "(DOCS/results.json, DOCS/figures/results/, the generated block of DOCS/results.md)")
     ap.add_argument("--select-seeds", metavar="SEEDS", default="",
                     help="evaluate, per run, the kept policy of its second half that gains most on the paper's "
-                         "directions with these simulator seeds (validation; e.g. 11,12,13) instead of the final "
+                         "directions with these simulator seeds (validation fields; e.g. 501,502,503) instead of the final "
                          "one (selection.py); default: the final one")
     ap.add_argument("--no-progress", action="store_true")
     ap.add_argument("--parallel", type=int, default=1, metavar="N",
@@ -497,6 +497,11 @@ def main(argv=None) -> int:
     if set(select_seeds) & {1, *HELD_OUT_SEEDS}:
         ap.error(f"--select-seeds: the protocol's seed 1 and the held-out seeds {HELD_OUT_SEEDS} measure the selected "
                  "policy; validation needs others")
+    from wakesteer.trainer import fields as fieldsmod
+    try:  # a seed is its own turbulence field: selecting on a test field would measure on what chose
+        fieldsmod.check_selection(select_seeds, "--select-seeds")
+    except ValueError as e:
+        ap.error(str(e))
     algos = [x.strip() for x in a.algos.split(",") if x.strip()]
     ship_algos = algos if a.ship == "*" else [x.strip() for x in a.ship.split(",") if x.strip()]
     if [x for x in ship_algos if x not in algos]:
