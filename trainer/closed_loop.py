@@ -37,7 +37,8 @@ from .simbus import SimBus, private_lcm_url
 DT_S = 5.0
 FAILURE_KINDS = ("anemometer-stuck", "anemometer-noisy", "anemometer-garbage", "vane-bias", "yaw-stuck",
                  "yaw-slow", "trip", "silent")
-CONTROLLERS = ("greedy", "fixed", "mpc-ideal", "mpc-measured", "mpc-adaptive", "mpc-policy", "rl-policy", "lut")
+CONTROLLERS = ("greedy", "fixed", "mpc-ideal", "mpc-measured", "mpc-adaptive", "mpc-policy", "rl-policy", "lut",
+               "lut-adaptive")
 MPC_CONTROLLERS = ("mpc-ideal", "mpc-measured", "mpc-adaptive", "mpc-policy")  # they report estimate_abs_error
 SOLVE_BUDGET_MS_MIN, SOLVE_BUDGET_MS_MAX = 0.01, 1e7  # the controller's --solve-budget-ms range
 

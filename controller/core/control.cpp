@@ -16,7 +16,7 @@ constexpr struct {
 } kModes[] = {{Mode::kGreedy, "greedy"},           {Mode::kFixed, "fixed"},         {Mode::kMpcIdeal, "mpc-ideal"},
               {Mode::kMpcEstimate, "mpc-estimate"}, {Mode::kMpcPolicy, "mpc-policy"}, {Mode::kRlDirect, "rl-direct"},
               {Mode::kRlPolicy, "rl-policy"},      {Mode::kMpcMeasured, "mpc-measured"}, {Mode::kLut, "lut"},
-              {Mode::kMpcAdaptive, "mpc-adaptive"}};
+              {Mode::kMpcAdaptive, "mpc-adaptive"}, {Mode::kLutAdaptive, "lut-adaptive"}};
 
 double wrap180_deg(double x) { return x - 360.0 * std::floor((x + 180.0) / 360.0); }
 
@@ -82,14 +82,15 @@ ControlCore::ControlCore(const ControlConfig &config)
     cfg_.mpc.turbine = cfg_.turbine;
     mpc_ = std::make_unique<Mpc>(cfg_.mpc, cfg_.x_m, cfg_.y_m);
   }
-  if (cfg_.mode == Mode::kLut) {
+  if (is_lut(cfg_.mode)) {
     std::string why;
     if (!cfg_.yaw_table) throw std::invalid_argument("control: the lut mode needs a yaw table");
     if (!yaw_table_fits(*cfg_.yaw_table, cfg_.x_m, cfg_.y_m, &why)) throw std::invalid_argument("control: " + why);
     lut_yaw_.assign(n_, 0.0);
   }
-  if (cfg_.mode == Mode::kMpcAdaptive) cfg_.estimator.filter = InflowEstimatorConfig::Filter::kAdaptive;
-  if (cfg_.mode == Mode::kMpcMeasured || cfg_.mode == Mode::kMpcAdaptive || cfg_.mode == Mode::kLut || correction_) {
+  if (cfg_.mode == Mode::kMpcAdaptive || cfg_.mode == Mode::kLutAdaptive)
+    cfg_.estimator.filter = InflowEstimatorConfig::Filter::kAdaptive;
+  if (cfg_.mode == Mode::kMpcMeasured || cfg_.mode == Mode::kMpcAdaptive || is_lut(cfg_.mode) || correction_) {
     cfg_.estimator.dt_s = cfg_.dt_s;
     lw_turbine turbine = cfg_.turbine;
     if (!(turbine.diameter_m > 0.0)) lw_turbine_dtu10mw(&turbine);
@@ -135,7 +136,7 @@ void ControlCore::reset(const double *yaw_deg) {
 }
 
 bool ControlCore::lut_decision_due(double t_s) const {
-  return cfg_.mode == Mode::kLut && t_s >= cfg_.start_after_s &&
+  return is_lut(cfg_.mode) && t_s >= cfg_.start_after_s &&
          (!have_lut_ || t_s - t_lut_s_ >= cfg_.mpc_period_s - 1e-9);
 }
 
@@ -372,7 +373,7 @@ const double *ControlCore::step(const ControlInput &raw, ControlOutput *out) {
       }
     }
     propose_from_plan(in.t_s, &o);
-  } else if (acting && cfg_.mode == Mode::kLut) {
+  } else if (acting && is_lut(cfg_.mode)) {
     o.mode = kCmdFixed;  // a scheduled set point (yaw_command_t has no mode of its own for it)
     propose_from_table(in, &o);
   } else if (acting && is_rl(cfg_.mode)) {

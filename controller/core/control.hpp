@@ -4,7 +4,8 @@
 // rl-direct (yaw rates from the trainer), rl-policy (yaw rates from the embedded C policy); issue 16:
 // mpc-measured (inflow = a classical estimate from the turbines' measurements, inflow_estimator.hpp),
 // lut (a steady yaw table scheduled on the filtered measured wd, with hysteresis, yaw_table.hpp);
-// mpc-adaptive (mpc-measured on the adaptive-bandwidth estimate: the estimator's kAdaptive filter).
+// mpc-adaptive and lut-adaptive (mpc-measured and lut on the adaptive-bandwidth estimate: the
+// estimator's kAdaptive filter).
 // Pure C++, no LCM, no clock: the process layer decodes, waits and publishes. All memory is
 // allocated by the constructor; step() allocates nothing (a test counts).
 #ifndef WAKESTEER_CTRL_CONTROL_HPP
@@ -25,13 +26,14 @@
 
 namespace ctrl {
 
-enum class Mode { kGreedy, kFixed, kMpcIdeal, kMpcEstimate, kMpcPolicy, kRlDirect, kRlPolicy, kMpcMeasured, kLut, kMpcAdaptive };
+enum class Mode { kGreedy, kFixed, kMpcIdeal, kMpcEstimate, kMpcPolicy, kRlDirect, kRlPolicy, kMpcMeasured, kLut, kMpcAdaptive, kLutAdaptive };
 bool parse_mode(const std::string &name, Mode *out);
 const char *mode_name(Mode mode);
 inline bool is_mpc(Mode m) {
   return m == Mode::kMpcIdeal || m == Mode::kMpcEstimate || m == Mode::kMpcPolicy || m == Mode::kMpcMeasured ||
          m == Mode::kMpcAdaptive;
 }
+inline bool is_lut(Mode m) { return m == Mode::kLut || m == Mode::kLutAdaptive; }
 inline bool is_rl(Mode m) { return m == Mode::kRlDirect || m == Mode::kRlPolicy; }
 
 // The same values as yaw_command_t.MODE_* and controller_status_t.FALLBACK_* (the process layer

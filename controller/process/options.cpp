@@ -12,6 +12,10 @@ namespace ctrl {
 
 using wakesteer::cli::to_list;
 
+namespace {
+constexpr double kLutAdaptivePeriod_s = 20.0;  // lut-adaptive's table decisions (see below)
+}  // namespace
+
 const char *controller_usage() {
   return "usage: wakesteer-controller [options]\n"
          "The supervisory controller: answers every farm_measurements_t of its run with a yaw_command_t.\n"
@@ -19,7 +23,8 @@ const char *controller_usage() {
          "                    mpc-measured (the MPC fed an estimate from the turbines' own measurements) |\n"
          "                    lut (a steady yaw table on the filtered measured wd, with hysteresis) |\n"
          "                    mpc-adaptive (mpc-measured on the adaptive estimate: --estimate-filter\n"
-         "                    adaptive, and --estimate-wd all unless given)\n"
+         "                    adaptive, and --estimate-wd all unless given) | lut-adaptive (lut on the\n"
+         "                    adaptive estimate: every vane and a table decision every 20 s unless given)\n"
          "  --yaw LIST        fixed offsets [deg] for --mode fixed\n"
          "  --lut FILE        yaw table for --mode lut (tools/wakesteer lut build; default: the shipped\n"
          "                    models/lut/row3.json of the source tree it was built from)\n"
@@ -62,7 +67,8 @@ const char *controller_usage() {
 bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::string *error) {
   wakesteer::cli::ArgReader args(argc, argv, error);
   std::string turbine_spec, layout_spec;  // resolved after the loop: the layout needs the turbine's D
-  bool estimate_wd_given = false;         // mpc-adaptive reads every vane unless told otherwise
+  bool estimate_wd_given = false;         // the adaptive modes read every vane unless told otherwise
+  bool period_given = false;              // lut-adaptive decides every 20 s unless told otherwise
   while (args.next()) {
     const std::string &arg = args.arg();
     auto value = [&](std::string *v) { return args.value(v); };
@@ -157,6 +163,7 @@ bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::
       if (!number(&o->dt_s, 0.5, 60)) return false;
     } else if (arg == "--period") {
       if (!number(&o->period_s, 1, 3600)) return false;
+      period_given = true;
     } else if (arg == "--no-plausibility") {
       o->plausibility = false;
     } else if (arg == "--start-after") {
@@ -170,7 +177,11 @@ bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::
     }
   }
   if (o->help) return true;
-  if (o->mode == "mpc-adaptive" && !estimate_wd_given) o->estimator.wd_from_all_vanes = true;
+  const bool adaptive_mode = o->mode == "mpc-adaptive" || o->mode == "lut-adaptive";
+  if (adaptive_mode && !estimate_wd_given) o->estimator.wd_from_all_vanes = true;
+  // A table decision costs a lookup: the adaptive estimate is read every 20 s (measured on
+  // validation fields: +0.8 point on the wd ramp, +0.3 on the wander, nothing lost in steady wind).
+  if (o->mode == "lut-adaptive" && !period_given) o->period_s = kLutAdaptivePeriod_s;
   if (o->estimate_correction && o->mode != "mpc-estimate") {
     *error = "--estimate-correction is for --mode mpc-estimate (a correction policy file says so itself)";
     return false;

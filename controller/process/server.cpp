@@ -559,7 +559,7 @@ int run_controller(const ControllerOptions &options) {
     if (cc.mode == Mode::kRlPolicy && !options.yaw_limit_given) cc.yaw_limit_deg = cc.policy->yaw_limit_deg;
   }
   static YawTable table;  // read once, before the loop: a bad file is one line and exit 2
-  if (cc.mode == Mode::kLut) {
+  if (is_lut(cc.mode)) {
     std::string why;
     if (!load_yaw_table(options.lut_path, &table, &why) || !yaw_table_fits(table, cc.x_m, cc.y_m, &why)) {
       std::fprintf(stderr, "wakesteer-controller: --lut: %s\n", why.c_str());

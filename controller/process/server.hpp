@@ -39,7 +39,7 @@ struct ControllerOptions {
   int n_envs = 1;
   int64_t run_id = 0;
   double dt_s = 5.0;
-  double period_s = 60.0;
+  double period_s = 60.0;           // MPC re-plans, table decisions (the paper's 60 s)
   double start_after_s = 0.0;
   bool plausibility = true;  // --no-plausibility turns the measurement checks off
   double yaw_limit_deg = 33.0;

@@ -33,7 +33,7 @@ std::vector<const char *> modes_of(Handler h) {
   switch (h) {
     case Handler::kMeas:
       return {"greedy", "fixed", "mpc-ideal", "mpc-estimate", "mpc-policy", "rl-direct", "rl-policy", "mpc-measured", "lut",
-              "mpc-adaptive"};
+              "mpc-adaptive", "lut-adaptive"};
     case Handler::kTruth: return {"mpc-ideal"};
     case Handler::kEstimate: return {"mpc-estimate", "mpc-estimate", "mpc-policy", "greedy"};
     case Handler::kRates: return {"rl-direct", "rl-direct", "rl-policy"};

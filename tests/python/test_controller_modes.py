@@ -107,3 +107,23 @@ def test_eval_takes_a_list_of_wind_directions(build_dir):
     proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "eval.py"), "--controller",
                            "greedy", "--wd", "265,x"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "--wd" in proc.stderr and "265,x" in proc.stderr
+
+
+RAMP = ["--wd", "270", "--burn-in", "300", "--duration", "600", "--seed", "503",
+        "--scenario", "wd-ramp:260:280:300:900"]  # 2 deg a minute, on a validation field
+
+
+def test_the_adaptive_estimate_follows_a_ramp_the_smooth_one_lags(build_dir):
+    # The same ramp for three estimators: the smooth (EMA 0.3) lags it by several degrees, the
+    # adaptive one's line follows it (read 30 s ahead; mean error well under the fast mean's lag).
+    _need_namespace()
+    smooth = _eval(build_dir, 7944, "--controller", "mpc-measured", *RAMP)["estimate_abs_error"]["wd_deg"]
+    adaptive = _eval(build_dir, 7945, "--controller", "mpc-adaptive", *RAMP)
+    case = adaptive["cases"][0]
+    err = adaptive["estimate_abs_error"]
+    assert smooth > 2.5, smooth
+    assert err["wd_deg"] < 1.5 and err["wd_deg"] < smooth / 2, (err, smooth)
+    assert err["ws_mps"] < 1.0 and err["ti"] < 0.05, err
+    assert "inflow_stale" not in case["fallbacks"], case["fallbacks"]
+    lut = _eval(build_dir, 7946, "--controller", "lut-adaptive", *RAMP)["cases"][0]
+    assert 5.0 < lut["yaw_deg_max_abs"] <= 33.0 + 1e-9 and "inflow_stale" not in lut["fallbacks"]

@@ -45,13 +45,12 @@ SCENARIOS = {
     "wander-unseen": ("wd-wander:255:285:300", (270.0,), 1),  # wider and faster than any training's
 }
 SMOOTH, FAST = [], ["--estimate-ema", "1.0"]  # the classical estimate's EMA weight 0.3 (default) / 1
-ADAPTIVE = ["--estimate-filter", "adaptive", "--estimate-wd", "all"]
 # variant -> (controller mode, controller arguments, shipped policy, label)
 VARIANTS = {
     "greedy": ("greedy", [], None, "greedy"),
     "lut": ("lut", SMOOTH, None, "look-up table, smooth estimate (shipped)"),
     "lut-fast": ("lut", FAST, None, "look-up table, fast estimate"),
-    "lut-adaptive": ("lut", ADAPTIVE, None, "look-up table, adaptive estimate"),
+    "lut-adaptive": ("lut-adaptive", [], None, "look-up table, adaptive estimate (lut-adaptive)"),
     "mpc-ideal": ("mpc-ideal", [], None, "MPC, true inflow (idealised)"),
     "mpc-measured": ("mpc-measured", SMOOTH, None, "MPC, smooth measured estimate (shipped)"),
     "mpc-measured-fast": ("mpc-measured", FAST, None, "MPC, fast measured estimate"),
@@ -156,11 +155,100 @@ def markdown(report: dict) -> str:
             lines.append(f"| {report['labels'][v]} | {g['mean']:+.2f} ± {g['ci95']:.2f} | {g['n']} | " +
                          " | ".join(cells) + f" | {c['yaw_travel_deg_per_h']['mean']:.0f} | {c['v30_pct']:.2f} |")
         lines.append("")
+    if report.get("targets"):
+        lines += ["## Targets of dynamic wake steering", "",
+                  "\"Not below X\": the upper end of the paired 95 % interval of the controller − X is ≥ 0.", "",
+                  "| target | " + " | ".join(report["targets"]) + " |", "|---|" + "---|" * len(report["targets"])]
+        names = list(next(iter(report["targets"].values())))
+        for t in names:
+            cells = []
+            for v, ts in report["targets"].items():
+                x = ts[t]
+                num = (f"{x['mean']:+.2f} ± {x['ci95']:.2f}" if "mean" in x else
+                       f"{x['difference']:+.2f}" if "difference" in x else f"{x['travel']:.0f} vs {x['lut']:.0f}")
+                cells.append(f"{num} {'met' if x['met'] else 'not met'}")
+            lines.append(f"| {t} | " + " | ".join(cells) + " |")
+        lines.append("")
     p = report["provenance"]
     lines += [f"Command: `{p['command']}`; {report['wall_s'] / 60:.0f} min on {p['cpu_model']} "
               f"({report['parallel']} at a time), git {p['git_revision'][:12]}, {p['date']}. Policies: " +
               ", ".join(f"{k} sha256 {v['sha256'][:12]}" for k, v in p["policies"].items()) + "."]
     return "\n".join(lines) + "\n"
+
+
+TARGET_CANDIDATES = ("mpc-adaptive", "lut-adaptive", "sac-mpc")
+
+
+def targets(report: dict, v: str) -> dict:
+    """The dynamic-steering targets for variant v, each with its numbers and whether it is met.
+    "Not below X": the upper end of the paired interval of v - X is >= 0."""
+    sc = report["scenarios"]
+    out = {}
+
+    def pair(name, ref):
+        p = sc[name]["paired"][v][ref]
+        return p["mean"], p["ci95"]
+
+    def gain(name, variant):
+        return sc[name]["controllers"][variant]["gain_pct"]["mean"]
+
+    if "paper" in sc:
+        m, ci = pair("paper", "vs_lut")
+        out["paper_not_below_lut"] = {"mean": m, "ci95": ci, "met": m + ci >= 0}
+        d = gain("paper", v) - gain("paper", "mpc-ideal")
+        out["paper_mean_within_0.5_of_mpc_ideal"] = {"difference": d, "met": d >= -0.5}
+        t, t_lut = (sc["paper"]["controllers"][x]["yaw_travel_deg_per_h"]["mean"] for x in (v, "lut"))
+        out["paper_travel_within_1.5x_lut"] = {"travel": t, "lut": t_lut, "met": t <= 1.5 * t_lut}
+    if "wd-ramp" in sc:
+        m, ci = pair("wd-ramp", "vs_lut_fast")
+        d = gain("wd-ramp", v) - gain("wd-ramp", "mpc-ideal")
+        out["ramp_not_below_lut_fast"] = {"mean": m, "ci95": ci, "met": m + ci >= 0}
+        out["ramp_mean_within_0.5_of_mpc_ideal"] = {"difference": d, "met": d >= -0.5}
+    if "wd-wander" in sc:
+        m, ci = pair("wd-wander", "vs_lut_fast")
+        out["wander_2_above_lut_fast"] = {"mean": m, "ci95": ci, "met": m >= 2.0 and m - ci > 0}
+    for name in sc:
+        if name in ("paper", "wd-ramp", "wd-wander"):
+            continue
+        better = max(("vs_lut", "vs_lut_fast"), key=lambda k: gain(name, REFERENCES[k]))
+        m, ci = pair(name, better)
+        out[f"{name}_not_below_{REFERENCES[better]}"] = {"mean": m, "ci95": ci, "met": m + ci >= 0}
+    return out
+
+
+README_BEGIN = "<!-- benchmark: generated from docs/benchmark.json by tools/wakesteer benchmark, do not edit -->"
+README_END = "<!-- benchmark: end -->"
+README_SCENARIOS = ("paper", "wd-ramp", "wd-wander", "wd-step-up", "ws-step", "ti-step", "wander-unseen")
+
+
+def readme_block(report: dict) -> str:
+    """The README's summary: gain ± 95 % interval per variant and scenario, the yaw travel in the
+    paper's cases, and each variant's verdicts against the better table of each scenario."""
+    scs = [sc for sc in README_SCENARIOS if sc in report["scenarios"]]
+    head = "| controller | " + " | ".join(scs) + " | yaw travel, paper [deg/h] |"
+    lines = [README_BEGIN, head, "|---|" + "---:|" * (len(scs) + 1)]
+    for v in report["variants"]:
+        if v == "greedy":
+            continue
+        cells = []
+        for sc in scs:
+            g = report["scenarios"][sc]["controllers"][v]["gain_pct"]
+            cells.append(f"{g['mean']:+.1f} ± {g['ci95']:.1f}")
+        travel = report["scenarios"]["paper"]["controllers"][v]["yaw_travel_deg_per_h"]["mean"] if "paper" in scs else float("nan")
+        lines.append(f"| {report['labels'][v]} | " + " | ".join(cells) + f" | {travel:.0f} |")
+    n = report["protocol"]["fields_per_scenario"]
+    lines += ["", f"Gain over greedy [%], mean ± 95 % interval over test fields ({', '.join(f'{sc} {n[sc]}' for sc in scs)}); "
+              f"`{report['command']}`, {report['wall_s'] / 60:.0f} min on {report['provenance']['cpu_model']}.",
+              README_END]
+    return "\n".join(lines)
+
+
+def replace_block(text: str, block: str, where: str) -> str:
+    """text with the generated block between the markers replaced; ValueError without them."""
+    i, j = text.find(README_BEGIN), text.find(README_END)
+    if i < 0 or j < i:
+        raise ValueError(f"{where}: no generated block ({README_BEGIN} ... {README_END})")
+    return text[:i] + block + text[j + len(README_END):]
 
 
 def main(argv=None) -> int:
@@ -177,9 +265,16 @@ def main(argv=None) -> int:
     ap.add_argument("--sac-rl-policy", metavar="FILE", help="the SAC-RL policy (default: models/sac-rl/policy.bin)")
     ap.add_argument("--json", help="write the report here (it is printed as well)")
     ap.add_argument("--markdown", help="write the tables here")
+    ap.add_argument("--readme", metavar="FILE", help="replace FILE's generated benchmark block with the summary")
+    ap.add_argument("--render", metavar="JSON", help="run nothing: write --markdown / --readme from this report")
     ap.add_argument("--timeout", type=float, default=1800.0, help="wall seconds an evaluation may take")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     a = ap.parse_args(argv)
+    if a.render:
+        import json
+        report = json.loads(pathlib.Path(a.render).read_text())
+        write_outputs(report, a.markdown, a.readme)
+        return 0
     if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
         ap.error("no private LCM URL: run it as `tools/wakesteer benchmark`")
     from wakesteer.trainer import fields as fieldsmod
@@ -232,10 +327,23 @@ def main(argv=None) -> int:
               "parallel": a.parallel, "wall_s": round(time.time() - t0, 1),
               "provenance": provenance(command, used, cwd=REPO),
               "scenarios": {sc: scenario_report({v: done[(sc, v)] for v in variants}, variants) for sc in scenarios}}
-    if a.markdown:
-        pathlib.Path(a.markdown).write_text(markdown(report))
+    if all(r in variants for r in REFERENCES.values()):
+        report["targets"] = {v: targets(report, v) for v in TARGET_CANDIDATES if v in variants}
+    write_outputs(report, a.markdown, a.readme)
     emit(report, a.json)
     return 0
+
+
+def write_outputs(report: dict, markdown_path=None, readme_path=None) -> None:
+    if readme_path:  # checked first: a README without the block is refused before anything is written
+        readme = pathlib.Path(readme_path)
+        try:
+            text = replace_block(readme.read_text(), readme_block(report), readme_path)
+        except (OSError, ValueError) as e:
+            raise SystemExit(f"wakesteer benchmark: --readme: {e}") from None
+        readme.write_text(text)
+    if markdown_path:
+        pathlib.Path(markdown_path).write_text(markdown(report))
 
 
 if __name__ == "__main__":
