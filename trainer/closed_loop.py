@@ -112,7 +112,7 @@ ESTIMATOR_FLAGS = {
     "estimate_ws_change": ("--estimate-ws-change", 0.01, 30.0,
                            "--estimate-filter adaptive: a change of ws [m/s] (default 0.5)"),
     "estimate_wd_lead": ("--estimate-wd-lead", 0.0, 3600.0,
-                         "--estimate-filter adaptive: a trending wd read this far ahead [s] (default 30)"),
+                         "--estimate-filter adaptive: a trending wd read this far ahead [s] (default 60)"),
     "mpc_period": ("--period", 5.0, 3600.0, "the MPC's re-plan period and the table's decision period [s] "
                                             "(default 60, the paper's)"),
 }

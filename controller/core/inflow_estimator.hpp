@@ -54,7 +54,9 @@ struct InflowEstimatorConfig {
   double wd_change_deg = 3.5;     //   a change of wd: the newest window this far from the segment's
                                   //   prediction (a 40 s mean of all vanes scatters ~0.7 deg)
   double ws_change_mps = 0.5;     //   likewise for ws
-  double wd_lead_s = 30.0;        //   a trending wd read this far ahead (half the MPC's period)
+  double wd_lead_s = 60.0;        //   a trending wd read this far ahead: half a plan period plus
+                                  //   part of a wake's travel to the next turbine (5 D: ~110 s); on
+                                  //   validation fields 60 s gained 1.7 points on the ramp over 30 s
   double wd_trend_t = 2.5;        //   a line when |slope| > this x its (inflated) standard error
 };
 

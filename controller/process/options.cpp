@@ -37,7 +37,7 @@ const char *controller_usage() {
          "                    its trend; --estimate-segment S (600) the longest segment,\n"
          "                    --estimate-fast-window S (40) the change test's window, --estimate-wd-change\n"
          "                    DEG (3.5) and --estimate-ws-change MPS (0.5) its thresholds, --estimate-wd-lead\n"
-         "                    S (30) how far ahead a trending wd is read\n"
+         "                    S (60) how far ahead a trending wd is read\n"
          "  --estimate-correction  mpc-estimate: the trainer's inflow_estimate_t (SOURCE_CORRECTION) is a\n"
          "                    correction (dws, dwd, dti) to that classical estimate, not the estimate\n"
          "  --policy FILE     policy file (WSPOLICY) for mpc-policy / rl-policy; default: the compiled-in one\n"

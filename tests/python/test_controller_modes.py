@@ -115,10 +115,11 @@ RAMP = ["--wd", "270", "--burn-in", "300", "--duration", "600", "--seed", "503",
 
 def test_the_adaptive_estimate_follows_a_ramp_the_smooth_one_lags(build_dir):
     # The same ramp for three estimators: the smooth (EMA 0.3) lags it by several degrees, the
-    # adaptive one's line follows it (read 30 s ahead; mean error well under the fast mean's lag).
+    # adaptive one's line follows it (mean error well under the fast mean's lag).
     _need_namespace()
     smooth = _eval(build_dir, 7944, "--controller", "mpc-measured", *RAMP)["estimate_abs_error"]["wd_deg"]
-    adaptive = _eval(build_dir, 7945, "--controller", "mpc-adaptive", *RAMP)
+    # read at the present (no lead) to compare with the truth of the solve's moment
+    adaptive = _eval(build_dir, 7945, "--controller", "mpc-adaptive", "--estimate-wd-lead", "0", *RAMP)
     case = adaptive["cases"][0]
     err = adaptive["estimate_abs_error"]
     assert smooth > 2.5, smooth
