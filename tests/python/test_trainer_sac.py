@@ -1,7 +1,7 @@
 """Trainer SAC: config, replay buffer, agent, exact resume from a checkpoint, kill -9 and resume.
 
-Small networks (hidden 64, batch 32) keep these fast; the learning check on Pendulum-v1 is
-tools/bench/bench_sac_pendulum.py, not a default test."""
+Small networks (hidden 64, batch 32) keep these fast. That SAC learns is test_sac_learning.py's
+(a small task, in the default suite); the fuller check on Pendulum-v1 is tools/bench/bench_sac_pendulum.py."""
 import json
 import os
 import pathlib
