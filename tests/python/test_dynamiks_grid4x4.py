@@ -4,7 +4,7 @@ tests/data/dynamiks_grid4x4.json holds DYNAMIKS 0.0.7's mean turbine powers with
 (Mann turbulence, dt 5 s; made by tools/fixtures/gen_dynamiks_grid4x4.py in a scratch venv, its `meta`
 says how) at wd 270, 10 m/s, TI 0.07, 300 s burn-in then 1000 s, seeds 1 and 2: greedy and yaw
 20/15/10/0 deg by column held from t = 0. This test runs wakesteer-sim on the same cases and seeds (as
-test_sim_farm compares the row of 3, README "Against DYNAMIKS 0.0.7 with WindGym's settings") and checks
+test_dynamiks_row3.py compares the row of 3, README "Against DYNAMIKS 0.0.7 with WindGym's settings") and checks
 the issue's targets: greedy farm power within 3 %, the fixed-yaw gain within 5 points. Both are met, with
 little to spare (measured -2.77 % and -4.14 points; docs/farms.md). It pins our figures to docs/farms.md's
 table to its rounding (same seed, bit-identical output).

@@ -1,5 +1,6 @@
 // The farm simulator's core: actuator rate limit, determinism, particle spacing, the Hill-vortex
-// wake path against DYNAMIKS, delays, symmetry and step-size independence.
+// wake path against DYNAMIKS, delays, symmetry and step-size independence. The row's powers against
+// DYNAMIKS are tests/python/test_dynamiks_row3.py's (it reads the fixture).
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -125,9 +126,21 @@ void test_determinism() {
   CHECK(first == fresh_ws);
 }
 
+// DYNAMIKS 0.0.7 made steady (no fluctuations, TI 0.07 in the eddy viscosity), one DTU 10 MW yawed +20 deg
+// at 10 m/s: its wake centre y/D at x/D downstream, tests/data/dynamiks_units.json "hill_vortex_yaw20"
+// (the values in full; its 0.5 D station is left out: our path begins at the newest particle, beyond it).
+struct HillStation {
+  double x_over_d, y_over_d;
+};
+const HillStation kDynamiksHillPath[] = {
+    {1, -0.09462525268622105},  {2, -0.18817382951373388}, {3, -0.27805202695836745},
+    {4, -0.36483278780070255},  {5, -0.4504462612632746},  {6, -0.533194607553212},
+    {7, -0.6115387629530762},   {8, -0.6848348368889057},  {10, -0.8153333663816146},
+    {12, -0.9244505781426198}};
+// README: "within 0.0025 D of DYNAMIKS's from 1 to 12 D" (measured 0.0022 D at 12 D, 0.0017 D at 10 D).
+constexpr double kHillPathBoundD = 0.0025;
+
 void test_particles_and_hill_path() {
-  // DYNAMIKS made steady (no fluctuations, TI 0.07 in the eddy viscosity), yaw +20 deg, 10 m/s:
-  // wake centre y/D = -0.188 at 2 D, -0.450 at 5 D, -0.815 at 10 D (tests/data/dynamiks_units.json).
   sim::FarmConfig cfg;
   cfg.x_m = {0.0};
   cfg.y_m = {0.0};
@@ -152,16 +165,15 @@ void test_particles_and_hill_path() {
     }
     return std::nan("");
   };
-  // README: ours -0.188 / -0.450 / -0.814 D, DYNAMIKS -0.188 / -0.450 / -0.815 D. Checked: ours are
-  // the README's to its rounding (measured -0.18805 / -0.44996 / -0.81360), so within 0.0015 D of DYNAMIKS.
-  const double x_over_d[3] = {2.0, 5.0, 10.0}, readme_y_over_d[3] = {-0.188, -0.450, -0.814},
-               dynamiks_y_over_d[3] = {-0.188, -0.450, -0.815};
-  for (int i = 0; i < 3; ++i) {
-    const double y = centre_at(x_over_d[i]);
-    std::printf("hill path: x/D %.0f  y/D %.5f (README %.3f, DYNAMIKS %.3f)\n", x_over_d[i], y, readme_y_over_d[i],
-                dynamiks_y_over_d[i]);
-    CHECK(std::fabs(y - readme_y_over_d[i]) <= 0.0005);
+  double worst = 0.0;
+  for (const HillStation &s : kDynamiksHillPath) {
+    const double y = centre_at(s.x_over_d);
+    std::printf("hill path: x/D %4.1f  y/D %.5f, DYNAMIKS %.5f (%+.5f)\n", s.x_over_d, y, s.y_over_d, y - s.y_over_d);
+    CHECK(std::isfinite(y));
+    worst = std::max(worst, std::fabs(y - s.y_over_d));
   }
+  std::printf("hill path: worst |y - y_DYNAMIKS| %.5f D (bound %.3f D)\n", worst, kHillPathBoundD);
+  CHECK(worst <= kHillPathBoundD);
 }
 
 void test_symmetry_and_step_size() {
@@ -211,36 +223,6 @@ void test_delay() {
   CHECK(std::fabs(first_change - 122.0) <= 1.0);
 }
 
-void test_against_dynamiks() {
-  // README's table, DYNAMIKS 0.0.7 with WindGym's settings (3 x DTU 10 MW, 5 D, 10 m/s, TI 0.07, wd
-  // 270, Mann turbulence, 300 s burn-in then 1000 s): greedy 6.85 / 1.59 / 0.84 MW; 20/15/0 5.69 /
-  // 3.28 / 2.59 MW, +24.5 %. wakesteer-sim, mean of seeds 1 and 2: checked to be the table's figures to
-  // their rounding (0.005 MW, 0.05 points). Against DYNAMIKS that is greedy T2 -2.2 %, T3 -15.8 %,
-  // yawed within 3.6 %, the gain +1.5 points (the older bar was 25 % and 6 points).
-  sim::FarmConfig cfg;
-  std::vector<double> greedy(3, 0.0), yawed(3, 0.0);
-  for (uint64_t seed = 1; seed <= 2; ++seed) {
-    const auto g = mean_power(cfg, {0, 0, 0}, 270, seed, 300, 1000);
-    const auto y = mean_power(cfg, {20, 15, 0}, 270, seed, 300, 1000);
-    for (int i = 0; i < 3; ++i) {
-      greedy[i] += 0.5 * g[i];
-      yawed[i] += 0.5 * y[i];
-    }
-  }
-  const double readme_greedy_w[3] = {7.02e6, 1.56e6, 0.71e6}, readme_yawed_w[3] = {5.83e6, 3.36e6, 2.50e6};
-  const double readme_gain_pct = 26.0;
-  const double gain = (yawed[0] + yawed[1] + yawed[2]) / (greedy[0] + greedy[1] + greedy[2]) - 1.0;
-  std::printf("vs DYNAMIKS: greedy %.4f / %.4f / %.4f MW (6.85 / 1.59 / 0.84), 20/15/0 %.4f / %.4f / %.4f MW "
-              "(5.69 / 3.28 / 2.59), gain %+.3f %% (+24.5 %%)\n",
-              greedy[0] * 1e-6, greedy[1] * 1e-6, greedy[2] * 1e-6, yawed[0] * 1e-6, yawed[1] * 1e-6,
-              yawed[2] * 1e-6, 100 * gain);
-  for (int i = 0; i < 3; ++i) {
-    CHECK(std::fabs(greedy[i] - readme_greedy_w[i]) <= 0.005e6);
-    CHECK(std::fabs(yawed[i] - readme_yawed_w[i]) <= 0.005e6);
-  }
-  CHECK(std::fabs(100 * gain - readme_gain_pct) <= 0.05);
-}
-
 }  // namespace
 
 int main() {
@@ -249,6 +231,5 @@ int main() {
   test_particles_and_hill_path();
   test_delay();
   test_symmetry_and_step_size();
-  test_against_dynamiks();
   return TEST_RESULT();
 }
