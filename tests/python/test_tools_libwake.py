@@ -1,6 +1,6 @@
 """The libwake tools as a user runs them: wake-eval (JSON lines), the steady yaw optimum of the
-paper's case (PyWake's answer: -14.6/-17.5 deg, +24.05 % at wd 265; -16.1/-23.8 deg, +11.4 % at 270),
-and the benchmark's JSON."""
+paper's case against PyWake's (tests/data/pywake_steady_yaw.json: -14.58/-17.47 deg, +24.05 % at wd 265;
+-16.05/-23.78 deg, +11.39 % at 270), and the benchmark's JSON."""
 import json
 import os
 import subprocess
@@ -96,17 +96,40 @@ def test_wake_eval_turbines(build_dir, test_data_dir, tmp_path):
     assert out[8] == out[9] and out[8]["power_w"][0] == pytest.approx(6849310.0)
 
 
-def test_steady_yaw_optimum_matches_pywake(build_dir):
+# README: the optimum's farm power within 1e-9 relative of PyWake's, its yaws within 0.001 deg.
+STEADY_OPTIMUM_POWER_RTOL = 1e-9
+STEADY_OPTIMUM_YAW_DEG = 0.001
+
+
+def test_steady_yaw_optimum_matches_pywake(build_dir, test_data_dir):
+    """wakesteer-steady-yaw (NLopt DIRECT, then BOBYQA, on libwake) finds PyWake 2.6.20's optimum of the
+    paper's row: tests/data/pywake_steady_yaw.json, an independent search on PyWake itself (a 0.5 deg grid,
+    then Nelder-Mead; tools/fixtures/gen_pywake_steady_yaw.py), wd 265/270/275, the tool's default model
+    and the MPC's. At wd 270 the row is mirror-symmetric and either optimum is PyWake's."""
+    ref = json.loads((test_data_dir / "pywake_steady_yaw.json").read_text())
+    assert ref["meta"]["py_wake_version"] == "2.6.20"
     exe = build_dir / "tools" / "wakesteer-steady-yaw"
-    proc = subprocess.run([str(exe), "--model", "bastankhah-jimenez", "--wd", "265,270", "--json"],
-                          capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 0, proc.stderr
-    rows = {r["wd_deg"]: r for r in map(json.loads, proc.stdout.splitlines())}
-    assert rows[265]["gain_pct"] == pytest.approx(24.05, abs=0.02)
-    np.testing.assert_allclose(rows[265]["yaw_deg"][:2], [-14.6, -17.5], atol=0.15)
-    assert rows[270]["gain_pct"] == pytest.approx(11.4, abs=0.05)
-    np.testing.assert_allclose(rows[270]["yaw_deg"][:2], [-16.1, -23.8], atol=0.15)
-    assert all(abs(y) <= 33.0 for r in rows.values() for y in r["yaw_deg"])
+    worst_power, worst_yaw = 0.0, 0.0
+    for model in sorted({c["model"] for c in ref["cases"]}):
+        cases = [c for c in ref["cases"] if c["model"] == model]
+        proc = subprocess.run([str(exe), "--model", model, "--wd", ",".join(f"{c['wd_deg']:g}" for c in cases),
+                               "--json"], capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        rows = {r["wd_deg"]: r for r in map(json.loads, proc.stdout.splitlines())}
+        for c in cases:
+            r = rows[c["wd_deg"]]
+            assert (r["ws_mps"], r["ti"]) == (c["ws_mps"], c["ti"]) and c["bound_deg"] == 33.0
+            yaw, ref_yaw = np.array(r["yaw_deg"], dtype=float), np.array(c["yaw_deg"], dtype=float)
+            if c["wd_deg"] == 270.0 and yaw[0] * ref_yaw[0] < 0:
+                yaw = -yaw  # the mirror optimum
+            assert r["greedy_w"] == pytest.approx(c["greedy_w"], rel=STEADY_OPTIMUM_POWER_RTOL)
+            worst_power = max(worst_power, abs(r["optimal_w"] / c["optimal_w"] - 1))
+            worst_yaw = max(worst_yaw, float(np.max(np.abs(yaw - ref_yaw))))
+            assert abs(r["gain_pct"] - c["gain_pct"]) <= 1e-4 + 100 * 2 * STEADY_OPTIMUM_POWER_RTOL  # printed to 1e-4
+            assert all(abs(y) <= 33.0 for y in r["yaw_deg"])
+    print(f"steady optimum against PyWake: worst power {worst_power:.1e} relative, worst yaw {worst_yaw:.1e} deg")
+    assert worst_power <= STEADY_OPTIMUM_POWER_RTOL
+    assert worst_yaw <= STEADY_OPTIMUM_YAW_DEG
 
 
 def test_steady_yaw_rejects_bad_flags(build_dir):
