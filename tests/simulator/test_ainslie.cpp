@@ -130,8 +130,12 @@ const RefExtra kRefExtra[2] = {
       {40, 0.090658135288231079, 0.090658135288231079}}},
 };
 
+// README: "the marching matches jDWM 0.8 to 2e-13, its boundary condition to 2e-12".
+constexpr double kMarchingBound = 2e-13;
+constexpr double kBoundaryConditionBound = 2e-12;
+
 // (1) Boundary condition for Ct 0.814 vs DYNAMIKS. Same formulas, so agreement is to round-off
-// (measured: a 8e-14, U 1.1e-12; the U residue is scipy.quad's tolerance in DYNAMIKS' a_hat).
+// (measured: a 7.6e-14, U 1.06e-12; the U residue is scipy.quad's tolerance in DYNAMIKS' a_hat).
 void test_boundary_condition() {
   const sim::AinslieConfig cfg;
   const sim::AinslieProfile p(cfg, 0.814, 0.07);
@@ -147,8 +151,8 @@ void test_boundary_condition() {
     CHECK(p.V()[i] == 0.0);
   }
   std::printf("(1) boundary condition Ct 0.814: max |a - a_ref| = %.2e, max |U0 - U0_ref| = %.2e\n", da, du);
-  CHECK(da < 1e-10);
-  CHECK(du < 1e-10);
+  CHECK(da <= kMarchingBound);
+  CHECK(du <= kBoundaryConditionBound);
   CHECK(p.induction()[0] == 0.0 && p.U()[0] == 1.0);  // root correction: no induction on the axis
   CHECK(p.x_R() == 0.0 && p.n_steps() == 0);
   // The area mean of the (continuous) corrected induction is a(Ct); the piecewise-linear grid
@@ -171,7 +175,8 @@ void test_boundary_condition() {
 
 // (2) Downstream deficits vs DYNAMIKS at the JSON's stations (marched in increasing order as
 // DYNAMIKS did). Measured |diff| <= 1.5e-13 for centreline/max deficit, width exact, viscosity
-// 5e-16; disc average 5e-7 (DYNAMIKS' "exact" disc integral vs our exact piecewise-linear one).
+// 5e-16, full profiles 1.6e-13; disc average 5e-7 (DYNAMIKS' "exact" disc integral vs our exact
+// piecewise-linear one: a different quadrature, not the marching).
 void test_downstream_vs_dynamiks() {
   const sim::AinslieConfig cfg;
   sim::AinslieProfile p(cfg, 0.814, 0.07);
@@ -190,11 +195,11 @@ void test_downstream_vs_dynamiks() {
   }
   std::printf("    max |diff|: centreline %.1e, max deficit %.1e, disc avg %.1e, width %.1e, visc %.1e\n", d_c,
               d_m, d_d, d_w, d_v);
-  CHECK(d_c < 1e-9);
-  CHECK(d_m < 1e-9);
-  CHECK(d_d < 2e-6);
-  CHECK(d_w < 1e-9);
-  CHECK(d_v < 1e-12);
+  CHECK(d_c <= kMarchingBound);
+  CHECK(d_m <= kMarchingBound);
+  CHECK(d_d < 1e-6);
+  CHECK(d_w <= 1e-15);
+  CHECK(d_v <= kMarchingBound);
 
   // Full profiles at 2, 5, 10 D (fresh profiles marched straight there).
   double du = 0, dv = 0;
@@ -207,8 +212,8 @@ void test_downstream_vs_dynamiks() {
     }
   }
   std::printf("    profiles 2/5/10 D: max |U - U_ref| %.1e, max |V - V_ref| %.1e\n", du, dv);
-  CHECK(du < 1e-9);
-  CHECK(dv < 1e-9);
+  CHECK(du <= kMarchingBound);
+  CHECK(dv <= kMarchingBound);
 
   // Two more states computed with jDWM (see kRefExtra), incl. the clipped induction.
   double de = 0;
@@ -221,7 +226,7 @@ void test_downstream_vs_dynamiks() {
     }
   }
   std::printf("    jDWM Ct 1.1/TI 0.05 and Ct 0.4/TI 0.14: max |diff| %.1e\n", de);
-  CHECK(de < 1e-9);
+  CHECK(de <= kMarchingBound);
 }
 
 // (3) Physics: momentum-deficit conservation in the far wake, recovery, TI dependence.
