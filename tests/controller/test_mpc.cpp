@@ -185,10 +185,9 @@ RandomCase random_case(std::mt19937_64 &rng, ctrl::Mpc &mpc) {
 
 // Turbine j's sub-problem cost (the receivers of R(j) re-evaluated from saved states, the others'
 // sums kept) against the full cost of the same plan, and a solve's J against the full cost of its
-// plan, on random 16- and 80-turbine farms: equal to the reach tolerance's effect (1e-12 of ws in
-// a wake), far below anything a plan decides on.
+// plan, on random 16- and 80-turbine farms: bitwise equal (README, docs/farms.md), the wakes the
+// reach tolerance (1e-12 of ws) leaves out being below the sums' round-off.
 void test_incremental_cost_equals_full_cost() {
-  constexpr double kMaxRelative = 1e-10;
   std::mt19937_64 rng(21);
   std::uniform_real_distribution<double> unit(0, 1);
   double worst = 0.0;
@@ -232,14 +231,14 @@ void test_incremental_cost_equals_full_cost() {
     }
   }
   std::printf("incremental vs full cost, %d comparisons on 16 and 80 turbines: worst %.2e relative\n", compared, worst);
-  CHECK(worst < kMaxRelative);
+  CHECK(worst == 0.0);
 }
 
 // The reach sets are conservative: a turbine outside R(j) gets no change of its power at any step
-// when j's plan changes (the full evaluation, every wake counted), beyond the tolerance's effect; the
-// sets are not the whole farm (the check has turbines to check), and turbines inside do change.
+// when j's plan changes (the full evaluation, every wake counted), not by a bit: the wakes left out
+// (below 1e-12 of ws) are below the sums' round-off (README); the sets are not the whole farm (the
+// check has turbines to check), and turbines inside do change.
 void test_reach_sets_are_conservative() {
-  constexpr double kMaxChangeW = 1e-3;  // 1e-12 of ws in a wake moves a 10 MW turbine by ~1e-5 W
   std::mt19937_64 rng(23);
   std::uniform_real_distribution<double> unit(0, 1);
   double worst_outside_w = 0.0, largest_inside_w = 0.0;
@@ -280,7 +279,7 @@ void test_reach_sets_are_conservative() {
   std::printf("reach sets: %ld turbines outside, their largest power change %.2e W; inside up to %.3g kW\n", outside,
               worst_outside_w, largest_inside_w * 1e-3);
   CHECK(outside > 100);
-  CHECK(worst_outside_w <= kMaxChangeW);
+  CHECK(worst_outside_w == 0.0);
   CHECK(largest_inside_w > 1e4);
 }
 
