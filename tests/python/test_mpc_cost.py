@@ -59,11 +59,12 @@ def test_against_independent_pywake_mpc(build_dir, test_data_dir):
 
 def test_solve_close_to_the_independent_optimum(build_dir, test_data_dir):
     """The MPC's back-to-front DIRECT (40 evaluations a turbine) against scipy's DIRECT with 2000 a
-    turbine on the PyWake implementation: within 0.5 % of its J."""
+    turbine on the PyWake implementation: within 0.2 % of its J (README, docs/results.md; measured
+    -0.01 ... -0.16 % on the four solves), the hold cost within the cost's 1e-8 (measured 6e-11)."""
     solves = json.loads((test_data_dir / "mpc_cost_cases.json").read_text())["solves"]
     lines = [json.dumps({"wd_deg": s["wd_deg"], "ws_mps": s["ws_mps"], "ti": s["ti"], "dt_s": s["dt_s"],
                          "yaw0_deg": s["yaw0_deg"], "model": s["model"], "solve": True}) for s in solves]
     for ref, got in zip(solves, run_tool(build_dir, lines)):
-        assert got["J_hold"] == pytest.approx(ref["J_hold"], rel=1e-6)
-        assert got["J_opt"] >= ref["J_opt"] * (1 - 0.005), (ref["model"], ref["wd_deg"])
+        assert got["J_hold"] == pytest.approx(ref["J_hold"], rel=1e-8)
+        assert got["J_opt"] >= ref["J_opt"] * (1 - 0.002), (ref["model"], ref["wd_deg"])
         assert max(abs(a - b) for a, b in zip(got["final_yaw_deg"], ref["final_yaw_deg"])) < 3.0
