@@ -61,7 +61,7 @@ void test_hold_cost_and_paper_optimum() {
 
 // For each turbine's sub-problem of the back-to-front pass, DIRECT's best value is within 0.13 % of
 // the best point of a dense 61 x 21 grid over the same bounds, the others at the plan they had at
-// that moment (README: "each sub-problem within 0.12 % of a 61 x 21 grid"; measured 0.121 %).
+// that moment (README: "each sub-problem within 0.13 % of a 61 x 21 grid"; measured 0.121 %).
 void test_quality_against_grid() {
   constexpr double kMaxGapToGrid = 0.0013;
   ctrl::Mpc mpc(ctrl::MpcConfig{}, kRowX, kRowY);
