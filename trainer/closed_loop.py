@@ -152,6 +152,22 @@ def controller_settings_args(args, parser=None) -> list:
     return out
 
 
+def estimator_args_from_text(text: str) -> list:
+    """The controller's arguments for a string of add_estimator_arguments' flags, e.g.
+    "--estimate-filter adaptive --estimate-wd all" (a config's or an env's); ValueError naming what
+    is wrong."""
+    import argparse
+    import shlex
+
+    class _Parser(argparse.ArgumentParser):
+        def error(self, message):
+            raise ValueError(f"estimator settings {text!r}: {message}")
+
+    parser = _Parser(prog="estimator settings", add_help=False)
+    add_estimator_arguments(parser)
+    return controller_settings_args(parser.parse_args(shlex.split(text or "")))
+
+
 def solve_budget_args(budget_ms: Optional[float]) -> list:
     """The controller's arguments for a solve budget ([]: its default, 1000 ms)."""
     return [] if budget_ms is None else ["--solve-budget-ms", repr(float(budget_ms))]

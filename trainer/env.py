@@ -73,6 +73,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from . import closed_loop
 from . import fields as fieldsmod
 from . import obs as obsmod
 from . import scenarios
@@ -122,7 +123,7 @@ class WakeFarmVecEnv(VectorEnv):
                  inflow_ranges: Optional[dict] = None, wd_action: str = "absolute", wd_relative_deg: float = 5.0,
                  inflow_action: str = "estimate", correction_ranges: Optional[dict] = None,
                  reward_offset: float = 0.0, share_url: bool = False, layout: str = "", turbine: str = "",
-                 training_fields=fieldsmod.DEFAULT_TRAINING):
+                 training_fields=fieldsmod.DEFAULT_TRAINING, estimator: str = ""):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {sorted(MODES)}")
         self.scenario_mix = scenarios.parse_mix(scenario)  # ValueError: a clear one-line reason
@@ -171,6 +172,10 @@ class WakeFarmVecEnv(VectorEnv):
             self.wd_relative = False
             self.inflow_ranges = obsmod.check_correction_ranges(correction_ranges or obsmod.CORRECTION_RANGES)
             extra_controller_args = ("--estimate-correction", *extra_controller_args)
+        # The controller's classical estimator and re-plan period (closed_loop.ESTIMATOR_FLAGS), e.g.
+        # "--estimate-ema 1" or "--estimate-filter adaptive --estimate-wd all": what a correction
+        # corrects, and the estimate mpc-measured / lut use; "" the controller's defaults.
+        extra_controller_args = (*closed_loop.estimator_args_from_text(estimator), *extra_controller_args)
         self.actions_per_episode = int(round(episode_s / period_s))
         if self.actions_per_episode < 1 or abs(self.actions_per_episode * period_s - episode_s) > 1e-9:
             raise ValueError(f"episode_s must be a positive multiple of {period_s:g} s in {mode}")

@@ -51,6 +51,8 @@ FARM_DEFAULTS = {
         "turbine": "dtu10mw",       # its turbine (--turbine: dtu10mw | v80 | PATH:D=<m>:hub=<m>)
         "yaw_limit_deg": 33.0,
         "sim_workers": 1,           # simulator processes the envs are split over (--env-ids blocks)
+        "estimator": "",            # the controller's estimator settings, e.g. "--estimate-filter adaptive
+                                    # --estimate-wd all" (closed_loop.ESTIMATOR_FLAGS): what a correction corrects
         "training_fields": fieldsmod.DEFAULT_TRAINING,  # turbulence field ids episodes draw from
                                     # (ids >= 1000: validation and test ids are refused; fields.py)
         "obs_window_s": 0.0,        # observation: rolling means over this many seconds of 5 s
@@ -117,6 +119,10 @@ def load_config(path=None, overrides=()) -> dict:
     if not f["wd_min_deg"] <= f["wd_max_deg"]:
         raise config_mod.ConfigError("config: farm.wd_min_deg > farm.wd_max_deg")
     try:
+        closed_loop.estimator_args_from_text(f["estimator"])
+    except ValueError as err:
+        raise config_mod.ConfigError(f"config: farm.estimator: {err}") from None
+    try:
         check_fields(cfg)
     except ValueError as err:
         raise config_mod.ConfigError(f"config: {err}") from None
@@ -156,7 +162,7 @@ def make_vec_env(cfg: dict):
                           wd_action=f["wd_action"], wd_relative_deg=f["wd_relative_deg"],
                           inflow_action=f["inflow_action"], correction_ranges=correction_ranges(cfg),
                           reward_offset=f["reward_offset"], layout=f["layout"], turbine=f["turbine"],
-                          training_fields=f["training_fields"])
+                          training_fields=f["training_fields"], estimator=f["estimator"])
 
 
 def check_fields(cfg: dict) -> None:
@@ -294,6 +300,7 @@ def evaluate_policy(cfg: dict, actor, outdir, label: str = "") -> dict:
     return closed_loop.run_cases(POLICY_CONTROLLER[mode], eval_wds(cfg), ws_mps=e["ws_mps"], ti=e["ti"],
                                  seed=e["seed"], burn_in_s=e["burn_in_s"], duration_s=e["duration_s"],
                                  model=cfg["farm"]["model"], policy=info["policy_bin"], traces=bool(e["traces"]),
+                                 controller_args=closed_loop.estimator_args_from_text(cfg["farm"]["estimator"]),
                                  tool="wakesteer train", **farm_kwargs(cfg))
 
 

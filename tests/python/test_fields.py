@@ -59,6 +59,9 @@ def test_training_on_reserved_fields_is_refused():
         farm.load_config(None, ["farm.training_fields=1000-1002,3"])
     with pytest.raises(ConfigError, match="eval.seed: field 1 is a test field"):
         farm.load_config(None, ["eval.seed=1"])
+    with pytest.raises(ConfigError, match="farm.estimator: .*--estimate-ema 7"):
+        farm.load_config(None, ["farm.estimator=--estimate-ema 7"])
+    assert farm.load_config(None, ["farm.estimator=--estimate-filter adaptive"])["farm"]["estimator"]
     cfg = farm.load_config(None, [])
     assert fields.parse(cfg["farm"]["training_fields"]) == list(range(1000, 1016))
     assert fields.role(cfg["eval"]["seed"]) == "validation"
