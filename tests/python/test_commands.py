@@ -153,13 +153,14 @@ def test_demo_table_is_the_readmes(tmp_path):
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     readme_table = _readme_demo_table()
-    assert [row.split()[0] for row in readme_table[1:]] == ["greedy", "idealised", "SAC-MPC", "SAC-RL"]
+    assert [row.split()[0] for row in readme_table[1:]] == ["greedy", "idealised", "lut-adaptive", "mpc-adaptive",
+                                                            "SAC-MPC", "SAC-RL"]
     printed = proc.stdout.splitlines()
     start = printed.index(readme_table[0])
     assert printed[start:start + len(readme_table)] == readme_table
     demo = json.loads((tmp_path / "demo.json").read_text())
     _assert_all_finite(demo["table"])
-    assert list(demo["table"]) == ["greedy", "idealised MPC", "SAC-MPC", "SAC-RL"]
+    assert list(demo["table"]) == ["greedy", "idealised MPC", "lut-adaptive", "mpc-adaptive", "SAC-MPC", "SAC-RL"]
     for row, (name, figures) in zip(readme_table[1:], demo["table"].items()):
         assert row.startswith(name)
         cells = row[len(name):].split()
@@ -185,7 +186,8 @@ def test_demo_on_another_farm(tmp_path):
                                    "the controller refuses a policy for another turbine count" in n for n in notes), notes
     demo = json.loads((tmp_path / "demo.json").read_text())
     assert (demo["layout"], demo["turbine"], demo["n_turbines"]) == ("0,0;400,0", "v80", 2)
-    assert list(demo["table"]) == ["greedy", "idealised MPC"] and demo["table"]["idealised MPC"]["gain_mean_pct"] > 0
+    assert list(demo["table"]) == ["greedy", "idealised MPC", "mpc-adaptive"]
+    assert demo["table"]["idealised MPC"]["gain_mean_pct"] > 0
     assert "(paper:" not in proc.stdout
     assert (tmp_path / "yaw_270.png").read_bytes()[:8] == PNG_MAGIC
 

@@ -105,6 +105,9 @@ def why_not_on(model: str, farm: tuple, n_turbines: int) -> str:
 def plan_of(farm: tuple, n_turbines: int) -> list:
     """(name, controller, policy file) to run: the baselines, then the shipped policies made for this farm."""
     plan = [("greedy", "greedy", None), ("idealised MPC", "mpc-ideal", None)]
+    if same_farm(farm, ("row3", "dtu10mw")):  # the shipped table is the paper's row's
+        plan.append(("lut-adaptive", "lut-adaptive", None))
+    plan.append(("mpc-adaptive", "mpc-adaptive", None))
     for name, ctrl, model in (("SAC-MPC", "mpc-policy", "sac-mpc"), ("SAC-RL", "rl-policy", "sac-rl")):
         policy = REPO / "models" / model / "policy.bin"
         if not policy.is_file():
