@@ -17,6 +17,7 @@ struct lw_source_state {
   double jimenez_a;         // cos^2(yaw) sin(yaw) ct / 2: the Jiménez angle at the rotor
   double hill_sin;          // sin(theta) sign for GCL Hill (signed: +/-|sin yaw|)
   double hill_cos;          // cos(theta) = |cos yaw|
+  double crespo_scale;      // c0 a^c1 TI^c2: the source's part of Crespo-Hernandez's added TI
 };
 
 struct lw_context {

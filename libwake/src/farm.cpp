@@ -9,6 +9,8 @@
 namespace libwake {
 namespace {
 
+constexpr double kExpIsZeroBelow = -746.0;  // exp(-746) < half the smallest subnormal: rounds to 0
+
 // Deflection integration grid (DeflectionIntegrator.calc_deflection): s_k = (10^(1.1 k/(N-1)) - 1) /
 // (10^1.1 - 1), and trapz weights so that trapz(f(dw s), dw s) = dw * sum_k weight_k f(dw s_k).
 void set_deflection_grid(lw_context &c) {
@@ -119,6 +121,7 @@ lw_source_state make_source(const lw_context &c, double ws_eff, double ct, doubl
   s.jimenez_a = cos_yaw * cos_yaw * sin_yaw * (ct / 2.0);
   s.hill_sin = sin_yaw;
   s.hill_cos = std::fabs(cos_yaw);
+  if (cfg.turbulence == LW_TURBULENCE_CRESPO_HERNANDEZ) s.crespo_scale = crespo_source_scale(cfg.crespo_c, ct, ti_ambient);
   return s;
 }
 
@@ -142,8 +145,10 @@ lw_source_state make_source(const lw_context &c, double ws_eff, double ct, doubl
   if (sigma_out) *sigma_out = sigma;
   // Wakes reach only points at dw > -1e-10 (PyWake's rotor_pos guard against round-off).
   if (!(dw_m > -1e-10)) return 0.0;
-  return gaussian_centre_deficit(ws_ambient, s.ct_d2_over_8, sigma_sqr) *
-         std::exp(-hcw * hcw / (2.0 * sigma_sqr));
+  const double exponent = -hcw * hcw / (2.0 * sigma_sqr);
+  // exp() of anything below about -745.13 is exactly 0 in double: the product is 0 without it.
+  if (exponent < kExpIsZeroBelow) return 0.0;
+  return gaussian_centre_deficit(ws_ambient, s.ct_d2_over_8, sigma_sqr) * std::exp(exponent);
 }
 
 }  // namespace
@@ -254,10 +259,13 @@ namespace {
   const double deficit = point_deficit_inline(c, s, inflow.ws_mps, dw, hcw, moments, &cw, &sigma);
   c.deficit_acc[q] += cfg.superposition == LW_SUPERPOSITION_SQUARED_SUM ? deficit * deficit : deficit;
   if (cfg.turbulence == LW_TURBULENCE_CRESPO_HERNANDEZ) {
-    // Area-overlap average of a top-hat added-TI wake of radius 2 sigma (Niayifar).
-    const double added = crespo_added_ti(cfg.crespo_c, s.ct, inflow.ti, dw, c.turbine.diameter_m) *
-                         overlap_area_factor(2.0 * sigma, 0.5 * c.turbine.diameter_m, cw);
-    c.added_ti_max[q] = std::max(c.added_ti_max[q], added);
+    // Area-overlap average of a top-hat added-TI wake of radius 2 sigma (Niayifar). A rotor the
+    // top hat misses gets nothing: its three powers are skipped (the max is unchanged by a zero).
+    const double overlap = overlap_area_factor(2.0 * sigma, 0.5 * c.turbine.diameter_m, cw);
+    if (overlap > 0.0) {
+      const double added = crespo_added_ti_scaled(cfg.crespo_c, s.crespo_scale, dw, c.turbine.diameter_m) * overlap;
+      c.added_ti_max[q] = std::max(c.added_ti_max[q], added);
+    }
   }
 }
 

@@ -142,11 +142,22 @@ inline double overlap_area_factor(double wake_r, double rotor_r, double d) {
 
 // CrespoHernandez.calc_added_turbulence (Crespo & Hernández 1996, Eq. 21), before the overlap factor:
 // TI_add = c0 a^c1 TI^c2 (dw/D)^c3, a = max(ct2a(ct), 1e-10), zero for dw <= 0.
+inline double crespo_source_scale(const double c[4], double ct, double ti_ambient) {
+  const double a = std::max(ct2a_madsen(ct), 1e-10);
+  return c[0] * std::pow(a, c[1]) * std::pow(ti_ambient, c[2]);
+}
+
+// The same from the source's scale (crespo_source_scale, computed once a source): the same
+// products in the same order, so the same value.
+inline double crespo_added_ti_scaled(const double c[4], double scale, double dw_m, double diameter_m) {
+  if (!(dw_m > 0.0)) return 0.0;
+  return scale * std::pow(dw_m / diameter_m, c[3]);
+}
+
 inline double crespo_added_ti(const double c[4], double ct, double ti_ambient, double dw_m,
                               double diameter_m) {
   if (!(dw_m > 0.0)) return 0.0;
-  const double a = std::max(ct2a_madsen(ct), 1e-10);
-  return c[0] * std::pow(a, c[1]) * std::pow(ti_ambient, c[2]) * std::pow(dw_m / diameter_m, c[3]);
+  return crespo_added_ti_scaled(c, crespo_source_scale(c, ct, ti_ambient), dw_m, diameter_m);
 }
 
 // tan(z) for |z| <= kTanSeriesMax by its Taylor series (odd terms z^1 .. z^15): the truncation
