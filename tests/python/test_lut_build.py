@@ -98,3 +98,17 @@ def test_a_shipped_table_is_not_overwritten_without_force():
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode != 0 and "shipped model" in proc.stderr and "--force" in proc.stderr
     assert shipped.read_bytes() == before
+
+
+def test_the_controller_reads_a_full_rose_table_of_hornsrev1(build_dir, tmp_path):
+    """The largest table the project makes: Horns Rev 1's 80 turbines over the rose's 360 directions and
+    23 speeds (the reader's bounds: 36001 a axis, 1024 turbines; the farm's 128)."""
+    x, y = layout("hornsrev1", turbine="v80")
+    wd, ws = list(np.arange(360.0)), list(np.arange(3.0, 26.0))
+    yaw = np.round(np.random.default_rng(1).uniform(-25, 25, (len(ws), len(wd), x.size)), 2)
+    path = tmp_path / "hr1.json"
+    path.write_text(json.dumps({"format": "wakesteer-yaw-table", "version": 1,
+                                "layout": {"x_m": list(x), "y_m": list(y)}, "turbine": "v80",
+                                "model": "niayifar-jimenez", "wd_deg": wd, "ws_mps": ws, "yaw_deg": yaw.tolist()}))
+    rc, err = _controller_accepts(build_dir, path, "--layout", "hornsrev1", "--turbine", "v80")
+    assert rc == 1 and "LCM init failed" in err, err

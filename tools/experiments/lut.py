@@ -262,6 +262,12 @@ def build(a) -> dict:
                       progress=a.progress, command="tools/wakesteer lut build " + " ".join(a.argv))
 
 
+def default_out(layout_spec: str, turbine_spec: str) -> pathlib.Path:
+    if (layout_spec, turbine_spec) == ("row3", "dtu10mw"):
+        return REPO / "models" / "lut" / "row3.json"
+    return REPO / "results" / "lut" / f"{slug(layout_spec)}_{slug(turbine_spec)}.json"
+
+
 def check_out(path: pathlib.Path, force: bool) -> None:
     """A shipped table (a file under models/) is overwritten only with --force."""
     shipped = REPO / "models"
@@ -292,13 +298,14 @@ def main(argv=None) -> int:
     b.add_argument("--model", default="niayifar-jimenez", help="libwake model (the MPC's default)")
     b.add_argument("--bound", type=float, default=33.0, help="|yaw| bound [deg] (the yaw limit, 33)")
     b.add_argument("--min-gain", type=float, default=0.05, help="set points gaining less than this %% are greedy")
-    b.add_argument("--out", default=None, help="the file written (default results/lut/<layout>_<turbine>.json; a "
-                                               "file under models/ only with --force)")
+    b.add_argument("--out", default=None, help="the file written (default: the shipped models/lut/row3.json for the "
+                                               "paper's row, results/lut/<layout>_<turbine>.json for another farm); "
+                                               "an existing file under models/ only with --force")
     b.add_argument("--force", action="store_true", help="overwrite a shipped table under models/")
     b.add_argument("--progress", action="store_true", help="a progress bar with ETA on stderr")
     a = ap.parse_args(argv)
     a.argv = argv[1:]
-    out = pathlib.Path(a.out) if a.out else REPO / "results" / "lut" / f"{slug(a.layout)}_{slug(a.turbine)}.json"
+    out = pathlib.Path(a.out) if a.out else default_out(a.layout, a.turbine)
     check_out(out, a.force)
     t = build(a)
     out.parent.mkdir(parents=True, exist_ok=True)
