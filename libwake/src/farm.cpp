@@ -10,6 +10,7 @@ namespace libwake {
 namespace {
 
 constexpr double kExpIsZeroBelow = -746.0;  // exp(-746) < half the smallest subnormal: rounds to 0
+constexpr double kExpIsZeroSquaredRatio = 1500.0;  // hcw^2 > 1500 sigma^2: the exponent is below -746
 
 // Deflection integration grid (DeflectionIntegrator.calc_deflection): s_k = (10^(1.1 k/(N-1)) - 1) /
 // (10^1.1 - 1), and trapz weights so that trapz(f(dw s), dw s) = dw * sum_k weight_k f(dw s_k).
@@ -133,7 +134,7 @@ lw_source_state make_source(const lw_context &c, double ws_eff, double ct, doubl
   double hcw = hcw_m;
   if (dw_m != 0.0) {  // hcw += sign(dw) * deflection(dw)
     double deflection = 0.0;
-    if (c.config.deflection == LW_DEFLECTION_JIMENEZ)
+    if (c.config.deflection == LW_DEFLECTION_JIMENEZ && s.jimenez_a != 0.0)  // an unyawed rotor: none
       deflection = jimenez_deflection(c, s.jimenez_a, dw_m, moments);
     else if (c.config.deflection == LW_DEFLECTION_GCL_HILL)
       deflection = hill_deflection(c, s, ws_ambient, dw_m);
@@ -145,8 +146,10 @@ lw_source_state make_source(const lw_context &c, double ws_eff, double ct, doubl
   if (sigma_out) *sigma_out = sigma;
   // Wakes reach only points at dw > -1e-10 (PyWake's rotor_pos guard against round-off).
   if (!(dw_m > -1e-10)) return 0.0;
+  // exp() of anything below about -745.13 is exactly 0 in double: the product is 0 without it. The
+  // first test is the same bound without the division (conservative: 1500 / 2 > 746).
+  if (hcw * hcw > kExpIsZeroSquaredRatio * sigma_sqr) return 0.0;
   const double exponent = -hcw * hcw / (2.0 * sigma_sqr);
-  // exp() of anything below about -745.13 is exactly 0 in double: the product is 0 without it.
   if (exponent < kExpIsZeroBelow) return 0.0;
   return gaussian_centre_deficit(ws_ambient, s.ct_d2_over_8, sigma_sqr) * std::exp(exponent);
 }
