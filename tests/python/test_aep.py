@@ -146,3 +146,18 @@ def test_a_table_for_another_farm_is_refused(tmp_path):
                                 "wd_deg": [270.0], "ws_mps": [10.0], "yaw_deg": [[[0.0, 0.0]]]}))
     with pytest.raises(YawTableError, match="turbine 1 is not where"):
         load_yaw_table(str(path), [0.0, 891.5], [0.0, 0.0])
+
+
+def test_bench_aep_says_when_pywake_is_absent(tmp_path):
+    out = tmp_path / "bench.json"
+    env = {k: v for k, v in __import__("os").environ.items() if k != "WAKESTEER_PYWAKE_PYTHON"}
+    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "bench" / "bench_aep.py"), "--models",
+                           "bastankhah-jimenez", "--repeats", "1", "--json", str(out)],
+                          capture_output=True, text=True, timeout=300, env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert "PyWake absent" in proc.stderr and "no ratio" in proc.stderr
+    r = json.loads(out.read_text())
+    assert "absent" in r["pywake"] and "ratio_median" not in r["models"]["bastankhah-jimenez"]
+    lw = r["models"]["bastankhah-jimenez"]["libwake"]
+    assert lw["aep_gwh"] == pytest.approx(FIXTURE["cases"][0]["aep_gwh"]["greedy"], rel=REL_TOL) and lw["min_s"] > 0
+    assert r["provenance"]["command"].startswith("tools/wakesteer bench aep") and r["provenance"]["cpu_model"]
