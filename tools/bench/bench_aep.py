@@ -9,8 +9,8 @@ wakesteer.aep (WakeModel.evaluate_batch over every bin); PyWake as a user calls 
 interpreter given by --pywake-python or $WAKESTEER_PYWAKE_PYTHON (a scratch venv with py_wake 2.6.20;
 never a dependency; one PyWake process a model, imported before the clock starts). The two sides
 take turns — a PyWake run, then --repeats libwake runs, --pywake-repeats times — so that both see
-the same load on a shared machine. Figures: the median and the fastest run of each side, and the
-ratios of both. Without PyWake the line says so (`pywake: {"absent": ...}`) and gives libwake's
+the same load on a shared machine. Figures: the median and the fastest wall time of each side and
+the median CPU time (process time, every thread), and their ratios. Without PyWake the line says so (`pywake: {"absent": ...}`) and gives libwake's
 timings alone. Prints one JSON line (--json OUT writes it too) with the command, git revision, CPU
 model, load average and date.
 """
@@ -50,11 +50,11 @@ from gen_pywake_fixtures import make_wfm
 x, y = np.array(spec["x"]), np.array(spec["y"])
 print(json.dumps({"py_wake_version": py_wake.__version__}), flush=True)
 for _ in sys.stdin:
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     wfm = make_wfm(spec["model"], 0.1, V80())
     wfm.site = Hornsrev1Site()
     aep = float(wfm(x, y, wd=np.arange(360.0), ws=np.arange(3.0, 26.0), yaw=0, tilt=0).aep().sum())
-    print(json.dumps({"aep_gwh": aep, "wall_s": time.perf_counter() - t0}), flush=True)
+    print(json.dumps({"aep_gwh": aep, "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}), flush=True)
 """
 
 
@@ -111,17 +111,17 @@ class LibwakeRunner:
     def run(self) -> dict:
         from wakesteer.aep import aep_gwh, farm_power_over_rose
         from wakesteer.libwake import WakeModel
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         model = WakeModel(self.model, max_turbines=self.x.size, turbine="v80")
         model.set_layout(self.x, self.y)
         aep = aep_gwh(self.rose.freq, farm_power_over_rose(model, self.rose))
-        return {"aep_gwh": aep, "wall_s": time.perf_counter() - t0}
+        return {"aep_gwh": aep, "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
 
 
 def summary(samples) -> dict:
-    walls = [r["wall_s"] for r in samples]
+    walls, cpus = [r["wall_s"] for r in samples], [r["cpu_s"] for r in samples]
     return {"median_s": statistics.median(walls), "min_s": min(walls), "samples_s": walls,
-            "aep_gwh": samples[-1]["aep_gwh"]}
+            "cpu_median_s": statistics.median(cpus), "cpu_samples_s": cpus, "aep_gwh": samples[-1]["aep_gwh"]}
 
 
 def bench_model(model: str, python, repeats: int, pywake_repeats: int) -> tuple[dict, str | None]:
@@ -142,6 +142,7 @@ def bench_model(model: str, python, repeats: int, pywake_repeats: int) -> tuple[
     if pw_samples:
         p, l = summary(pw_samples), out["libwake"]
         out.update({"pywake": p, "ratio_median": p["median_s"] / l["median_s"], "ratio_min": p["min_s"] / l["min_s"],
+                    "ratio_cpu_median": p["cpu_median_s"] / l["cpu_median_s"],
                     "aep_rel_diff": abs(l["aep_gwh"] / p["aep_gwh"] - 1.0)})
     return out, version
 

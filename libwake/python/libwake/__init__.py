@@ -321,8 +321,10 @@ class WakeModel:
         n_in = max(ws.size, wd.size, t.size)
         if n_in not in (1, n_cases):
             raise ValueError("ws/wd/ti must be scalars or have one value per case")
-        ws, wd, t = (np.broadcast_to(v, (n_in,)) for v in (ws, wd, t))
-        inflows = (_Inflow * n_in)(*[_Inflow(float(a), float(b), float(c)) for a, b, c in zip(ws, wd, t)])
+        # The lw_inflow array as one numpy block (ws, wd, ti a row: _Inflow's layout), not n ctypes objects.
+        inflow_rows = np.empty((n_in, 3))
+        inflow_rows[:, 0], inflow_rows[:, 1], inflow_rows[:, 2] = ws, wd, t
+        inflows = inflow_rows.ctypes.data_as(ctypes.POINTER(_Inflow))
         out = {k: np.empty((n_cases, self.n_turbines)) for k in ("ws_eff_mps", "ct", "ti_eff", "power_w")}
         _check(self._lib.lw_evaluate_batch(self._ctx, n_cases, inflows, n_in, _ptr(yaw),
                                            _ptr(out["ws_eff_mps"]), _ptr(out["ct"]), _ptr(out["ti_eff"]),
