@@ -42,6 +42,7 @@ struct lw_context {
   bool geometry_valid = false;
   double geometry_wd_deg = 0.0;
   std::vector<double> dw_pos_m, hcw_pos_m;   // [turbine]
+  std::vector<double> dw_by_pos_m, hcw_by_pos_m;  // the same [position]: the pair loop reads them in order
   std::vector<int> order;                    // order[p] = turbine at downwind position p
   std::vector<int> position;                 // position[turbine] = p: order's inverse
   std::vector<unsigned char> out_of_service; // [turbine]: no power, no thrust, no wake
@@ -50,6 +51,10 @@ struct lw_context {
   // Filled lazily for a source row p the first time that source is yawed.
   std::vector<double> jimenez_moments;       // [pair(p, q)][kTanTerms]
   std::vector<unsigned char> moments_valid;  // [p]
+  // Crespo-Hernandez's (dw/D)^c3 of every pair, per geometry (as the moments: a batch of speeds at one
+  // wd computes them once); Crespo configurations only.
+  std::vector<double> crespo_dw_pow;          // [pair(p, q)]
+  std::vector<unsigned char> crespo_pow_valid;  // [p]
 
   // Scratch of one propagation, by ordered position.
   std::vector<double> deficit_acc;      // squared or linear sum of deficits reaching q

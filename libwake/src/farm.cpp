@@ -69,6 +69,18 @@ void fill_jimenez_moments(lw_context &c, int p) {
   c.moments_valid[p] = 1;
 }
 
+// Fill (dw/D)^c3 of source row p (zero where dw <= 0: no added TI there), once per geometry.
+void fill_crespo_pow(lw_context &c, int p) {
+  const int n = c.n_turbines;
+  const double dw_src = c.dw_pos_m[c.order[p]];
+  for (int q = p + 1; q < n; ++q) {
+    const double dw = c.dw_pos_m[c.order[q]] - dw_src;
+    c.crespo_dw_pow[pair_index(c.max_turbines, p, q)] =
+        dw > 0.0 ? std::pow(dw / c.turbine.diameter_m, c.config.crespo_c[3]) : 0.0;
+  }
+  c.crespo_pow_valid[p] = 1;
+}
+
 // The Jiménez deflection at dw: dw * trapz_k tan(A w_k), by moments when A is small enough for the
 // tan series, otherwise point by point.
 double jimenez_deflection(const lw_context &c, double a, double dw, const double *moments) {
@@ -196,8 +208,13 @@ void ensure_geometry(lw_context &c, double wd_deg) {
   std::sort(c.order.begin(), c.order.begin() + n, [&c](int a, int b) {
     return c.dw_pos_m[a] < c.dw_pos_m[b] || (c.dw_pos_m[a] == c.dw_pos_m[b] && a < b);
   });
-  for (int p = 0; p < n; ++p) c.position[c.order[p]] = p;
+  for (int p = 0; p < n; ++p) {
+    c.position[c.order[p]] = p;
+    c.dw_by_pos_m[p] = c.dw_pos_m[c.order[p]];
+    c.hcw_by_pos_m[p] = c.hcw_pos_m[c.order[p]];
+  }
   std::fill(c.moments_valid.begin(), c.moments_valid.begin() + n, 0);
+  if (!c.crespo_pow_valid.empty()) std::fill(c.crespo_pow_valid.begin(), c.crespo_pow_valid.begin() + n, 0);
   c.geometry_valid = true;
   c.geometry_wd_deg = wd_deg;
 }
@@ -246,6 +263,7 @@ namespace {
   const bool need_moments =
       cfg.deflection == LW_DEFLECTION_JIMENEZ && s->jimenez_a != 0.0 && std::fabs(s->jimenez_a) <= kTanSeriesMax;
   if (need_moments && !c.moments_valid[p]) fill_jimenez_moments(c, p);
+  if (cfg.turbulence == LW_TURBULENCE_CRESPO_HERNANDEZ && !c.crespo_pow_valid[p]) fill_crespo_pow(c, p);
   *moments_row = need_moments ? c.jimenez_moments.data() : nullptr;
   return true;
 }
@@ -254,9 +272,8 @@ namespace {
 [[gnu::always_inline]] inline void add_wake(lw_context &c, const lw_inflow &inflow, const lw_source_state &s,
                                             const double *moments_base, int p, int q) {
   const lw_model_config &cfg = c.config;
-  const int src = c.order[p], dst = c.order[q];
-  const double dw = c.dw_pos_m[dst] - c.dw_pos_m[src];
-  const double hcw = c.hcw_pos_m[dst] - c.hcw_pos_m[src];
+  const double dw = c.dw_by_pos_m[q] - c.dw_by_pos_m[p];
+  const double hcw = c.hcw_by_pos_m[q] - c.hcw_by_pos_m[p];
   const double *moments = moments_base ? moments_base + pair_index(c.max_turbines, p, q) * kTanTerms : nullptr;
   double cw = 0.0, sigma = 0.0;
   const double deficit = point_deficit_inline(c, s, inflow.ws_mps, dw, hcw, moments, &cw, &sigma);
@@ -266,7 +283,9 @@ namespace {
     // top hat misses gets nothing: its three powers are skipped (the max is unchanged by a zero).
     const double overlap = overlap_area_factor(2.0 * sigma, 0.5 * c.turbine.diameter_m, cw);
     if (overlap > 0.0) {
-      const double added = crespo_added_ti_scaled(cfg.crespo_c, s.crespo_scale, dw, c.turbine.diameter_m) * overlap;
+      // crespo_added_ti_scaled with the pair's power from the geometry's cache: the same value.
+      const double added = (dw > 0.0 ? s.crespo_scale * c.crespo_dw_pow[pair_index(c.max_turbines, p, q)] : 0.0) *
+                           overlap;
       c.added_ti_max[q] = std::max(c.added_ti_max[q], added);
     }
   }
@@ -331,11 +350,15 @@ extern "C" lw_context *lw_context_create(int max_turbines, const lw_turbine *tur
     c->y_m.assign(n, 0.0);
     c->dw_pos_m.assign(n, 0.0);
     c->hcw_pos_m.assign(n, 0.0);
+    c->dw_by_pos_m.assign(n, 0.0);
+    c->hcw_by_pos_m.assign(n, 0.0);
     c->order.assign(n, 0);
     c->position.assign(n, 0);
     c->out_of_service.assign(n, 0);
     c->jimenez_moments.assign(pairs * kTanTerms, 0.0);
     c->moments_valid.assign(n, 0);
+    c->crespo_dw_pow.assign(pairs, 0.0);
+    c->crespo_pow_valid.assign(n, 0);
     for (auto *v : {&c->deficit_acc, &c->added_ti_max, &c->yaw_pos_deg, &c->ws_eff_pos, &c->ct_pos,
                     &c->ti_eff_pos, &c->power_pos})
       v->assign(n, 0.0);

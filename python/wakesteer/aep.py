@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import pathlib
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Optional
 
@@ -25,6 +27,7 @@ from .windrose import WindRose
 HOURS_PER_YEAR = 24.0 * 365.0   # PyWake's aep()
 W_TO_GWH_PER_H = 1e-9
 YAW_TABLE_FORMAT, YAW_TABLE_VERSION = "wakesteer-yaw-table", 1
+MAX_WORKERS = 16
 LAYOUT_TOL_M = 0.5              # a table's layout against the farm's (the controller's kLayoutTolM)
 
 
@@ -128,29 +131,59 @@ def aep_gwh(freq: np.ndarray, farm_power_w: np.ndarray) -> float:
     return float(np.sum(freq * farm_power_w) * HOURS_PER_YEAR * W_TO_GWH_PER_H)
 
 
-def farm_power_over_rose(model, rose: WindRose, yaw_deg_bi: Optional[np.ndarray] = None) -> np.ndarray:
+def farm_power_over_rose(models, rose: WindRose, yaw_deg_bi: Optional[np.ndarray] = None) -> np.ndarray:
     """[bin] farm power [W], bins in the rose's order; yaw_deg_bi [bin][turbine] (None: greedy).
-    The bins are evaluated sorted by wd so that libwake computes each direction's geometry once."""
+    models: a WakeModel with its layout set, or several alike (same model, turbine and layout): the
+    bins are split into one block of wind directions each, evaluated in threads (libwake's calls let
+    go of Python's lock; every bin is independent, so the result is the same bit for bit). The bins
+    are evaluated sorted by wd so that libwake computes each direction's geometry once."""
+    models = list(models) if isinstance(models, (list, tuple)) else [models]
+    n_turbines = models[0].n_turbines
     order = np.lexsort((rose.ws_mps, rose.wd_deg))
-    yaw = np.zeros((rose.n_bins, model.n_turbines)) if yaw_deg_bi is None else np.asarray(yaw_deg_bi, float)
-    r = model.evaluate_batch(yaw[order], rose.ws_mps[order], rose.wd_deg[order], rose.ti[order])
+    yaw = np.zeros((rose.n_bins, n_turbines)) if yaw_deg_bi is None else np.asarray(yaw_deg_bi, float)
+    ws, wd, ti, yaw = rose.ws_mps[order], rose.wd_deg[order], rose.ti[order], yaw[order]
+    # Block edges on changes of wd, so that no direction's geometry is computed twice.
+    starts = np.flatnonzero(np.r_[True, wd[1:] != wd[:-1]])
+    cuts = [0] + [int(starts[min(len(starts) - 1, round(k * len(starts) / len(models)))]) for k in range(1, len(models))]
+    cuts = sorted(set(cuts)) + [rose.n_bins]
+    farm = np.empty(rose.n_bins)
+
+    def run(k: int) -> None:
+        a, b = cuts[k], cuts[k + 1]
+        farm[a:b] = models[k].evaluate_batch(yaw[a:b], ws[a:b], wd[a:b], ti[a:b]).power_w.sum(axis=1)
+
+    if len(cuts) == 2:
+        run(0)
+    else:
+        with ThreadPoolExecutor(max_workers=len(cuts) - 1) as pool:
+            list(pool.map(run, range(len(cuts) - 1)))
     out = np.empty(rose.n_bins)
-    out[order] = r.power_w.sum(axis=1)
+    out[order] = farm
     return out
 
 
 def no_wake_power(model, rose: WindRose) -> np.ndarray:
     """[bin] farm power with every turbine in the free stream, unyawed."""
+    model = model[0] if isinstance(model, (list, tuple)) else model
     per_turbine = {ws: model.turbine_power_ct(float(ws))[0] for ws in np.unique(rose.ws_mps)}
     return np.array([per_turbine[ws] for ws in rose.ws_mps]) * model.n_turbines
 
 
-def steady_aep(model, rose: WindRose, yaw_deg_bi: Optional[np.ndarray] = None) -> dict:
+def steady_aep(models, rose: WindRose, yaw_deg_bi: Optional[np.ndarray] = None) -> dict:
     """{"greedy", "no_wake"[, "steady_optimal"]} -> [bin] farm power [W] (rose order)."""
-    powers = {"greedy": farm_power_over_rose(model, rose), "no_wake": no_wake_power(model, rose)}
+    powers = {"greedy": farm_power_over_rose(models, rose), "no_wake": no_wake_power(models, rose)}
     if yaw_deg_bi is not None:
-        powers["steady_optimal"] = farm_power_over_rose(model, rose, yaw_deg_bi)
+        powers["steady_optimal"] = farm_power_over_rose(models, rose, yaw_deg_bi)
     return powers
+
+
+def default_workers() -> int:
+    """Threads for the AEP: the CPUs this process may use, at most MAX_WORKERS."""
+    try:
+        n = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        n = os.cpu_count() or 1
+    return max(1, min(MAX_WORKERS, n))
 
 
 def sector_of(wd_deg: np.ndarray, n_sectors: int) -> np.ndarray:

@@ -10,7 +10,8 @@ interpreter given by --pywake-python or $WAKESTEER_PYWAKE_PYTHON (a scratch venv
 never a dependency; one PyWake process a model, imported before the clock starts). The two sides
 take turns — a PyWake run, then --repeats libwake runs, --pywake-repeats times — so that both see
 the same load on a shared machine. Figures: the median and the fastest wall time of each side and
-the median CPU time (process time, every thread), and their ratios. Without PyWake the line says so (`pywake: {"absent": ...}`) and gives libwake's
+the median CPU time (process time, every thread), and their ratios. libwake runs in --workers threads (the CPUs it may use, as `aep` does; --workers 1: one),
+PyWake as it runs by itself. Without PyWake the line says so (`pywake: {"absent": ...}`) and gives libwake's
 timings alone. Prints one JSON line (--json OUT writes it too) with the command, git revision, CPU
 model, load average and date.
 """
@@ -101,10 +102,10 @@ def pywake_available(python) -> str | None:
 class LibwakeRunner:
     """Horns Rev 1's greedy AEP with libwake: run() times one, from the model's construction."""
 
-    def __init__(self, model: str):
+    def __init__(self, model: str, workers: int):
         from wakesteer.libwake import layout, turbine_table
         from wakesteer.windrose import load_wind_rose
-        self.model = model
+        self.model, self.workers = model, workers
         self.rose = load_wind_rose("hornsrev1", turbine_ws_mps=turbine_table("v80")["ws_mps"])
         self.x, self.y = layout("hornsrev1", turbine="v80")
 
@@ -112,9 +113,10 @@ class LibwakeRunner:
         from wakesteer.aep import aep_gwh, farm_power_over_rose
         from wakesteer.libwake import WakeModel
         t0, c0 = time.perf_counter(), time.process_time()
-        model = WakeModel(self.model, max_turbines=self.x.size, turbine="v80")
-        model.set_layout(self.x, self.y)
-        aep = aep_gwh(self.rose.freq, farm_power_over_rose(model, self.rose))
+        models = [WakeModel(self.model, max_turbines=self.x.size, turbine="v80") for _ in range(self.workers)]
+        for m in models:
+            m.set_layout(self.x, self.y)
+        aep = aep_gwh(self.rose.freq, farm_power_over_rose(models, self.rose))
         return {"aep_gwh": aep, "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
 
 
@@ -124,9 +126,9 @@ def summary(samples) -> dict:
             "cpu_median_s": statistics.median(cpus), "cpu_samples_s": cpus, "aep_gwh": samples[-1]["aep_gwh"]}
 
 
-def bench_model(model: str, python, repeats: int, pywake_repeats: int) -> tuple[dict, str | None]:
+def bench_model(model: str, python, repeats: int, pywake_repeats: int, workers: int) -> tuple[dict, str | None]:
     """(the model's figures, PyWake's version or None)."""
-    lw = LibwakeRunner(model)
+    lw = LibwakeRunner(model, workers)
     lw_samples, pw_samples, version = [], [], None
     pw = PyWakeRunner(python, model) if python else None
     try:
@@ -156,8 +158,14 @@ def main(argv=None) -> int:
     ap.add_argument("--pywake-repeats", type=int, default=3, help="PyWake runs a model (default 3)")
     ap.add_argument("--pywake-python", default=os.environ.get(PYWAKE_ENV),
                     help=f"a Python interpreter with py_wake 2.6.20 (default ${PYWAKE_ENV}; none: libwake alone)")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="libwake's threads (default: the CPUs this process may use, at most 16; as `aep`)")
     ap.add_argument("--json", help="write the JSON line to this file too")
     a = ap.parse_args(argv)
+    from wakesteer.aep import default_workers
+    workers = a.workers or default_workers()
+    if not 1 <= workers <= 64:
+        ap.error("--workers must be in [1, 64]")
     models = [m for m in a.models.split(",") if m]
     from wakesteer.libwake import model_names
     unknown = [m for m in models if m not in model_names()]
@@ -171,14 +179,15 @@ def main(argv=None) -> int:
     results, version = {}, None
     for m in models:
         try:
-            results[m], version = bench_model(m, None if absent else a.pywake_python, a.repeats, a.pywake_repeats)
+            results[m], version = bench_model(m, None if absent else a.pywake_python, a.repeats, a.pywake_repeats,
+                                              workers)
         except RuntimeError as e:
             print(f"bench aep: PyWake failed ({e}): libwake's timings alone", file=sys.stderr)
             absent = f"PyWake failed: {e}"
-            results[m], _ = bench_model(m, None, a.repeats, 1)
+            results[m], _ = bench_model(m, None, a.repeats, 1, workers)
     from wakesteer.jsonreport import emit
     emit({"benchmark": "aep", "case": "Horns Rev 1: 80 x V80, hornsrev1 rose (8280 bins), greedy AEP",
-          "n_bins": 8280, "models": results,
+          "n_bins": 8280, "libwake_workers": workers, "models": results,
           "pywake": {"absent": absent} if absent else {"py_wake_version": version},
           "provenance": {"command": "tools/wakesteer bench aep " + " ".join(argv), "git_revision": lut_tool.git_revision(),
                          "cpu_model": lut_tool.cpu_model(), "cpus": os.cpu_count(), "load_average": os.getloadavg(),

@@ -59,9 +59,14 @@ def parse(argv):
     ap.add_argument("--min-gain", type=float, default=0.05,
                     help="the built table's set points gaining less than this %% are greedy (0.05)")
     ap.add_argument("--sectors", type=int, default=12, help="wd sectors of the per-sector figures (12: 30 deg)")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="threads evaluating the bins (default: the CPUs this process may use, at most 16); "
+                         "the result is the same for any number")
     ap.add_argument("--progress", action="store_true", help="a progress bar with ETA while the table is built")
     ap.add_argument("--json", help="write the JSON line to this file too")
     a = ap.parse_args(argv)
+    if a.workers is not None and not 1 <= a.workers <= 64:
+        ap.error("--workers must be in [1, 64]")
     if not 1 <= a.sectors <= 360:
         ap.error("--sectors must be in [1, 360]")
     if not (np.isfinite(a.ti) and 0 < a.ti < 1):
@@ -91,9 +96,12 @@ def load_inputs(a):
         rose = load_wind_rose(a.wind_rose, default_ti=a.ti, turbine_ws_mps=table["ws_mps"])
     except WindRoseError as e:
         raise fail(f"--wind-rose: {e}") from None
-    model = libwake.WakeModel(a.model, max_turbines=x.size, turbine=a.turbine)
-    model.set_layout(x, y)
-    return model, x, y, rose
+    from wakesteer.aep import default_workers
+    models = []
+    for _ in range(a.workers or default_workers()):
+        models.append(libwake.WakeModel(a.model, max_turbines=x.size, turbine=a.turbine))
+        models[-1].set_layout(x, y)
+    return models, x, y, rose
 
 
 def yaw_for_bins(a, model, x, y, rose):
@@ -190,11 +198,12 @@ def run(a) -> int:
     from wakesteer.aep import steady_aep
     from wakesteer.jsonreport import emit
     t0 = time.perf_counter()
-    model, x, y, rose = load_inputs(a)
-    yaw, table_info = (None, None) if a.no_optimal else yaw_for_bins(a, model, x, y, rose)
+    models, x, y, rose = load_inputs(a)
+    yaw, table_info = (None, None) if a.no_optimal else yaw_for_bins(a, models[0], x, y, rose)
     t1 = time.perf_counter()
-    powers = steady_aep(model, rose, yaw)
-    wall = {"inputs_and_table_s": round(t1 - t0, 3), "aep_s": round(time.perf_counter() - t1, 3)}
+    powers = steady_aep(models, rose, yaw)
+    wall = {"inputs_and_table_s": round(t1 - t0, 3), "aep_s": round(time.perf_counter() - t1, 3),
+            "workers": len(models)}
     r = report(a, rose, powers, x, table_info, wall)
     print_table(r)
     emit(r, a.json)
