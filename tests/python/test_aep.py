@@ -48,6 +48,11 @@ def test_steady_aep_equals_pywake_on_hornsrev1(hornsrev1, case):
     assert aep_gwh(rose.freq, no_wake_power(model, rose)) == pytest.approx(ref["no_wake"], rel=REL_TOL)
     yawed = farm_power_over_rose(model, rose, yaw_rule(x, rose))
     assert aep_gwh(rose.freq, yawed) == pytest.approx(ref["yaw_rule"], rel=REL_TOL)
+    # Split over three libwake contexts in threads: the same powers bit for bit.
+    others = [WakeModel(case["model"], max_turbines=80, turbine="v80") for _ in range(2)]
+    for m in others:
+        m.set_layout(x, y)
+    assert np.array_equal(farm_power_over_rose([model, *others], rose), greedy)
     sector = sector_of(rose.wd_deg, 12)
     for s, want in enumerate(case["sector_greedy_gwh"]):
         m = sector == s
