@@ -166,7 +166,7 @@ def report(a, rose, powers, x, table_info, wall):
 
 def print_table(r) -> None:
     def f(v):
-        return "–" if v is None else f"{v:10.3f}"
+        return f"{'–':>10}" if v is None else f"{v:10.3f}"
     print(f"AEP over {r['wind_rose']['source']} ({r['wind_rose']['n_bins']} bins), {r['layout']} x {r['turbine']}, "
           f"{r['model']}  [GWh]", file=sys.stderr)
     print(f"{'sector':>8} {'freq':>7} {'greedy':>10} {'optimal':>10} {'no wake':>10} {'uplift':>8}", file=sys.stderr)
