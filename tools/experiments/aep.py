@@ -58,6 +58,9 @@ def parse(argv):
     ap.add_argument("--bound", type=float, default=33.0, help="the built table's |yaw| bound [deg] (33)")
     ap.add_argument("--min-gain", type=float, default=0.05,
                     help="the built table's set points gaining less than this %% are greedy (0.05)")
+    ap.add_argument("--above-rated", action="store_true",
+                    help="the built table optimises above the turbine's rated speed too (default: greedy there, "
+                         "where yawing would only exploit the power table's ripples)")
     ap.add_argument("--sectors", type=int, default=12, help="wd sectors of the per-sector figures (12: 30 deg)")
     ap.add_argument("--workers", type=int, default=None,
                     help="threads evaluating the bins (default: the CPUs this process may use, at most 16); "
@@ -121,7 +124,8 @@ def yaw_for_bins(a, model, x, y, rose):
     ti = float(tis[0]) if tis.size == 1 else float(np.median(rose.ti))
     wds, wss = [float(v) for v in rose.wd_axis()], [float(v) for v in rose.ws_axis()]
     t = lut_tool.make_table(list(x), list(y), a.turbine, a.model, ti, wds, wss, a.bound, a.min_gain,
-                            progress=a.progress, command="tools/wakesteer aep " + " ".join(a.argv))
+                            progress=a.progress, command="tools/wakesteer aep " + " ".join(a.argv),
+                            above_rated=a.above_rated)
     if a.lut_out:
         out = pathlib.Path(a.lut_out)
         lut_tool.check_out(out, force=False)
@@ -132,6 +136,7 @@ def yaw_for_bins(a, model, x, y, rose):
     return table.lookup(rose.wd_deg, rose.ws_mps), {
         "source": a.lut_out or "built in this run", "sha256": sha256_file(a.lut_out) if a.lut_out else None,
         "model": a.model, "ti": ti, "built_here": True, "wall_s": t["optimiser"]["wall_s"],
+        "greedy_above_ws_mps": t["optimiser"]["greedy_above_ws_mps"],
         "ti_note": None if tis.size == 1 else "the rose's TI varies: the table was built at its median TI"}
 
 

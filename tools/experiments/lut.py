@@ -7,7 +7,8 @@ that maximise the farm's steady power in libwake (the MPC's model, niayifar-jime
 to front, repeated until no turbine improves, then refined on 0.25 and 0.05 deg grids; started from
 greedy and from every turbine at +15 and at -15 deg (the two steering directions are separate
 basins), the best kept. A set point that gains less than --min-gain % of the greedy farm power is
-set to greedy (yaw travel for nothing). Any farm: --layout and --turbine as every process takes
+set to greedy (yaw travel for nothing), and so is every set point above the turbine's rated speed unless
+--above-rated (RATED_FRACTION). Any farm: --layout and --turbine as every process takes
 them (row3, grid4x4, hornsrev1, 'x,y;...', a CSV; dtu10mw, v80, PATH:D=<m>:hub=<m>); --wind-rose R
 takes the axes from a rose (its wind directions and speeds). A wd range start:stop:step may cross
 north (340:20:1, or 350:370:1); such a sector is written with greedy guard points at its ends so
@@ -35,6 +36,10 @@ REPO = pathlib.Path(__file__).resolve().parents[2]
 FORMAT, VERSION = "wakesteer-yaw-table", 1
 DEFAULT_WD, DEFAULT_WS = "0:360:0.5", "10"
 GRIDS_DEG = (1.0, 0.25, 0.05)  # coordinate-search steps: the whole range, then around the best
+# Above rated the rotor sheds thrust by pitch and steering gains little; the tables' ripples there
+# (PyWake's DTU 10 MW: 10.00 MW at 14 m/s, 10.04 at 15) would be "optimised" by yawing onto a bump.
+# Greedy above the lowest speed whose power is this fraction of the largest (unless --above-rated).
+RATED_FRACTION = 0.99
 REFINE_HALF_WIDTH = 4          # refinement grids reach this many of the previous step either side
 START_YAW_DEG = 15.0           # multi-start: greedy, all +15, all -15
 MAX_SWEEPS = 20                # back-to-front sweeps a grid (a bound; 3-4 suffice on the row)
@@ -118,6 +123,8 @@ def coordinate_search(model, ws, wd, ti, order, start, bound):
 def optimise(model, x_m, y_m, ws, wd, ti, bound, min_gain_pct):
     n = len(x_m)
     greedy = float(model.evaluate(ws, wd, ti, np.zeros(n)).power_w.sum())
+    if not greedy > 0.0:  # below cut-in: no power to gain, greedy
+        return np.zeros(n), greedy, greedy
     order = order_back_to_front(x_m, y_m, wd)
     best_yaw, best = np.zeros(n), greedy
     for start in (np.zeros(n), np.full(n, START_YAW_DEG), np.full(n, -START_YAW_DEG)):
@@ -170,8 +177,16 @@ def rose_axes(spec: str, turbine_spec: str):
     return [float(v) for v in rose.wd_axis()], [float(v) for v in rose.ws_axis()]
 
 
-def table_rows(model, x_m, y_m, wds, wss, ti, bound, min_gain, progress=False):
-    """yaw [ws][wd][turbine], optimum and greedy farm power [ws][wd] over the axes."""
+def rated_ws_mps(turbine_spec: str) -> float:
+    """The lowest table speed at which the power reaches RATED_FRACTION of its largest."""
+    from wakesteer.libwake import turbine_table
+    t = turbine_table(turbine_spec)
+    return float(t["ws_mps"][np.argmax(t["power_w"] >= RATED_FRACTION * t["power_w"].max())])
+
+
+def table_rows(model, x_m, y_m, wds, wss, ti, bound, min_gain, progress=False, greedy_above_mps=None):
+    """yaw [ws][wd][turbine], optimum and greedy farm power [ws][wd] over the axes; greedy (not
+    optimised) at speeds above greedy_above_mps."""
     table, p_opt, p_greedy = [], [], []
     bar = None
     if progress:
@@ -180,7 +195,11 @@ def table_rows(model, x_m, y_m, wds, wss, ti, bound, min_gain, progress=False):
     for ws in wss:
         rows, po, pg = [], [], []
         for wd in wds:
-            yaw, p, g = optimise(model, x_m, y_m, ws, wd, ti, bound, min_gain)
+            if greedy_above_mps is not None and ws > greedy_above_mps:
+                g = float(model.evaluate(ws, wd, ti, np.zeros(len(x_m))).power_w.sum())
+                yaw, p = np.zeros(len(x_m)), g
+            else:
+                yaw, p, g = optimise(model, x_m, y_m, ws, wd, ti, bound, min_gain)
             rows.append([round(float(v), 4) + 0.0 for v in yaw])
             po.append(p)
             pg.append(g)
@@ -197,15 +216,18 @@ def table_rows(model, x_m, y_m, wds, wss, ti, bound, min_gain, progress=False):
 def gains_of(wds, wss, p_opt, p_greedy) -> dict:
     gains = {}
     for l, ws in enumerate(wss):
-        per = 100.0 * (p_opt[l] / p_greedy[l] - 1.0)
+        produces = p_greedy[l] > 0.0  # below cut-in nothing is produced, nothing gained
+        per = np.where(produces, 100.0 * (p_opt[l] / np.where(produces, p_greedy[l], 1.0) - 1.0), 0.0)
         at = {f"{w:g}": round(float(per[wds.index(w)]), 4) for w in (265.0, 270.0, 275.0) if w in wds}
-        gains[f"{ws:g}"] = {"mean_over_wd_pct": round(100.0 * (p_opt[l].sum() / p_greedy[l].sum() - 1.0), 4),
+        total = p_greedy[l].sum()
+        gains[f"{ws:g}"] = {"mean_over_wd_pct": round(100.0 * (p_opt[l].sum() / total - 1.0), 4) if total > 0 else 0.0,
                             "max_pct": round(float(per.max()), 4), "at_wd_pct": at}
     return gains
 
 
 def make_table(x_m, y_m, turbine_spec, model_name, ti, wds, wss, bound, min_gain, guards=(), progress=False,
-               command="") -> dict:
+               command="", above_rated=False) -> dict:
+    """above_rated: optimise above the turbine's rated speed too (default: greedy there, see RATED_FRACTION)."""
     """The table file's content (format wakesteer-yaw-table v1) for a farm and axes."""
     from wakesteer.libwake import WakeModel
     if not (0 < bound <= 90 and 0 < ti <= 0.5):
@@ -215,7 +237,8 @@ def make_table(x_m, y_m, turbine_spec, model_name, ti, wds, wss, bound, min_gain
     model = WakeModel(model_name, max_turbines=max(len(x_m), 1), turbine=turbine_spec)
     model.set_layout(x_m, y_m)
     t0 = time.perf_counter()
-    table, p_opt, p_greedy = table_rows(model, x_m, y_m, wds, wss, ti, bound, min_gain, progress)
+    greedy_above = None if above_rated else rated_ws_mps(turbine_spec)
+    table, p_opt, p_greedy = table_rows(model, x_m, y_m, wds, wss, ti, bound, min_gain, progress, greedy_above)
     wall_s = time.perf_counter() - t0
     gains = gains_of(wds, wss, p_opt, p_greedy)
     axis_wd = sorted(set(wds) | set(guards))
@@ -228,7 +251,7 @@ def make_table(x_m, y_m, turbine_spec, model_name, ti, wds, wss, bound, min_gain
             "yaw_deg": table,
             "optimiser": {"method": "multi-start back-to-front coordinate search", "grids_deg": list(GRIDS_DEG),
                           "starts_deg": [0.0, START_YAW_DEG, -START_YAW_DEG], "bound_deg": bound,
-                          "min_gain_pct": min_gain, "greedy_guard_wd_deg": list(guards), "wall_s": round(wall_s, 3),
+                          "min_gain_pct": min_gain, "greedy_above_ws_mps": greedy_above, "greedy_guard_wd_deg": list(guards), "wall_s": round(wall_s, 3),
                           "bins": len(wds) * len(wss), "cpu": cpu_model()},
             "gain": {"steady_model_vs_greedy": gains},
             "command": command, "git_revision": git_revision(),
@@ -259,7 +282,8 @@ def build(a) -> dict:
         wds, guards = wd_axis(a.wd if a.wd is not None else DEFAULT_WD)
         wss = axis(a.ws if a.ws is not None else DEFAULT_WS, "--ws")
     return make_table(x_m, y_m, a.turbine, a.model, a.ti, wds, wss, a.bound, a.min_gain, guards,
-                      progress=a.progress, command="tools/wakesteer lut build " + " ".join(a.argv))
+                      progress=a.progress, command="tools/wakesteer lut build " + " ".join(a.argv),
+                      above_rated=a.above_rated)
 
 
 def default_out(layout_spec: str, turbine_spec: str) -> pathlib.Path:
@@ -302,6 +326,9 @@ def main(argv=None) -> int:
                                                "paper's row, results/lut/<layout>_<turbine>.json for another farm); "
                                                "an existing file under models/ only with --force")
     b.add_argument("--force", action="store_true", help="overwrite a shipped table under models/")
+    b.add_argument("--above-rated", action="store_true",
+                   help="optimise above the turbine's rated speed too (default: greedy there; the first speed at "
+                        f"{RATED_FRACTION:g} of the largest power)")
     b.add_argument("--progress", action="store_true", help="a progress bar with ETA on stderr")
     a = ap.parse_args(argv)
     a.argv = argv[1:]
