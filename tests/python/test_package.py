@@ -41,7 +41,8 @@ def test_the_wheel_holds_every_part(installed_wheel):
     _, names = installed_wheel
     for part in ("wakesteer/__init__.py", "wakesteer/paths.py", "wakesteer/multiagent.py",
                  "wakesteer/trainer/env.py", "wakesteer/trainer/sac.py", "wakesteer/trainer/configs/sac-mpc.toml",
-                 "wakesteer/libwake/__init__.py", "wakesteer/bin/wakesteer-sim", "wakesteer/bin/wakesteer-controller",
+                 "wakesteer/libwake/__init__.py", "wakesteer/windrose.py", "wakesteer/aep.py",
+                 "wakesteer/data/hornsrev1_wind_rose.csv", "wakesteer/bin/wakesteer-sim", "wakesteer/bin/wakesteer-controller",
                  "wakesteer/bin/wakesteer-policy-tool", "wakesteer/lib/libwake.so.0", "wakesteer/_build.py",
                  "wakesteer_msgs/__init__.py", "wakesteer_msgs/farm_measurements_t.py"):
         assert part in names, part
