@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import json
 import pathlib
 import sys
 import time
@@ -38,8 +39,9 @@ def fail(message: str) -> "SystemExit":
 def parse(argv):
     ap = argparse.ArgumentParser(prog="wakesteer aep", description=__doc__.split("\n\n")[0],
                                  epilog=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--mode", choices=["steady"], default="steady",
-                    help="steady: libwake's steady model over every bin (the one mode so far)")
+    ap.add_argument("--mode", choices=["steady", "dynamic"], default="steady",
+                    help="steady: libwake's steady model over every bin; dynamic: each controller in closed loop "
+                         "(simulator + controller over LCM) over a sampling of the bins (aep_dynamic.py)")
     ap.add_argument("--layout", default="row3", help="the farm: row3 (default), grid4x4, hornsrev1, 'x,y;x,y;...' [m] "
                                                      "or a CSV file (x_m,y_m)")
     ap.add_argument("--turbine", default="dtu10mw", help="dtu10mw (default), v80 or PATH:D=<m>:hub=<m>")
@@ -67,7 +69,30 @@ def parse(argv):
                          "the result is the same for any number")
     ap.add_argument("--progress", action="store_true", help="a progress bar with ETA while the table is built")
     ap.add_argument("--json", help="write the JSON line to this file too")
+    d = ap.add_argument_group("--mode dynamic")
+    d.add_argument("--controllers", default="greedy,lut,mpc-ideal,mpc-measured",
+                   help="comma list of greedy, lut, mpc-ideal, mpc-measured, mpc-policy, rl-policy (the shipped "
+                        "policies: the paper's row only); greedy is always run (default greedy,lut,mpc-ideal,mpc-measured)")
+    d.add_argument("--speeds", default="6,8,10", help="the sampled wind speeds [m/s] (default 6,8,10)")
+    d.add_argument("--seeds", default="4,5,6", help="the turbulence fields (simulator seeds; default 4,5,6, the "
+                                                     "evaluation's test seeds)")
+    d.add_argument("--burn-in", type=float, default=300.0, help="greedy before the controller acts [s] (300)")
+    d.add_argument("--duration", type=float, default=1000.0, help="the averaged span after it [s] (1000)")
+    d.add_argument("--out", default=str(REPO / "results" / "aep-dynamic"),
+                   help="the campaign's folder: runs.jsonl (resumed from), result.json, uplift_polar.png")
+    d.add_argument("--stop-after", type=int, default=None, help="stop after this many new runs (a resume test)")
+    d.add_argument("--no-progress", action="store_true", help="no progress bar")
     a = ap.parse_args(argv)
+    if a.mode == "dynamic":
+        try:
+            a.controllers = [c for c in a.controllers.split(",") if c]
+            a.speeds = [float(v) for v in a.speeds.split(",") if v]
+            a.seeds = [int(v) for v in a.seeds.split(",") if v]
+        except ValueError:
+            ap.error("--speeds: numbers, --seeds: integers, comma separated")
+        if not (a.controllers and a.speeds and a.seeds and all(v > 0 for v in a.speeds) and a.duration > 0
+                and a.burn_in >= 0 and len(set(a.seeds)) == len(a.seeds)):
+            ap.error("--mode dynamic: controllers, positive --speeds, distinct --seeds, --duration > 0, --burn-in >= 0")
     if a.workers is not None and not 1 <= a.workers <= 64:
         ap.error("--workers must be in [1, 64]")
     if not 1 <= a.sectors <= 360:
@@ -200,6 +225,15 @@ def main(argv=None) -> int:
 
 
 def run(a) -> int:
+    if a.mode == "dynamic":
+        import aep_dynamic
+        from wakesteer.jsonreport import emit
+        r = aep_dynamic.run(a)
+        print(json.dumps({c: {"uplift_pct": v["uplift_pct"], "aep_gwh": v["aep_gwh"]} for c, v in r["controllers"].items()},
+                         indent=1), file=sys.stderr)
+        emit({k: v for k, v in r.items() if k != "sampling"} | {"sampling_error_pct": r["sampling"]["sampling_error_pct"]},
+             a.json)
+        return 0
     from wakesteer.aep import steady_aep
     from wakesteer.jsonreport import emit
     t0 = time.perf_counter()
