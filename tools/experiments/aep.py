@@ -231,7 +231,7 @@ def run(a) -> int:
         r = aep_dynamic.run(a)
         print(json.dumps({c: {"uplift_pct": v["uplift_pct"], "aep_gwh": v["aep_gwh"]} for c, v in r["controllers"].items()},
                          indent=1), file=sys.stderr)
-        emit({k: v for k, v in r.items() if k != "sampling"} | {"sampling_error_pct": r["sampling"]["sampling_error_pct"]},
+        emit({k: v for k, v in r.items() if k != "sampling"} | {"sampling_error": r["sampling"]["sampling_error"]},
              a.json)
         return 0
     from wakesteer.aep import steady_aep

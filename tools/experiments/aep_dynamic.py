@@ -8,7 +8,8 @@ speeds of --speeds. Each rose bin goes to its sector and to the speed cell of th
 speed (cells split half-way between them); a cell's probability is the sum of its bins'. The
 controller's AEP over a field is sum over cells of probability x mean farm power x 8760 h. What the
 sampling costs is measured in the steady model (libwake, the same farm, model and TI) as the
-relative error of the sampled greedy AEP against the full rose's (`sampling_error_pct`).
+relative error of the sampled greedy AEP against the full rose's, and with a table the sampled
+steady uplift of its yaw against the full rose's (`sampling.sampling_error`).
 Each (controller, speed, seed) is one closed-loop run with one simulator env a sector, written to
 DIR/runs.jsonl as it completes: a killed campaign started again with the same arguments resumes
 from what it finished (a different set of arguments is refused). A progress bar with ETA on stderr.
@@ -53,21 +54,33 @@ def cells(rose, n_sectors: int, speeds):
     return prob
 
 
-def sampling_error_pct(a, rose, prob, wds, speeds) -> float:
-    """The steady greedy AEP on the sampled cells against the full rose's, in %."""
-    from wakesteer.aep import aep_gwh, farm_power_over_rose
+def sampling_errors(a, rose, prob, wds, speeds) -> dict:
+    """What the sampling costs, in the steady model (libwake, the same farm, model and TI): the
+    sampled greedy AEP against the full rose's (%), and with --lut the sampled steady uplift of the
+    table's yaw against the full rose's (points)."""
+    from wakesteer.aep import aep_gwh, farm_power_over_rose, load_yaw_table
     from wakesteer.libwake import WakeModel, layout
     x, y = layout(a.layout, turbine=a.turbine)
     model = WakeModel(a.model, max_turbines=x.size, turbine=a.turbine)
     model.set_layout(x, y)
-    full = aep_gwh(rose.freq, farm_power_over_rose(model, rose))
     ti = float(np.median(rose.ti))
-    sampled = 0.0
-    for k, ws in enumerate(speeds):
-        p = model.evaluate_batch(np.zeros((len(wds), x.size)), ws, np.asarray(wds), ti).power_w.sum(axis=1)
-        sampled += float(np.sum(prob[:, k] * p))
-    sampled *= 8760.0 * 1e-9
-    return 100.0 * (sampled / full - 1.0)
+    table = load_yaw_table(a.lut, x, y) if a.lut else None
+
+    def sampled(yawed: bool) -> float:
+        total = 0.0
+        for k, ws in enumerate(speeds):
+            yaw = table.lookup(np.asarray(wds), np.full(len(wds), ws)) if yawed else np.zeros((len(wds), x.size))
+            total += float(np.sum(prob[:, k] * model.evaluate_batch(yaw, ws, np.asarray(wds), ti).power_w.sum(axis=1)))
+        return total * 8760.0 * 1e-9
+
+    full_greedy = aep_gwh(rose.freq, farm_power_over_rose(model, rose))
+    out = {"greedy_aep_error_pct": 100.0 * (sampled(False) / full_greedy - 1.0)}
+    if table is not None:
+        full_opt = aep_gwh(rose.freq, farm_power_over_rose(model, rose, table.lookup(rose.wd_deg, rose.ws_mps)))
+        full_up, sampled_up = 100.0 * (full_opt / full_greedy - 1.0), 100.0 * (sampled(True) / sampled(False) - 1.0)
+        out.update({"lut_steady_uplift_full_pct": full_up, "lut_steady_uplift_sampled_pct": sampled_up,
+                    "lut_uplift_error_points": sampled_up - full_up})
+    return out
 
 
 def campaign_key(a, wds, speeds) -> dict:
@@ -208,8 +221,8 @@ def run(a) -> dict:
         "mode": "dynamic", "layout": a.layout, "turbine": a.turbine, "model": a.model, "wind_rose": a.wind_rose,
         "sampling": {"wd_deg": wds, "speeds_mps": speeds, "cell_probability": prob.tolist(),
                      "probability_covered": float(prob.sum()),
-                     "sampling_error_pct": sampling_error_pct(a, rose, prob, wds, speeds),
-                     "sampling_error_note": "steady greedy AEP (libwake) on the sampled cells against the full rose"},
+                     "sampling_error": sampling_errors(a, rose, prob, wds, speeds),
+                     "sampling_error_note": "in the steady model (libwake): the sampled cells against the full rose"},
         "ti": ti, "seeds": a.seeds, "burn_in_s": a.burn_in, "duration_s": a.duration, "lut": a.lut,
         "controllers": summary, "runs": len(done), "wall_s_this_invocation": round(time.perf_counter() - t0, 1),
         "run_wall_s_total": round(sum(r["wall_s"] for r in done.values()), 1),
