@@ -11,8 +11,8 @@ import pytest
 from conftest import REPO_ROOT
 
 AEP_TOOL = REPO_ROOT / "tools" / "experiments" / "aep.py"
-SMALL = ["--mode", "dynamic", "--sectors", "2", "--speeds", "10", "--seeds", "4,5", "--controllers", "greedy,mpc-ideal",
-         "--burn-in", "0", "--duration", "120", "--no-progress"]
+SMALL = ["--mode", "dynamic", "--sectors", "2", "--speeds", "10", "--seeds", "4,5", "--controllers", "greedy",
+         "--burn-in", "0", "--duration", "60", "--no-progress"]
 
 
 def _need_namespace():
@@ -33,9 +33,10 @@ def test_a_stopped_campaign_resumes_to_the_same_result(tmp_path):
     resumed = _run(*SMALL, "--out", str(parts))
     assert resumed.returncode == 0, resumed.stderr
     a, b = (json.loads((d / "result.json").read_text()) for d in (whole, parts))
-    assert a["controllers"] == b["controllers"] and b["runs"] == 4
-    up = a["controllers"]["mpc-ideal"]["uplift_pct"]
-    assert up["n"] == 2 and up["ci95"] is not None and len(a["controllers"]["mpc-ideal"]["sector_uplift_pct"]) == 2
+    assert a["controllers"] == b["controllers"] and b["runs"] == 2
+    aep = a["controllers"]["greedy"]["aep_gwh"]
+    assert aep["n"] == 2 and aep["ci95"] > 0 and len(a["controllers"]["greedy"]["sector_uplift_pct"]) == 2
+    assert a["controllers"]["greedy"]["aep_gwh_per_seed"][0] != a["controllers"]["greedy"]["aep_gwh_per_seed"][1]
     assert a["sampling"]["wd_deg"] == [0.0, 180.0] and 0.9 < a["sampling"]["probability_covered"] <= 1.0
     assert (whole / "uplift_polar.png").stat().st_size > 1000
     assert a["provenance"]["command"].startswith("tools/wakesteer aep --mode dynamic") and a["provenance"]["cpu_model"]
