@@ -188,7 +188,7 @@ def report(a, rose, powers, x, table_info, wall):
         "lut": table_info, "aep_gwh": totals, "uplift_pct": uplift,
         "wake_loss_pct": 100.0 * (1.0 - totals["greedy"] / totals["no_wake"]) if totals["no_wake"] else None,
         "sectors": sectors, "wall_s": wall,
-        "provenance": {"command": "tools/wakesteer aep " + " ".join(a.argv), "git_revision": lut_tool.git_revision(),
+        "provenance": {"command": "tools/wakesteer aep " + " ".join(a.argv), "git_revision": a.git_revision,
                        "cpu_model": lut_tool.cpu_model(),
                        "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")},
     }
@@ -215,6 +215,7 @@ def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     a = parse(argv)
     a.argv = argv
+    a.git_revision = lut_tool.git_revision()  # the code that runs: taken before, not after
     try:
         return run(a)
     except SystemExit as e:  # a bad input: its one line, exit 2 (as argparse's errors)

@@ -226,7 +226,7 @@ def run(a) -> dict:
         "ti": ti, "seeds": a.seeds, "burn_in_s": a.burn_in, "duration_s": a.duration, "lut": a.lut,
         "controllers": summary, "runs": len(done), "wall_s_this_invocation": round(time.perf_counter() - t0, 1),
         "run_wall_s_total": round(sum(r["wall_s"] for r in done.values()), 1),
-        "provenance": {"command": "tools/wakesteer aep " + " ".join(a.argv), "git_revision": lut_tool.git_revision(),
+        "provenance": {"command": "tools/wakesteer aep " + " ".join(a.argv), "git_revision": a.git_revision,
                        "cpu_model": lut_tool.cpu_model(),
                        "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")},
     }
