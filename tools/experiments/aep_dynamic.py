@@ -166,10 +166,9 @@ def polar_figure(path, wds, summary) -> None:
     plt.close(fig)
 
 
-def run(a) -> dict:
-    from tqdm import tqdm
-    from wakesteer import libwake
-    from wakesteer.windrose import WindRoseError, load_wind_rose
+def check_controllers(a) -> None:
+    """Greedy first; the controllers known; the shipped policies on their farm only; the lut
+    controller's table (the shipped one on the paper's row) fits the farm. SystemExit naming it."""
     if "greedy" not in a.controllers:
         a.controllers = ["greedy"] + a.controllers
     unknown = [c for c in a.controllers if c not in DYNAMIC_CONTROLLERS]
@@ -189,6 +188,13 @@ def run(a) -> dict:
             load_yaw_table(a.lut, *layout(a.layout, turbine=a.turbine))
         except YawTableError as e:
             raise SystemExit(f"aep: --lut: {e}") from None
+
+
+def run(a) -> dict:
+    from tqdm import tqdm
+    from wakesteer import libwake
+    from wakesteer.windrose import WindRoseError, load_wind_rose
+    check_controllers(a)
     try:
         rose = load_wind_rose(a.wind_rose, default_ti=a.ti, turbine_ws_mps=libwake.turbine_table(a.turbine)["ws_mps"])
     except (WindRoseError, libwake.LibwakeError) as e:
