@@ -2,7 +2,7 @@
 """aep: a farm's annual energy production over a site's wind rose — greedy, with the steady-optimal yaw
 of a look-up table, and without wakes — and the uplift wake steering gives.
 
---mode steady (the one mode so far): libwake's steady model over every bin of the rose, as PyWake
+--mode steady: libwake's steady model over every bin of the rose, as PyWake
 2.6.20's aep() computes it (it equals PyWake's to round-off on Horns Rev 1, tests/data/pywake_aep.json):
 AEP = sum over bins of the bin's probability x the farm's power x 8760 h, in GWh. The steady-optimal
 AEP yaws every turbine at each bin's (wd, ws) as the controller's lut mode would: a table given by
@@ -13,6 +13,10 @@ the uplift. Prints a table and one JSON line (--json OUT writes it too): aep_gwh
 aep_gwh.steady_optimal, aep_gwh.no_wake, uplift_pct, wake_loss_pct, sectors, the inputs (layout,
 turbine, model, rose and table with their sha256) and provenance (command, git revision, CPU model,
 date). A bad rose, farm, table or flag is one line naming it, exit 2.
+
+--mode dynamic: each controller in closed loop over a sampling of the rose and turbulence fields,
+resumable, with 95 % intervals (aep_dynamic.py; its flags: the group "--mode dynamic"). Runs in an LCM namespace
+(tools/wakesteer aep makes one).
 """
 from __future__ import annotations
 
