@@ -9,6 +9,9 @@
 namespace libwake {
 namespace {
 
+constexpr double kExpIsZeroBelow = -746.0;  // exp(-746) < half the smallest subnormal: rounds to 0
+constexpr double kExpIsZeroSquaredRatio = 1500.0;  // hcw^2 > 1500 sigma^2: the exponent is below -746
+
 // Deflection integration grid (DeflectionIntegrator.calc_deflection): s_k = (10^(1.1 k/(N-1)) - 1) /
 // (10^1.1 - 1), and trapz weights so that trapz(f(dw s), dw s) = dw * sum_k weight_k f(dw s_k).
 void set_deflection_grid(lw_context &c) {
@@ -66,6 +69,18 @@ void fill_jimenez_moments(lw_context &c, int p) {
   c.moments_valid[p] = 1;
 }
 
+// Fill (dw/D)^c3 of source row p (zero where dw <= 0: no added TI there), once per geometry.
+void fill_crespo_pow(lw_context &c, int p) {
+  const int n = c.n_turbines;
+  const double dw_src = c.dw_pos_m[c.order[p]];
+  for (int q = p + 1; q < n; ++q) {
+    const double dw = c.dw_pos_m[c.order[q]] - dw_src;
+    c.crespo_dw_pow[pair_index(c.max_turbines, p, q)] =
+        dw > 0.0 ? std::pow(dw / c.turbine.diameter_m, c.config.crespo_c[3]) : 0.0;
+  }
+  c.crespo_pow_valid[p] = 1;
+}
+
 // The Jiménez deflection at dw: dw * trapz_k tan(A w_k), by moments when A is small enough for the
 // tan series, otherwise point by point.
 double jimenez_deflection(const lw_context &c, double a, double dw, const double *moments) {
@@ -119,6 +134,7 @@ lw_source_state make_source(const lw_context &c, double ws_eff, double ct, doubl
   s.jimenez_a = cos_yaw * cos_yaw * sin_yaw * (ct / 2.0);
   s.hill_sin = sin_yaw;
   s.hill_cos = std::fabs(cos_yaw);
+  if (cfg.turbulence == LW_TURBULENCE_CRESPO_HERNANDEZ) s.crespo_scale = crespo_source_scale(cfg.crespo_c, ct, ti_ambient);
   return s;
 }
 
@@ -130,7 +146,7 @@ lw_source_state make_source(const lw_context &c, double ws_eff, double ct, doubl
   double hcw = hcw_m;
   if (dw_m != 0.0) {  // hcw += sign(dw) * deflection(dw)
     double deflection = 0.0;
-    if (c.config.deflection == LW_DEFLECTION_JIMENEZ)
+    if (c.config.deflection == LW_DEFLECTION_JIMENEZ && s.jimenez_a != 0.0)  // an unyawed rotor: none
       deflection = jimenez_deflection(c, s.jimenez_a, dw_m, moments);
     else if (c.config.deflection == LW_DEFLECTION_GCL_HILL)
       deflection = hill_deflection(c, s, ws_ambient, dw_m);
@@ -142,8 +158,12 @@ lw_source_state make_source(const lw_context &c, double ws_eff, double ct, doubl
   if (sigma_out) *sigma_out = sigma;
   // Wakes reach only points at dw > -1e-10 (PyWake's rotor_pos guard against round-off).
   if (!(dw_m > -1e-10)) return 0.0;
-  return gaussian_centre_deficit(ws_ambient, s.ct_d2_over_8, sigma_sqr) *
-         std::exp(-hcw * hcw / (2.0 * sigma_sqr));
+  // exp() of anything below about -745.13 is exactly 0 in double: the product is 0 without it. The
+  // first test is the same bound without the division (conservative: 1500 / 2 > 746).
+  if (hcw * hcw > kExpIsZeroSquaredRatio * sigma_sqr) return 0.0;
+  const double exponent = -hcw * hcw / (2.0 * sigma_sqr);
+  if (exponent < kExpIsZeroBelow) return 0.0;
+  return gaussian_centre_deficit(ws_ambient, s.ct_d2_over_8, sigma_sqr) * std::exp(exponent);
 }
 
 }  // namespace
@@ -188,8 +208,13 @@ void ensure_geometry(lw_context &c, double wd_deg) {
   std::sort(c.order.begin(), c.order.begin() + n, [&c](int a, int b) {
     return c.dw_pos_m[a] < c.dw_pos_m[b] || (c.dw_pos_m[a] == c.dw_pos_m[b] && a < b);
   });
-  for (int p = 0; p < n; ++p) c.position[c.order[p]] = p;
+  for (int p = 0; p < n; ++p) {
+    c.position[c.order[p]] = p;
+    c.dw_by_pos_m[p] = c.dw_pos_m[c.order[p]];
+    c.hcw_by_pos_m[p] = c.hcw_pos_m[c.order[p]];
+  }
   std::fill(c.moments_valid.begin(), c.moments_valid.begin() + n, 0);
+  if (!c.crespo_pow_valid.empty()) std::fill(c.crespo_pow_valid.begin(), c.crespo_pow_valid.begin() + n, 0);
   c.geometry_valid = true;
   c.geometry_wd_deg = wd_deg;
 }
@@ -238,6 +263,7 @@ namespace {
   const bool need_moments =
       cfg.deflection == LW_DEFLECTION_JIMENEZ && s->jimenez_a != 0.0 && std::fabs(s->jimenez_a) <= kTanSeriesMax;
   if (need_moments && !c.moments_valid[p]) fill_jimenez_moments(c, p);
+  if (cfg.turbulence == LW_TURBULENCE_CRESPO_HERNANDEZ && !c.crespo_pow_valid[p]) fill_crespo_pow(c, p);
   *moments_row = need_moments ? c.jimenez_moments.data() : nullptr;
   return true;
 }
@@ -246,18 +272,22 @@ namespace {
 [[gnu::always_inline]] inline void add_wake(lw_context &c, const lw_inflow &inflow, const lw_source_state &s,
                                             const double *moments_base, int p, int q) {
   const lw_model_config &cfg = c.config;
-  const int src = c.order[p], dst = c.order[q];
-  const double dw = c.dw_pos_m[dst] - c.dw_pos_m[src];
-  const double hcw = c.hcw_pos_m[dst] - c.hcw_pos_m[src];
+  const double dw = c.dw_by_pos_m[q] - c.dw_by_pos_m[p];
+  const double hcw = c.hcw_by_pos_m[q] - c.hcw_by_pos_m[p];
   const double *moments = moments_base ? moments_base + pair_index(c.max_turbines, p, q) * kTanTerms : nullptr;
   double cw = 0.0, sigma = 0.0;
   const double deficit = point_deficit_inline(c, s, inflow.ws_mps, dw, hcw, moments, &cw, &sigma);
   c.deficit_acc[q] += cfg.superposition == LW_SUPERPOSITION_SQUARED_SUM ? deficit * deficit : deficit;
   if (cfg.turbulence == LW_TURBULENCE_CRESPO_HERNANDEZ) {
-    // Area-overlap average of a top-hat added-TI wake of radius 2 sigma (Niayifar).
-    const double added = crespo_added_ti(cfg.crespo_c, s.ct, inflow.ti, dw, c.turbine.diameter_m) *
-                         overlap_area_factor(2.0 * sigma, 0.5 * c.turbine.diameter_m, cw);
-    c.added_ti_max[q] = std::max(c.added_ti_max[q], added);
+    // Area-overlap average of a top-hat added-TI wake of radius 2 sigma (Niayifar). A rotor the
+    // top hat misses gets nothing: its three powers are skipped (the max is unchanged by a zero).
+    const double overlap = overlap_area_factor(2.0 * sigma, 0.5 * c.turbine.diameter_m, cw);
+    if (overlap > 0.0) {
+      // crespo_added_ti_scaled with the pair's power from the geometry's cache: the same value.
+      const double added = (dw > 0.0 ? s.crespo_scale * c.crespo_dw_pow[pair_index(c.max_turbines, p, q)] : 0.0) *
+                           overlap;
+      c.added_ti_max[q] = std::max(c.added_ti_max[q], added);
+    }
   }
 }
 
@@ -320,11 +350,15 @@ extern "C" lw_context *lw_context_create(int max_turbines, const lw_turbine *tur
     c->y_m.assign(n, 0.0);
     c->dw_pos_m.assign(n, 0.0);
     c->hcw_pos_m.assign(n, 0.0);
+    c->dw_by_pos_m.assign(n, 0.0);
+    c->hcw_by_pos_m.assign(n, 0.0);
     c->order.assign(n, 0);
     c->position.assign(n, 0);
     c->out_of_service.assign(n, 0);
     c->jimenez_moments.assign(pairs * kTanTerms, 0.0);
     c->moments_valid.assign(n, 0);
+    c->crespo_dw_pow.assign(pairs, 0.0);
+    c->crespo_pow_valid.assign(n, 0);
     for (auto *v : {&c->deficit_acc, &c->added_ti_max, &c->yaw_pos_deg, &c->ws_eff_pos, &c->ct_pos,
                     &c->ti_eff_pos, &c->power_pos})
       v->assign(n, 0.0);
