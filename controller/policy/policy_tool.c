@@ -16,6 +16,9 @@
 #include <time.h>
 
 #include "policy.h"
+#include "policy_emit.h"
+#include "policy_file.h"
+#include "policy_random.h"
 
 static policy_storage_t g_storage;
 

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "control.hpp"
+#include "policy_file.h"
 #include "wakesteer/cli_parse.hpp"
 #include "wakesteer/farm_spec.hpp"
 #include "wakesteer_msgs/channels.h"

@@ -11,7 +11,7 @@ add_test(NAME ctrl_plausibility COMMAND test_ctrl_plausibility)
 
 if(NOT WAKESTEER_SANITIZE)  # it interposes the allocator
   add_executable(test_ctrl_control test_control.cpp)
-  target_link_libraries(test_ctrl_control PRIVATE wakesteer_ctrl_core)
+  target_link_libraries(test_ctrl_control PRIVATE wakesteer_ctrl_core wakesteer_policy_random)
   wakesteer_strict(test_ctrl_control)
   add_test(NAME ctrl_control COMMAND test_ctrl_control)
   # The solve's own allocations at 80 turbines; NLopt's are counted apart through --wrap.

@@ -1,6 +1,7 @@
 # The C policy's tests (controller/policy). include()d from tests/controller/CMakeLists.txt; needs the
-# targets wakesteer_policy and wakesteer-policy-tool and the function wakesteer_policy_add_library()
-# (controller/policy/CMakeLists.txt), wakesteer_strict(), and tests/common on the include path.
+# targets wakesteer_policy, wakesteer_policy_{file,emit,random} and wakesteer-policy-tool and the
+# function wakesteer_policy_add_library() (controller/policy/CMakeLists.txt), wakesteer_strict(), and
+# tests/common on the include path.
 #
 # test_policy         against wakesteer_policy (builtin NULL unless configured with WAKESTEER_POLICY_C)
 # test_policy_builtin against a library built the firmware way: at build time the tool writes a random
@@ -30,7 +31,7 @@ foreach(variant IN ITEMS plain builtin)
     set(lib wakesteer_policy_test_builtin)
   endif()
   add_executable(${exe} ${CMAKE_CURRENT_LIST_DIR}/test_policy.c)
-  target_link_libraries(${exe} PRIVATE ${lib})
+  target_link_libraries(${exe} PRIVATE ${lib} wakesteer_policy_file wakesteer_policy_emit wakesteer_policy_random)
   set_target_properties(${exe} PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
   target_compile_options(${exe} PRIVATE -ffp-contract=off) # its exact float checks
   target_compile_definitions(${exe} PRIVATE TEST_POLICY_TMP_PREFIX="${exe}_tmp_")
@@ -58,3 +59,22 @@ set_tests_properties(policy_tool_eval PROPERTIES LABELS "controller" TIMEOUT 30
   PASS_REGULAR_EXPRESSION "^${_num} ${_num} ${_num}\n${_num} ${_num} ${_num}\nrc=0\n$")
 set_tests_properties(policy_tool_eval_refuses_nan PROPERTIES LABELS "controller" TIMEOUT 30
   PASS_REGULAR_EXPRESSION "^error: non-finite observation\nrc=3\n$")
+
+# The firmware's link: inference and the generated weights only; the executable linking is the check
+# that inference needs nothing of the tool side, and nm checks the libraries the controller's core
+# links (no tool-side function, no file I/O). The same check on the file library must fail: it can.
+add_executable(test_policy_firmware ${CMAKE_CURRENT_LIST_DIR}/test_policy_firmware.c)
+target_link_libraries(test_policy_firmware PRIVATE wakesteer_policy_test_builtin)
+set_target_properties(test_policy_firmware PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+wakesteer_strict(test_policy_firmware)
+add_test(NAME test_policy_firmware COMMAND test_policy_firmware)
+add_test(NAME policy_inference_links_no_tool_side
+         COMMAND sh ${CMAKE_CURRENT_LIST_DIR}/check_policy_symbols.sh ${CMAKE_NM}
+                 $<TARGET_FILE:wakesteer_policy_inference> $<TARGET_FILE:wakesteer_policy>)
+add_test(NAME policy_symbol_check_finds_the_file_library
+         COMMAND sh ${CMAKE_CURRENT_LIST_DIR}/check_policy_symbols.sh ${CMAKE_NM}
+                 $<TARGET_FILE:wakesteer_policy_file>)
+set_tests_properties(policy_symbol_check_finds_the_file_library PROPERTIES
+  PASS_REGULAR_EXPRESSION "tool-side symbols in .* T policy_load_file\n")
+set_tests_properties(test_policy_firmware policy_inference_links_no_tool_side
+                     policy_symbol_check_finds_the_file_library PROPERTIES LABELS "controller" TIMEOUT 30)

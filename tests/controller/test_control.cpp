@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "control.hpp"
+#include "policy_random.h"
 #include "test_check.h"
 
 #include "alloc_counter.h"

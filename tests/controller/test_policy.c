@@ -16,6 +16,9 @@
 #include <string.h>
 
 #include "policy.h"
+#include "policy_emit.h"
+#include "policy_file.h"
+#include "policy_random.h"
 #include "test_check.h"
 
 #ifndef TEST_POLICY_TMP_PREFIX

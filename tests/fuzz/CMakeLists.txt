@@ -7,7 +7,8 @@ endif()
 
 add_executable(wakesteer-fuzz-handlers fuzz_handlers.cpp fuzz_gen.cpp fuzz_sim.cpp fuzz_sim_msgs.cpp
                                        fuzz_ctrl.cpp fuzz_ctrl_msgs.cpp)
-target_link_libraries(wakesteer-fuzz-handlers PRIVATE wakesteer_sim_server wakesteer_ctrl_server wakesteer_common)
+target_link_libraries(wakesteer-fuzz-handlers PRIVATE wakesteer_sim_server wakesteer_ctrl_server wakesteer_common
+                                                      wakesteer_policy_random)
 wakesteer_strict(wakesteer-fuzz-handlers)
 
 set(WAKESTEER_FUZZ_HANDLERS sim_control yaw_command farm_measurements inflow_truth inflow_estimate yaw_rate_action

@@ -11,6 +11,7 @@
 #include "fuzz_ctrl_msgs.hpp"
 #include "fuzz_gen.hpp"
 #include "policy.h"
+#include "policy_random.h"
 #include "server.hpp"
 #include "wakesteer_msgs/channels.h"
 #include "wakesteer_msgs/check.hpp"

@@ -19,6 +19,8 @@ torch.set_num_threads(1)
 from wakesteer.trainer import export, sac  # noqa: E402
 
 POLICY_DIR = REPO_ROOT / "controller" / "policy"
+# The policy tool's units (controller/policy/CMakeLists.txt): inference, file, emitter, random nets.
+POLICY_UNITS = ("policy", "policy_file", "policy_emit", "policy_random")
 TOOL = BUILD_DIR / "controller" / "policy" / "wakesteer-policy-tool"
 
 
@@ -106,8 +108,8 @@ def test_parity_compiled_c_source(exported, tmp_path):
         pytest.fail("no C compiler")
     exe = tmp_path / "policy-tool-builtin"
     subprocess.run([cc, "-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Werror",
-                    "-I", str(POLICY_DIR), str(POLICY_DIR / "policy.c"), info["c_source"],
-                    str(POLICY_DIR / "policy_tool.c"), "-o", str(exe), "-lm"], check=True)
+                    "-I", str(POLICY_DIR), *(str(POLICY_DIR / f"{unit}.c") for unit in POLICY_UNITS),
+                    info["c_source"], str(POLICY_DIR / "policy_tool.c"), "-o", str(exe), "-lm"], check=True)
     got = _c_eval(exe, "--builtin", obs)
     assert np.array_equal(got, _c_eval(_tool(), info["policy_bin"], obs))
     assert float(np.max(np.abs(got - ref))) <= 1e-5
