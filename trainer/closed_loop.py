@@ -31,6 +31,8 @@ import os
 import time
 from typing import Callable, Optional, Sequence
 
+from wakesteer.angles import wrap180_deg
+
 from .protocol import flag_names, scenario_spec_field
 from .simbus import SimBus, private_lcm_url
 
@@ -99,10 +101,6 @@ def solve_budget_args(budget_ms: Optional[float]) -> list:
     return [] if budget_ms is None else ["--solve-budget-ms", repr(float(budget_ms))]
 
 
-def _wrap180(x: float) -> float:
-    return (x + 180.0) % 360.0 - 180.0
-
-
 def estimate_errors(solves) -> dict:
     """Mean |estimate - truth| of the MPC's inflow over solves [{"ws_mps", "wd_deg", "ti", "true": (ws, wd, ti)}]
     (as trainer/farm.py's for SAC-MPC, the wd difference wrapped); None where no solve had its truth."""
@@ -112,7 +110,7 @@ def estimate_errors(solves) -> dict:
             continue
         ws, wd, ti = s["true"]
         err["ws_mps"].append(abs(s["ws_mps"] - ws))
-        err["wd_deg"].append(abs(_wrap180(s["wd_deg"] - wd)))
+        err["wd_deg"].append(abs(wrap180_deg(s["wd_deg"] - wd)))
         err["ti"].append(abs(s["ti"] - ti))
     return {k: (sum(v) / len(v) if v else None) for k, v in err.items()}
 
@@ -292,7 +290,7 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
         yaws = [abs(m.yaw_offset_deg[i]) for m in ms for i in range(n)]
         # actuator duty: the nacelle's travel (heading, the short way round), a turbine's mean, per
         # hour of the evaluated stretch; following a turning wind counts as much as steering
-        travel_deg = sum(abs((b.nacelle_heading_deg[i] - a.nacelle_heading_deg[i] + 180.0) % 360.0 - 180.0)
+        travel_deg = sum(abs(wrap180_deg(b.nacelle_heading_deg[i] - a.nacelle_heading_deg[i]))
                          for a, b in zip(ms, ms[1:]) for i in range(n))
         span_h = max(ms[-1].header.t_s - ms[0].header.t_s, 1e-9) / 3600.0
         case = {"wd_deg": wd, "ws_mps": ws_mps, "ti": ti, "mean_farm_power_w": sum(turbine),

@@ -535,7 +535,7 @@ class WakeFarmVecEnv(VectorEnv):
             if self.mode == "sac-mpc":
                 wd, ws, ti = obsmod.denormalise_inflow(actions[e], self.inflow_ranges)
                 if self.wd_relative:
-                    wd = obsmod.wrap360(obsmod.farm_wd_reference(s.raw_obs, n) + wd)
+                    wd = obsmod.wrap360_deg(obsmod.farm_wd_reference(s.raw_obs, n) + wd)
                 est = M["inflow_estimate_t"]()
                 est.header = self._header(e, d_t)
                 est.meas_seq, est.source = d_seq, est.SOURCE_CORRECTION if self.correction else est.SOURCE_TRAINER

@@ -35,6 +35,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from wakesteer.angles import wrap180_deg, wrap360_deg
+
 # (low, high) of each per-turbine observation input, in observation order.
 OBS_RANGES = {
     "ws_mps": (0.0, 20.0),
@@ -110,10 +112,6 @@ def window_steps_of(window_s: float, dt_s: float = 5.0) -> int:
     return int(round(k))
 
 
-def _wrap180(d):
-    return d - 360.0 * np.floor((d + 180.0) / 360.0)
-
-
 def window_mean(ws_rows, wd_rows, yaw_rows) -> np.ndarray:
     """The raw observation (float32, 3 N_T) of a window of measurements, rows oldest first
     ([K][N_T] each): ws and yaw arithmetic means; wd the newest sample plus the mean of the
@@ -124,12 +122,12 @@ def window_mean(ws_rows, wd_rows, yaw_rows) -> np.ndarray:
     ref = wd[-1]
     # Sums in order, oldest first, from 0.0 (as the C++ loop: 0.0 + x is x, and -0.0 becomes +0.0):
     # np.add.accumulate adds sequentially; np.sum's pairwise order would round differently.
-    rows = np.stack([ws, _wrap180(wd - ref), yaw])                      # [3][K][N]
+    rows = np.stack([ws, wrap180_deg(wd - ref), yaw])                      # [3][K][N]
     rows = np.concatenate([np.zeros((3, 1) + rows.shape[2:]), rows], axis=1)
     acc_ws, acc_wd, acc_yaw = np.add.accumulate(rows, axis=1)[:, -1]
     n = float(ws.shape[0])
     x = ref + acc_wd / n
-    return raw_observation(acc_ws / n, x - 360.0 * np.floor(x / 360.0), acc_yaw / n)
+    return raw_observation(acc_ws / n, wrap360_deg(x), acc_yaw / n)
 
 
 def raw_observation(ws_mps, wd_deg, yaw_offset_deg) -> np.ndarray:
@@ -167,12 +165,8 @@ def farm_wd_reference(raw_obs, n_turbines: int) -> float:
     w = [float(v) for v in np.asarray(raw_obs, dtype=np.float32)[1:3 * n_turbines:3]]
     d = 0.0
     for x in w:
-        d += float(_wrap180(x - w[0]))
-    return wrap360(w[0] + d / float(n_turbines))
-
-
-def wrap360(x: float) -> float:
-    return float(x - 360.0 * np.floor(x / 360.0))
+        d += wrap180_deg(x - w[0])
+    return wrap360_deg(w[0] + d / float(n_turbines))
 
 
 def denormalise_inflow(action, ranges: dict = INFLOW_RANGES):

@@ -17,7 +17,6 @@ constexpr struct {
               {Mode::kMpcEstimate, "mpc-estimate"}, {Mode::kMpcPolicy, "mpc-policy"}, {Mode::kRlDirect, "rl-direct"},
               {Mode::kRlPolicy, "rl-policy"},      {Mode::kMpcMeasured, "mpc-measured"}, {Mode::kLut, "lut"}};
 
-double wrap180_deg(double x) { return x - 360.0 * std::floor((x + 180.0) / 360.0); }
 
 SafetyConfig safety_config(const ControlConfig &c) {
   SafetyConfig s;

@@ -13,7 +13,6 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kDegToRad = kPi / 180.0;
 constexpr int kMinTiSamples = 2;  // a standard deviation needs two
 
-double wrap180_deg(double x) { return x - 360.0 * std::floor((x + 180.0) / 360.0); }
 
 int steps_of(double window_s, double dt_s) {
   const double k = std::round(window_s / dt_s);

@@ -7,9 +7,6 @@
 namespace ctrl {
 namespace {
 
-double wrap180(double d) { return d - 360.0 * std::floor((d + 180.0) / 360.0); }
-double wrap360(double x) { return x - 360.0 * std::floor(x / 360.0); }
-
 bool starts_with(const std::string &s, const std::string &prefix) { return s.compare(0, prefix.size(), prefix) == 0; }
 
 }  // namespace
@@ -46,13 +43,11 @@ bool parse_obs_tag(const std::string &tag, double dt_s, ObsLayout *out, std::str
   return true;
 }
 
-double wrap360_deg(double x) { return wrap360(x); }
-
 double farm_wd_reference(const float *obs, int n_turbines) {
   const double w0 = static_cast<double>(obs[1]);
   double d = 0.0;
-  for (int i = 0; i < n_turbines; ++i) d += wrap180(static_cast<double>(obs[3 * i + 1]) - w0);
-  return wrap360(w0 + d / static_cast<double>(n_turbines));
+  for (int i = 0; i < n_turbines; ++i) d += wrap180_deg(static_cast<double>(obs[3 * i + 1]) - w0);
+  return wrap360_deg(w0 + d / static_cast<double>(n_turbines));
 }
 
 ObsWindow::ObsWindow(int n_turbines, int window_steps) : n_(n_turbines), k_(window_steps) {
@@ -84,11 +79,11 @@ void ObsWindow::mean(float *obs_out) const {
     for (int j = 0; j < count_; ++j) {
       const size_t at = static_cast<size_t>((oldest + j) % k_) * n_ + i;
       ws += ws_[at];
-      dwd += wrap180(wd_[at] - ref);
+      dwd += wrap180_deg(wd_[at] - ref);
       yaw += yaw_[at];
     }
     obs_out[3 * i] = static_cast<float>(ws / n);
-    obs_out[3 * i + 1] = static_cast<float>(wrap360(ref + dwd / n));
+    obs_out[3 * i + 1] = static_cast<float>(wrap360_deg(ref + dwd / n));
     obs_out[3 * i + 2] = static_cast<float>(yaw / n);
   }
 }

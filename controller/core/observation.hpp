@@ -17,6 +17,8 @@
 #include <string>
 #include <vector>
 
+#include "wakesteer/angles.h"
+
 namespace ctrl {
 
 constexpr int kMaxObsWindowSteps = 720;  // one hour of 5 s measurements
@@ -37,7 +39,9 @@ bool parse_obs_tag(const std::string &tag, double dt_s, ObsLayout *out, std::str
 // in double (obs.py farm_wd_reference: the same operations). The reference of a relative
 // wind-direction action (POLICY_TAG_MPC_ESTIMATE_DWD).
 double farm_wd_reference(const float *obs, int n_turbines);
-double wrap360_deg(double x);
+// Angles in degrees: [-180, 180) and [0, 360) (common/include/wakesteer/angles.h).
+using wakesteer::wrap180_deg;
+using wakesteer::wrap360_deg;
 
 class ObsWindow {
  public:

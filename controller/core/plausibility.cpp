@@ -5,16 +5,12 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "wakesteer/angles.h"
+
 namespace ctrl {
-namespace {
 
-double wrap180(double deg) {
-  double w = std::fmod(deg + 180.0, 360.0);
-  if (w < 0) w += 360.0;
-  return w - 180.0;
-}
-
-}  // namespace
+using wakesteer::wrap180_deg;
+using wakesteer::wrap360_deg;
 
 PlausibilityMonitor::PlausibilityMonitor(const PlausibilityConfig &config, const lw_turbine &turbine, int n_turbines)
     : cfg_(config), turbine_(turbine), n_(n_turbines) {
@@ -134,7 +130,7 @@ uint32_t PlausibilityMonitor::update(const MeasurementFrame &f, const double *pr
         const double asked = std::fabs(prev_yaw_[i] - prev_command_deg[i]);
         if (asked >= cfg_.yaw_min_error_deg) {
           const double allowed = std::min(asked, cfg_.yaw_rate_max_deg_s * cfg_.dt_s);
-          const double moved = std::fabs(wrap180(f.heading_deg[i] - prev_heading_[i]));
+          const double moved = std::fabs(wrap180_deg(f.heading_deg[i] - prev_heading_[i]));
           const bool miss = moved < cfg_.yaw_follow_fraction * allowed;
           yaw_misses_[i] = miss ? yaw_misses_[i] + 1 : 0;
           yaw_follow_sum_[i] = miss ? yaw_follow_sum_[i] + moved / allowed : 0.0;
@@ -164,7 +160,7 @@ void PlausibilityMonitor::check_wd_bias(const MeasurementFrame &f) {
   for (int i = 0; i < n_; ++i) {
     if (fault_[i] & (kFaultSilent | kFaultWdBias)) continue;
     if (reference < 0) reference = i;
-    scratch_[count++] = wrap180(f.wd_deg[i] - f.wd_deg[reference]);
+    scratch_[count++] = wrap180_deg(f.wd_deg[i] - f.wd_deg[reference]);
   }
   if (reference < 0) {
     wd_median_deg_ = std::nan("");
@@ -173,12 +169,12 @@ void PlausibilityMonitor::check_wd_bias(const MeasurementFrame &f) {
   std::nth_element(scratch_.begin(), scratch_.begin() + count / 2, scratch_.begin() + count);
   double median = scratch_[count / 2];
   if (count % 2 == 0) median = 0.5 * (median + *std::max_element(scratch_.begin(), scratch_.begin() + count / 2));
-  wd_median_deg_ = std::fmod(f.wd_deg[reference] + median + 360.0, 360.0);
+  wd_median_deg_ = wrap360_deg(f.wd_deg[reference] + median);
   if (count < 3) return;  // two vanes cannot tell which one is off
   const double alpha = std::min(1.0, cfg_.dt_s / cfg_.wd_tau_s);
   for (int i = 0; i < n_; ++i) {
     if (fault_[i] & (kFaultSilent | kFaultWdBias)) continue;
-    wd_offset_avg_deg_[i] += alpha * (wrap180(f.wd_deg[i] - wd_median_deg_) - wd_offset_avg_deg_[i]);
+    wd_offset_avg_deg_[i] += alpha * (wrap180_deg(f.wd_deg[i] - wd_median_deg_) - wd_offset_avg_deg_[i]);
     if (t_s_ - t0_s_ >= cfg_.wd_warmup_s && std::fabs(wd_offset_avg_deg_[i]) > cfg_.wd_bias_deg) latch(i, kFaultWdBias);
   }
 }

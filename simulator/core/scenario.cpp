@@ -10,6 +10,8 @@
 #include <sstream>
 #include <utility>
 
+#include "wakesteer/angles.h"
+
 namespace sim {
 
 namespace {
@@ -168,13 +170,9 @@ uint64_t stream_seed(uint64_t seed, unsigned stream) {
 
 // ---- Schedule arithmetic ---------------------------------------------------------------------------
 
-// Signed short-way difference b - a in degrees, in (-180, 180].
-double circular_diff_deg(double a, double b) {
-  double d = std::fmod(b - a, 360.0);
-  if (d > 180.0) d -= 360.0;
-  else if (d <= -180.0) d += 360.0;
-  return d;
-}
+// Signed short-way difference b - a in degrees, in (-180, 180]: exactly half a turn goes the
+// positive way (the negated [-180, 180) wrap of a - b; fmod(-x) is -fmod(x), so this is exact).
+double circular_diff_deg(double a, double b) { return -wakesteer::wrap180_deg(a - b); }
 
 double lerp(double a, double b, double f, bool circular) {
   if (circular) return a + circular_diff_deg(a, b) * f;
@@ -310,7 +308,7 @@ bool parse_values(const std::vector<std::string> &fields, std::vector<double> *v
 // otherwise the centre of the range.
 double wander_start(Quantity q, double base, double low, double high) {
   if (q == Quantity::Wd) {
-    const double b = low + std::fmod(std::fmod(base - low, 360.0) + 360.0, 360.0);  // in [low, low+360)
+    const double b = low + wakesteer::wrap360_deg(base - low);  // in [low, low+360)
     if (b >= low && b <= high) return b;
   } else if (base >= low && base <= high) {
     return base;
@@ -451,14 +449,6 @@ void describe_schedule(std::ostringstream &os, const Schedule &s) {
 }  // namespace
 
 // ---- Public free functions -------------------------------------------------------------------------
-
-double wrap_deg(double angle_deg) {
-  double r = std::fmod(angle_deg, 360.0);
-  if (r < 0.0) r += 360.0;
-  if (r >= 360.0) r -= 360.0;  // -tiny + 360 rounds to 360
-  if (r == 0.0) r = 0.0;       // no -0
-  return r;
-}
 
 double default_wander_sigma(double low, double high, double tau_s) {
   return (high - low) / std::sqrt(tau_s);
@@ -637,7 +627,7 @@ ScenarioClock::ScenarioClock(const Scenario &scenario, uint64_t seed) : scenario
   init_track(scenario_.wd, stream_seed(seed, 1), &wd_);
   init_track(scenario_.ti, stream_seed(seed, 2), &ti_);
   state_.ws_mps = evaluate(scenario_.ws, &ws_, false);
-  state_.wd_deg = wrap_deg(evaluate(scenario_.wd, &wd_, true));
+  state_.wd_deg = wakesteer::wrap360_deg(evaluate(scenario_.wd, &wd_, true));
   state_.ti = evaluate(scenario_.ti, &ti_, false);
 }
 
@@ -725,7 +715,7 @@ bool ScenarioClock::advance_to(double t_s) {
     }
   }
   state_.ws_mps = evaluate(scenario_.ws, &ws_, false);
-  state_.wd_deg = wrap_deg(evaluate(scenario_.wd, &wd_, true));
+  state_.wd_deg = wakesteer::wrap360_deg(evaluate(scenario_.wd, &wd_, true));
   state_.ti = evaluate(scenario_.ti, &ti_, false);
   return true;
 }

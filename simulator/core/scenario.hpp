@@ -128,9 +128,6 @@ std::string describe_scenario(const Scenario &scenario);
 // The default wander noise: (high - low) / sqrt(tau_s) (see the header comment for why).
 double default_wander_sigma(double low, double high, double tau_s);
 
-// Wraps an angle in degrees to [0, 360).
-double wrap_deg(double angle_deg);
-
 // Evaluates a scenario over time. Random wanders advance only through advance_to(), so a run is
 // deterministic for a seed whatever the query pattern. The clock starts at t = 0 (current() is the
 // state at 0 right after construction). Construction copies the scenario (allocates); advance_to()

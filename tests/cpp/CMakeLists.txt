@@ -1,4 +1,4 @@
-# Unit tests of libwake's C interface (C99).
+# Unit tests of the bottom layer's C interfaces (C99): libwake's, and common/'s angle helpers.
 add_executable(test_libwake_api test_libwake_api.c)
 target_link_libraries(test_libwake_api PRIVATE libwake m)
 wakesteer_strict(test_libwake_api)
@@ -10,3 +10,9 @@ if(NOT WAKESTEER_SANITIZE)
   wakesteer_strict(test_libwake_noalloc)
   add_test(NAME libwake_no_allocation_in_evaluation COMMAND test_libwake_noalloc)
 endif()
+
+add_executable(test_angles test_angles.c)
+target_link_libraries(test_angles PRIVATE wakesteer_common m)
+set_target_properties(test_angles PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+wakesteer_strict(test_angles)
+add_test(NAME common_angles COMMAND test_angles)

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "wakesteer/angles.h"
+
 namespace fuzz {
 namespace ctrl_msgs {
 namespace {
@@ -16,11 +18,7 @@ T pick(Rng &rng, const T (&values)[N]) {
   return values[rng.below(N)];
 }
 
-double compass(double deg) {
-  const double w = std::fmod(deg, 360.0);
-  const double v = w < 0.0 ? w + 360.0 : w;
-  return v >= 360.0 ? 0.0 : v;
-}
+double compass(double deg) { return wakesteer::wrap360_deg(deg); }
 
 int turbine(Rng &rng) { return static_cast<int>(rng.chance(0.9) ? rng.below(kTurbines) : rng.below(128)); }
 int mutations(Rng &rng) { return 1 + static_cast<int>(rng.below(3)); }

@@ -10,6 +10,7 @@
 #include "fuzz_gen.hpp"
 #include "fuzz_sim_msgs.hpp"
 #include "lcm_server.hpp"
+#include "wakesteer/angles.h"
 #include "wakesteer_msgs/channels.h"
 #include "wakesteer_msgs/check.hpp"
 #include "wakesteer_msgs/farm_measurements_t.hpp"
@@ -315,7 +316,7 @@ class SimRig {
     const double max_move_deg = kYawRateDegS * kDtS * (1.0 + 1e-9) + 1e-9;
     const bool consecutive = e.have_heading && e.heading_episode == m.header.episode && e.heading_seq + 1 == m.header.seq;
     for (int i = 0; i < kTurbines; ++i) {
-      const double moved = std::fabs(std::remainder(m.nacelle_heading_deg[i] - e.heading_deg[i], 360.0));
+      const double moved = std::fabs(wakesteer::wrap180_deg(m.nacelle_heading_deg[i] - e.heading_deg[i]));
       const int silent_steps = maybe_silent_[m.header.env_id][i] ? e.heading_repeats[i] : 0;
       if (consecutive && !(moved <= max_move_deg * (1 + silent_steps)))
         r_.violation("env %d turbine %d: heading moved %.9g deg in one %.0f s step", m.header.env_id, i, moved, kDtS);

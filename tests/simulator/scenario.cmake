@@ -2,7 +2,7 @@
 # tests/simulator/CMakeLists.txt, after the library target wakesteer_sim_core (simulator/core/*.cpp)
 # exists. Paths are relative to this file, so it works from any including directory.
 add_executable(test_scenario ${CMAKE_CURRENT_LIST_DIR}/test_scenario.cpp)
-target_link_libraries(test_scenario PRIVATE wakesteer_sim_core)
+target_link_libraries(test_scenario PRIVATE wakesteer_sim_core wakesteer_common)
 target_include_directories(test_scenario PRIVATE
   ${CMAKE_CURRENT_LIST_DIR}/../../simulator/core   # scenario.hpp
   ${CMAKE_CURRENT_LIST_DIR}/../common)             # test_check.h

@@ -3,6 +3,7 @@
 // CSV series, and rejection of every impossible spec with a one-line message.
 #include "scenario.hpp"
 #include "test_check.h"
+#include "wakesteer/angles.h"
 
 #include <chrono>
 #include <cmath>
@@ -52,10 +53,7 @@ void expect_rejected(const std::string &spec, const sim::InflowState &base = kBa
 }
 
 // Angular distance in degrees, for checks on wrapped wd.
-double ang_dist(double a, double b) {
-  double d = std::fmod(std::fabs(a - b), 360.0);
-  return d > 180.0 ? 360.0 - d : d;
-}
+double ang_dist(double a, double b) { return std::fabs(wakesteer::wrap180_deg(a - b)); }
 
 void test_constant() {
   const sim::Scenario sc = must_parse("constant");
@@ -531,9 +529,6 @@ void test_describe() {
   s.ws.series_value = {9.0, 11.0, 10.0};
   const std::string ds = sim::describe_scenario(s);
   CHECK(ds.find("\"n\":3,\"t_first_s\":0,\"t_last_s\":120,\"min\":9,\"max\":11") != std::string::npos);
-  CHECK(sim::wrap_deg(-0.0) == 0.0 && !std::signbit(sim::wrap_deg(-0.0)));
-  CHECK(sim::wrap_deg(-1e-20) < 360.0);
-  CHECK(sim::wrap_deg(720.0) == 0.0);
 }
 
 }  // namespace
