@@ -164,9 +164,15 @@ lw_status read_layout_csv(const std::string &path, int capacity, std::vector<dou
     const std::vector<std::string> fields = libwake::split_fields(lines[l], ',');
     if (!header_seen) {
       header_seen = true;
-      if (fields.size() != 2 || fields[0].empty() || fields[1].empty() || std::tolower(static_cast<unsigned char>(fields[0][0])) != 'x' ||
-          std::tolower(static_cast<unsigned char>(fields[1][0])) != 'y') {
+      // Positions in metres, named in the header: a layout in km is refused, not read as metres.
+      static constexpr libwake::HeaderColumn kHeader[2] = {{"x", {"x_m", nullptr}, "m"}, {"y", {"y_m", nullptr}, "m"}};
+      std::string why;
+      if (fields.size() != 2) {
         *error = where + "the header '" + libwake::trim(lines[l]) + "' is not 'x_m,y_m'";
+        return LW_ERR_IO;
+      }
+      if (!libwake::check_header(fields, kHeader, 2, "x_m,y_m", &why)) {
+        *error = where + "the header '" + libwake::trim(lines[l]) + "': " + why;
         return LW_ERR_IO;
       }
       continue;

@@ -3,6 +3,7 @@
 #ifndef LIBWAKE_TEXT_HPP
 #define LIBWAKE_TEXT_HPP
 
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -91,6 +92,42 @@ inline bool read_lines(const char *path, size_t max_lines, std::vector<std::stri
 inline bool is_comment(const std::string &line) {
   const std::string t = trim(line);
   return t.empty() || t[0] == '#';
+}
+
+// One column of a CSV header: its quantity (what the name starts with), the names it may have
+// (each with its unit: ws_mps and PyWake's ws_m_s are both m/s) and that unit, for the message.
+struct HeaderColumn {
+  const char *quantity;
+  const char *names[2];  // lower case; the second may be nullptr
+  const char *unit;
+};
+
+inline std::string lower_case(const std::string &s) {
+  std::string out = s;
+  for (char &c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return out;
+}
+
+// The header must name each column exactly (any case: power_W is power_w), its unit included, so
+// that a table in other units (power_kw, x_km) is refused rather than read in the wrong one. False
+// with *why naming the first column that is wrong: "column 2 is 'power_kw', expected power_w (W)
+// ..."; a column that is not the expected quantity at all (columns swapped, unknown) gives "it does
+// not name the columns <expected>". The caller checks the number of fields.
+inline bool check_header(const std::vector<std::string> &fields, const HeaderColumn *columns, size_t n,
+                         const char *expected, std::string *why) {
+  for (size_t c = 0; c < n && c < fields.size(); ++c) {
+    const std::string name = lower_case(fields[c]);
+    const HeaderColumn &col = columns[c];
+    if (name == col.names[0] || (col.names[1] && name == col.names[1])) continue;
+    if (name.compare(0, std::strlen(col.quantity), col.quantity) != 0) {
+      *why = std::string("it does not name the columns ") + expected;
+      return false;
+    }
+    *why = "column " + std::to_string(c + 1) + " is '" + fields[c] + "', expected " + col.names[0] + " (" + col.unit +
+           "): the header must be " + expected + ", each column with its unit";
+    return false;
+  }
+  return true;
 }
 
 }  // namespace libwake

@@ -1,7 +1,6 @@
 // Turbine tables from CSV files (see turbine_csv.hpp).
 #include "turbine_csv.hpp"
 
-#include <cctype>
 #include <cstring>
 #include <vector>
 
@@ -11,16 +10,10 @@ namespace libwake {
 namespace {
 
 constexpr const char *kColumns = "ws_mps,power_w,ct";
-// What the header's columns must start with (any case): the table's units are m/s, W and -.
-constexpr const char *kColumnPrefixes[3] = {"ws", "power", "ct"};
-
-bool starts_with_nocase(const std::string &s, const char *prefix) {
-  const size_t n = std::strlen(prefix);
-  if (s.size() < n) return false;
-  for (size_t k = 0; k < n; ++k)
-    if (std::tolower(static_cast<unsigned char>(s[k])) != prefix[k]) return false;
-  return true;
-}
+// The table's units are m/s, W and - (dimensionless), named in the header.
+constexpr HeaderColumn kHeader[3] = {{"ws", {"ws_mps", "ws_m_s"}, "m/s"},
+                                     {"power", {"power_w", nullptr}, "W"},
+                                     {"ct", {"ct", nullptr}, "dimensionless"}};
 
 }  // namespace
 
@@ -63,11 +56,11 @@ lw_status load_turbine_csv(const char *path, double diameter_m, double hub_heigh
     }
     if (!header_seen) {  // the first line of data names the columns
       header_seen = true;
-      for (int c = 0; c < 3; ++c)
-        if (!starts_with_nocase(fields[c], kColumnPrefixes[c])) {
-          *error = where + "the header '" + trim(lines[l]) + "' does not name the columns " + kColumns;
-          return LW_ERR_IO;
-        }
+      std::string why;
+      if (!check_header(fields, kHeader, 3, kColumns, &why)) {
+        *error = where + "the header '" + trim(lines[l]) + "': " + why;
+        return LW_ERR_IO;
+      }
       continue;
     }
     if (t.n_rows >= LW_MAX_TABLE_ROWS) {

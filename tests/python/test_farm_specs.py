@@ -49,6 +49,11 @@ LAYOUT_FILES = [  # (content, what the error says, its line)
     ("x_m,y_m\n0,0\n# far\n1000,0\n100,0\n", "is 100 m from turbine 0 (line 2)", 5),
     ("x_m,y_m\n0,0\n1000,0\n1000,0\n", "duplicates turbine 1 (line 3)", 4),
     ("x_m,y_m\n" + "".join(f"{1000 * i},0\n" for i in range(129)), "more than the maximum of 128 turbines", 130),
+    # the header names each column with its unit, exactly: kilometres are not read as metres
+    ("x_km,y_km\n0,0\n1,0\n", "column 1 is 'x_km', expected x_m (m)", 1),
+    ("x_m,y_km\n0,0\n1000,0\n", "column 2 is 'y_km', expected y_m (m)", 1),
+    ("x,y\n0,0\n1000,0\n", "column 1 is 'x', expected x_m (m)", 1),
+    ("y_m,x_m\n0,0\n1000,0\n", "does not name the columns x_m,y_m", 1),
 ]
 
 
@@ -97,6 +102,9 @@ def test_turbine_from_csv(tmp_path):
     assert turbine_table(f"{f}:hub=80:D=100")["diameter_m"] == 100.0  # either order
     wm = WakeModel("niayifar-jimenez", turbine=f"{f}:D=100:hub=80")
     assert wm.turbine_power_ct(6.5)[0] == pytest.approx(1.5e6)
+    # PyWake's spelling of the same units (tests/data/dtu10mw_pywake.csv's header) and any case
+    f.write_text("ws_m_s,power_W,CT\n3,0,0.8\n10,3000000,0.8\n")
+    assert turbine_table(f"{f}:D=100:hub=80")["power_w"].tolist() == [0, 3e6]
     dtu = turbine_table("dtu10mw")
     assert (dtu["diameter_m"], dtu["hub_height_m"], dtu["power_w"][8]) == (178.3, 119.0, 6849310.0)
 
@@ -110,6 +118,11 @@ TURBINE_FILES = [  # (content, what the error says, its line)
     ("ws_mps,ct,power_w\n3,0.8,0\n10,0.8,5e6\n", "does not name the columns ws_mps,power_w,ct", 1),
     ("ws_mps,power_w,ct\n3,0,0.8\n10,5 MW,0.8\n", "'5 MW' is not a number (column 2", 3),
     ("ws_mps,power_w,ct\n3,0,0.8\n10,nan,0.8\n", "'nan' is not finite", 3),
+    # the header names each column with its unit, exactly: kW are not read as W
+    ("ws_mps,power_kw,ct\n3,0,0.8\n10,5000,0.8\n", "column 2 is 'power_kw', expected power_w (W)", 1),
+    ("ws_kmh,power_w,ct\n3,0,0.8\n10,5e6,0.8\n", "column 1 is 'ws_kmh', expected ws_mps (m/s)", 1),
+    ("ws,power,ct\n3,0,0.8\n10,5e6,0.8\n", "column 1 is 'ws', expected ws_mps (m/s)", 1),
+    ("ws_mps,power_w,ct_pct\n3,0,80\n10,5e6,80\n", "column 3 is 'ct_pct', expected ct (dimensionless)", 1),
 ]
 
 

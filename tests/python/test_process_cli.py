@@ -66,7 +66,7 @@ def test_controller_wrong_flag_values(build_dir, args, mentions):
                      mentions)
 
 
-# Bad farms (issue 15): {dir} is a scratch folder holding FILES; each error names the flag, and for a
+# Bad farms: {dir} is a scratch folder holding FILES; each error names the flag, and for a
 # file the file and its line, before the process touches LCM. Both processes parse them alike.
 FILES = {
     "short.csv": "x_m,y_m\n0,0\n1000\n",
@@ -78,6 +78,8 @@ FILES = {
     "unsorted.csv": "ws_mps,power_w,ct\n3,0,0.8\n10,5e6,0.8\n9,5e6,0.8\n",
     "negative.csv": "ws_mps,power_w,ct\n3,0,0.8\n10,-5e6,0.8\n",
     "column.csv": "ws_mps,power_w,ct\n3,0,0.8\n10,5e6\n",
+    "km.csv": "x_km,y_km\n0,0\n1,0\n",
+    "kw.csv": "ws_mps,power_kw,ct\n3,0,0.8\n10,5000,0.8\n",
 }
 FARM_CASES = [
     (["--layout", "0,0;100,0"], "closer than one rotor diameter (178.3 m)"),
@@ -93,6 +95,8 @@ FARM_CASES = [
     (["--turbine", "{dir}/negative.csv:D=80:hub=70"], "{dir}/negative.csv:3: negative power"),
     (["--turbine", "{dir}/column.csv:D=80:hub=70"], "{dir}/column.csv:3: 2 columns"),
     (["--turbine", "{dir}/none.csv:D=80:hub=70"], "{dir}/none.csv: cannot read"),
+    (["--layout", "{dir}/km.csv"], "{dir}/km.csv:1: the header 'x_km,y_km': column 1 is 'x_km', expected x_m (m)"),
+    (["--turbine", "{dir}/kw.csv:D=80:hub=70"], "{dir}/kw.csv:1: the header 'ws_mps,power_kw,ct': column 2 is 'power_kw', expected power_w (W)"),
 ]
 
 

@@ -123,8 +123,9 @@ typedef struct lw_turbine {
 /* DTU 10 MW as PyWake 2.6 tabulates it (incl. its 6 % loss; D 178.3 m, hub 119 m). */
 void lw_turbine_dtu10mw(lw_turbine *turbine_out);
 /* A turbine from a CSV file shaped like tests/data/dtu10mw_pywake.csv: lines starting with '#'
- * are comments, one header line naming the columns ws..., power..., ct... (e.g. ws_mps,power_w,ct),
- * then rows of three numbers with ws strictly ascending and ws, power, ct >= 0. */
+ * are comments, one header line naming the columns with their units exactly, in any case:
+ * ws_mps (or ws_m_s), power_w, ct; a column in another unit (power_kw) is refused, naming it. Then
+ * rows of three numbers with ws strictly ascending and ws, power, ct >= 0. */
 lw_status lw_turbine_load_csv(const char *path, double diameter_m, double hub_height_m,
                               lw_turbine *turbine_out);
 /* The named turbines (NULL-terminated, static storage): "dtu10mw" (above), "v80" (the Vestas V80
@@ -155,7 +156,7 @@ const char *const *lw_layout_names(void);
 lw_status lw_layout_by_name(const char *name, double diameter_m, int capacity, int *n_out, double *x_m,
                             double *y_m);
 /* A layout as the processes' --layout takes it: a name above, "x,y;x,y;..." [m], or a CSV file
- * (header x_m,y_m, then one "x,y" row a turbine, '#' comments) — then checked as lw_layout_validate()
+ * (header x_m,y_m exactly, any case: x_km is refused; then one "x,y" row a turbine, '#' comments) — then checked as lw_layout_validate()
  * does with min_spacing_m = diameter_m. On failure error holds one line (a file's names the line). */
 lw_status lw_layout_from_spec(const char *spec, double diameter_m, int capacity, int *n_out, double *x_m,
                               double *y_m, char *error, size_t error_size);
