@@ -4,10 +4,13 @@
     import wakesteer                         # registers the environments below
     env = gym.make("WakeSteer/Farm-v0")      # SAC-MPC's farm: the action is the MPC's inflow estimate
     env = gym.make("WakeSteer/FarmYaw-v0")   # SAC-RL's farm: the action is the turbines' yaw rates
+    envs = gym.make_vec("WakeSteer/Farm-v0", num_envs=4)  # N farms, one simulator and one controller
 
 Each env starts the package's own simulator and controller processes (on the caller's private LCM
 URL, LCM_DEFAULT_URL with ttl=0, or in a network namespace it makes: trainer/netns.py) and stops
 them on close(). Keyword arguments are the farm's settings (wakesteer.trainer.env.WakeFarmVecEnv).
+`gym.make_vec` builds that vector env itself (its vector entry point): N farms served by one
+simulator and one controller process, not N copies of the one-farm env.
 
 Parts: wakesteer.trainer (the envs over LCM, SAC, configs, export), wakesteer.libwake (the steady
 wake model), wakesteer.pettingzoo (one agent a turbine), wakesteer.paths (where the binaries are).
@@ -28,7 +31,8 @@ ENV_IDS = ("WakeSteer/Farm-v0", "WakeSteer/FarmYaw-v0")
 def _register() -> None:
     for env_id, mode in zip(ENV_IDS, ("sac-mpc", "sac-rl")):
         if env_id not in gymnasium.registry:
-            gymnasium.register(id=env_id, entry_point="wakesteer.trainer.env:WakeFarmEnv", kwargs={"mode": mode},
+            gymnasium.register(id=env_id, entry_point="wakesteer.trainer.env:WakeFarmEnv",
+                               vector_entry_point="wakesteer.trainer.env:WakeFarmVecEnv", kwargs={"mode": mode},
                                disable_env_checker=False)
 
 

@@ -63,6 +63,27 @@ class _no_sb3_warnings:
         return False
 
 
+@pytest.mark.parametrize("env_id, act_dim", [("WakeSteer/Farm-v0", 3), ("WakeSteer/FarmYaw-v0", 3)])
+def test_make_vec_builds_the_n_farm_vector_env(env_id, act_dim):
+    """gym.make_vec uses the registered vector entry point: one WakeFarmVecEnv for N farms (one
+    simulator and one controller process), the registered mode and the caller's settings passed on."""
+    from wakesteer.trainer.env import WakeFarmVecEnv
+    import wakesteer  # noqa: F401
+    assert gym.registry[env_id].vector_entry_point == "wakesteer.trainer.env:WakeFarmVecEnv"
+    envs = gym.make_vec(env_id, num_envs=2, episode_s=300.0)
+    try:
+        assert isinstance(envs, WakeFarmVecEnv) and envs.num_envs == 2
+        assert envs.mode == gym.registry[env_id].kwargs["mode"] and envs.spec.id == env_id
+        obs, info = envs.reset(seed=5)
+        assert obs.shape == (2, 9) and envs.action_space.shape == (2, act_dim)
+        obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
+        assert obs.shape == (2, 9) and reward.shape == (2,) and all(0.0 < r < 2.0 for r in reward)
+    finally:
+        envs.close()
+    with pytest.raises(ValueError, match="num_envs must be in 1 .. 256"):
+        gym.make_vec(env_id, num_envs=0)
+
+
 def test_a_bad_setting_is_a_clear_error():
     import wakesteer  # noqa: F401
     with pytest.raises(ValueError, match="'hurricane' is not constant, wander, csv:PATH or one of"):
