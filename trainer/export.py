@@ -24,8 +24,6 @@ import warnings
 import zlib
 
 import numpy as np
-import torch
-import torch.nn as nn
 
 from wakesteer import paths
 
@@ -35,26 +33,6 @@ TAG_MPC_CORRECTION = "mpc-estimate dwd,dws,dti"   # a correction to the classica
 TAG_RL_DIRECT = "rl-direct yaw-rate"
 OBS_NORMALISED, OBS_RAW = 0, 1
 HEADER_BYTES = 296
-
-
-class DeterministicActor(nn.Module):
-    """The exported network: x = (obs - offset) * scale; ReLU MLP; tanh(mean) * scale + bias."""
-
-    def __init__(self, actor, obs_offset, obs_scale):
-        super().__init__()
-        self.fc1 = actor.fc1
-        self.fc2 = actor.fc2
-        self.fc_mean = actor.fc_mean
-        self.register_buffer("obs_offset", torch.as_tensor(np.asarray(obs_offset, np.float32)))
-        self.register_buffer("obs_scale", torch.as_tensor(np.asarray(obs_scale, np.float32)))
-        self.register_buffer("action_scale", actor.action_scale.detach().clone().float())
-        self.register_buffer("action_bias", actor.action_bias.detach().clone().float())
-
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        x = (obs - self.obs_offset) * self.obs_scale
-        x = torch.relu(self.fc1(x))
-        x = torch.relu(self.fc2(x))
-        return torch.tanh(self.fc_mean(x)) * self.action_scale + self.action_bias
 
 
 def _tag(s: str, what: str) -> bytes:
@@ -121,6 +99,9 @@ def export_actor(actor, outdir, *, obs_offset=None, obs_scale=None, obs_input: s
                         OBS_RAW if obs_input == "raw" else OBS_NORMALISED, yaw_limit_deg, wd, ws, ti)
     bin_path = outdir / "policy.bin"
     write_atomic(bin_path, data)
+    import torch  # here, not at import: the CLI's --help answers without loading torch
+
+    from .torchscript_actor import DeterministicActor
     with warnings.catch_warnings():  # torch >= 2.9 calls TorchScript deprecated; it still works
         warnings.simplefilter("ignore", FutureWarning)
         ts = torch.jit.script(DeterministicActor(actor, off, scl))
@@ -174,6 +155,8 @@ def main(argv=None) -> int:
     ap.add_argument("--ti-range", type=_pair, default=(0.0, 0.0), metavar="MIN,MAX")
     ap.add_argument("--no-c", action="store_true", help="skip the C source")
     a = ap.parse_args(argv)
+    import torch  # after the arguments: --help and a usage error answer without loading torch
+
     from . import checkpoint as ckpt
     from .sac import Actor
     try:

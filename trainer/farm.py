@@ -379,7 +379,6 @@ class RollingV30:
 def main(argv=None) -> int:
     import argparse
 
-    from .sac import run_training
     ap = argparse.ArgumentParser(prog="wakesteer train", description=__doc__.split("\n\n")[0],
                                  epilog=__doc__.split("\n\n", 1)[1],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -388,6 +387,7 @@ def main(argv=None) -> int:
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     ap.add_argument("--no-resume", action="store_true", help="ignore the run folder's checkpoints")
     a = ap.parse_args(argv)
+    from .sac import run_training  # after the arguments: --help answers without loading torch
     try:
         cfg = load_config(a.config, a.set)
     except config_mod.ConfigError as e:

@@ -2,6 +2,7 @@
 flag, an idempotent setup, and the LCM namespace rule (own namespace unless LCM_DEFAULT_URL is set)."""
 import os
 import subprocess
+import time
 
 import pytest
 
@@ -37,6 +38,62 @@ def test_every_command_has_help(cmd):
     proc = run(cmd, "--help")
     assert proc.returncode == 0, proc.stderr
     assert "usage" in proc.stdout.lower()
+
+
+# What setting up, building or installing would run: recording stand-ins, first on PATH.
+BUILD_AND_INSTALL_TOOLS = ("apt-get", "dpkg-query", "sudo", "cmake", "ninja", "pip", "pip3", "python3", "ctest")
+
+
+@pytest.fixture
+def no_build_or_install(tmp_path):
+    """An environment with no venv and no build tree (both named, both absent) and the tools that
+    would make them replaced by stand-ins that record the call and fail."""
+    shims, log = tmp_path / "shims", tmp_path / "called.log"
+    shims.mkdir()
+    for name in BUILD_AND_INSTALL_TOOLS:
+        (shims / name).write_text(f'#!/bin/sh\necho "{name} $*" >> "{log}"\nexit 1\n')
+        (shims / name).chmod(0o755)
+    env = dict(os.environ, WAKESTEER_BUILD_DIR=str(tmp_path / "absent-build"), WAKESTEER_VENV=str(tmp_path / "absent-venv"),
+               PATH=f"{shims}:{os.environ['PATH']}")
+    return env, log, tmp_path
+
+
+@pytest.mark.parametrize("cmd", COMMANDS + [f"bench {b}" for b in BENCHMARKS])
+def test_help_answers_at_once_with_nothing_built_or_installed(cmd, no_build_or_install):
+    """`CMD --help` on a fresh clone: answers in under 2 s, sets up, builds and installs nothing
+    (no stand-in called, no venv or build folder made), and says what the command does."""
+    env, log, tmp_path = no_build_or_install
+    t0 = time.monotonic()
+    proc = run(*cmd.split(), "--help", env=env, timeout=30)
+    elapsed_s = time.monotonic() - t0
+    assert proc.returncode == 0, proc.stderr
+    assert "usage" in proc.stdout.lower() and cmd.split()[0] in proc.stdout, proc.stdout
+    assert not log.exists(), f"{cmd} --help ran: {log.read_text()}"
+    assert not (tmp_path / "absent-build").exists() and not (tmp_path / "absent-venv").exists()
+    assert elapsed_s < 2.0, f"{cmd} --help took {elapsed_s:.2f} s"
+
+
+def test_the_stand_ins_catch_a_command_that_sets_up(no_build_or_install):
+    """The check above can fail: a command that sets up (here `setup` itself) calls a stand-in."""
+    env, log, _ = no_build_or_install
+    proc = run("setup", env=env, timeout=60)
+    assert proc.returncode != 0 and log.exists() and log.read_text().strip()
+
+
+@pytest.mark.parametrize("cmd", ["eval", "train", "export", "reproduce", "sim", "controller", "mpc-cost"])
+def test_help_with_the_venv_and_build_lists_the_options(cmd, tmp_path):
+    """With the venv and the build there, --help is the script's or binary's own (its options),
+    still without the set-up check (dpkg-query) or a build (cmake)."""
+    shims, log = tmp_path / "shims", tmp_path / "called.log"
+    shims.mkdir()
+    for name in ("dpkg-query", "apt-get", "cmake", "ninja"):
+        (shims / name).write_text(f'#!/bin/sh\necho "{name} $*" >> "{log}"\nexit 1\n')
+        (shims / name).chmod(0o755)
+    proc = run(cmd, "--help", env=dict(os.environ, PATH=f"{shims}:{os.environ['PATH']}"), timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert "usage" in proc.stdout.lower() and len(proc.stdout.splitlines()) >= 3
+    assert "once the venv is set up" not in proc.stdout and "once it is built" not in proc.stdout
+    assert not log.exists(), log.read_text()
 
 
 @pytest.mark.parametrize("benchmark", BENCHMARKS)
