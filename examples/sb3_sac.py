@@ -22,10 +22,11 @@ import wakesteer  # registers WakeSteer/Farm-v0 and WakeSteer/FarmYaw-v0
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--env", default="WakeSteer/Farm-v0", choices=wakesteer.ENV_IDS)
+    ap.add_argument("--env", default="WakeSteer/Farm-v0", choices=wakesteer.ENV_IDS,
+                    help="the registered env: Farm-v0 (SAC-MPC, the default) or FarmYaw-v0 (SAC-RL)")
     ap.add_argument("--steps", type=int, default=20000, help="agent steps (SAC-MPC: one a minute of farm time)")
     ap.add_argument("--episode-s", type=float, default=3600.0, help="farm seconds an episode")
-    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--seed", type=int, default=1, help="SB3's and the env's seed (default 1)")
     ap.add_argument("--save", default="", help="where to save the model (SB3's zip); nothing when empty")
     a = ap.parse_args()
 

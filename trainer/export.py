@@ -141,18 +141,24 @@ def main(argv=None) -> int:
                                  description="Export a checkpoint's actor: TorchScript, WSPOLICY "
                                              "binary, C source.")
     ap.add_argument("checkpoint", help="a ckpt_*.pt file, or a folder (its newest checkpoint)")
-    ap.add_argument("outdir")
+    ap.add_argument("outdir", help="where actor.pt, policy.bin, policy_weights.c and export.json go")
     ap.add_argument("--action-tag", default=TAG_MPC_ESTIMATE,
                     help=f"'{TAG_MPC_ESTIMATE}' (SAC-MPC) or '{TAG_RL_DIRECT}' (SAC-RL)")
-    ap.add_argument("--obs-tag", default="per-turbine ws,wd,yaw")
+    ap.add_argument("--obs-tag", default="per-turbine ws,wd,yaw",
+                    help="the observation layout the file names (policy.h obs_tag; default per-turbine ws,wd,yaw)")
     ap.add_argument("--label", default=None, help="default: run name, git revision, step")
-    ap.add_argument("--obs-input", choices=["normalised", "raw"], default="normalised")
+    ap.add_argument("--obs-input", choices=["normalised", "raw"], default="normalised",
+                    help="what the controller passes: the normalised observation, or raw measurements that "
+                         "--obs-offset / --obs-scale normalise (default normalised)")
     ap.add_argument("--obs-offset", help="comma-separated, obs_dim values")
     ap.add_argument("--obs-scale", help="comma-separated, obs_dim values")
-    ap.add_argument("--yaw-limit-deg", type=float, default=33.0)
-    ap.add_argument("--wd-range", type=_pair, default=(0.0, 0.0), metavar="MIN,MAX")
-    ap.add_argument("--ws-range", type=_pair, default=(0.0, 0.0), metavar="MIN,MAX")
-    ap.add_argument("--ti-range", type=_pair, default=(0.0, 0.0), metavar="MIN,MAX")
+    ap.add_argument("--yaw-limit-deg", type=float, default=33.0, help="the yaw limit the policy was trained with [deg] (default 33)")
+    ap.add_argument("--wd-range", type=_pair, default=(0.0, 0.0), metavar="MIN,MAX",
+                    help="SAC-MPC: the wd action's denormalisation range [deg] (0,0 where unused)")
+    ap.add_argument("--ws-range", type=_pair, default=(0.0, 0.0), metavar="MIN,MAX",
+                    help="SAC-MPC: the ws action's range [m/s] (0,0 where unused)")
+    ap.add_argument("--ti-range", type=_pair, default=(0.0, 0.0), metavar="MIN,MAX",
+                    help="SAC-MPC: the TI action's range (0,0 where unused)")
     ap.add_argument("--no-c", action="store_true", help="skip the C source")
     a = ap.parse_args(argv)
     import torch  # after the arguments: --help and a usage error answer without loading torch

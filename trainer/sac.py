@@ -618,9 +618,9 @@ def main(argv=None) -> int:
 
     from . import config as config_mod
     ap = argparse.ArgumentParser(prog="wakesteer.trainer.sac", description=main.__doc__)
-    ap.add_argument("--config")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--config", help="TOML file (run.env = \"pendulum\")")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override, e.g. run.total_steps=5000")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     a = ap.parse_args(argv)
     try:
         cfg = config_mod.load_config(a.config, a.set)

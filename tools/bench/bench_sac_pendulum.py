@@ -16,12 +16,13 @@ from wakesteer.trainer import config, sac
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=15000)
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--eval-episodes", type=int, default=10)
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    ap.add_argument("--progress", action="store_true")
+    ap.add_argument("--steps", type=int, default=15000, help="training transitions (default 15000)")
+    ap.add_argument("--seed", type=int, default=1, help="SAC's seed; the evaluation uses seed + 20000 (default 1)")
+    ap.add_argument("--threads", type=int, default=1, help="torch threads (run.torch_threads, default 1)")
+    ap.add_argument("--eval-episodes", type=int, default=10, help="episodes of the final evaluation (default 10)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="config override, e.g. sac.lr=1e-3 (repeatable)")
+    ap.add_argument("--progress", action="store_true", help="show a progress bar")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         cfg = config.load_config(None, [

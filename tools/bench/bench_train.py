@@ -180,10 +180,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="wakesteer bench train", description=__doc__.split("\n\n")[0],
                                  epilog=__doc__.split("\n\n", 1)[1],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--envs", type=int, default=30)
+    ap.add_argument("--envs", type=int, default=30, help="farms in the vector env (default 30)")
     ap.add_argument("--warmup", type=int, default=1500, help="transitions of random actions (default 1500)")
     ap.add_argument("--learn", type=int, default=4500, help="transitions with updates (default 4500)")
-    ap.add_argument("--modes", default="sac-mpc,sac-rl")
+    ap.add_argument("--modes", default="sac-mpc,sac-rl", help="comma-separated: sac-mpc, sac-rl (default both)")
     ap.add_argument("--total", type=int, default=500_000, help="the run to project (default 500 k)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="config override, e.g. sac.updates_per_step=1 (the paper's ratio)")

@@ -144,7 +144,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="wakesteer demo", description=__doc__.split("\n\n")[0],
                                  epilog=__doc__.split("\n\n", 1)[1],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", default=str(REPO / "results" / "demo"))
+    ap.add_argument("--out", default=str(REPO / "results" / "demo"), help="output folder (default results/demo)")
     closed_loop.add_farm_arguments(ap)
     a = ap.parse_args(argv)
     n_turbines = closed_loop.farm_arguments_or_exit(ap, a)

@@ -44,7 +44,7 @@ def main(argv=None) -> int:
     ap.add_argument("--dws", default="-2,-1,0,1,1.5,2,3,4", help="wind-speed biases [m/s]")
     ap.add_argument("--ti", default="0.03,0.05,0.07,0.10,0.14", help="TI values of the estimate (the truth is 0.07)")
     ap.add_argument("--duration", type=float, default=1020.0, help="agent-control seconds (multiple of 60)")
-    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--seed", type=int, default=1, help="the simulator's seed (turbulence; default 1)")
     ap.add_argument("--measured", action="store_true",
                     help="also run estimates from the measurements: at each decision wd = the mean of the turbines' "
                          "measured wd (ws 10, TI 0.07) — a policy that passes the measured wind direction through")

@@ -463,10 +463,10 @@ def main(argv=None) -> int:
                                  epilog=__doc__.split("\n\n", 1)[1],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--run", default="paper", help="results/<run>/ (default paper)")
-    ap.add_argument("--results-dir", default=str(REPO / "results"))
+    ap.add_argument("--results-dir", default=str(REPO / "results"), help="where runs, evaluations and figures go (default results/)")
     ap.add_argument("--steps", type=int, default=500_000, help="training transitions per run (paper: 500 000)")
-    ap.add_argument("--seeds", default="1,2,3")
-    ap.add_argument("--algos", default="sac-mpc,sac-rl")
+    ap.add_argument("--seeds", default="1,2,3", help="training seeds, comma-separated (paper: 1,2,3)")
+    ap.add_argument("--algos", default="sac-mpc,sac-rl", help="comma-separated: sac-mpc, sac-rl (default both)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="config override for every training")
     ap.add_argument("--skip-train", action="store_true", help="only evaluate and draw what is trained")
     ap.add_argument("--ship", nargs="?", const="*", default="", metavar="ALGOS",  # bare: every one of --algos
@@ -478,7 +478,7 @@ def main(argv=None) -> int:
                     help="evaluate, per run, the kept policy of its second half that gains most on the paper's "
                          "directions with these simulator seeds (validation; e.g. 11,12,13) instead of the final "
                          "one (selection.py); default: the final one")
-    ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bars")
     ap.add_argument("--parallel", type=int, default=1, metavar="N",
                     help="trainings at once, each in its own process (default 1: one after the other, in this one)")
     from wakesteer.trainer import closed_loop

@@ -15,8 +15,8 @@ import sys
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="wakesteer plot-run", description=__doc__.split("\n\n")[0])
-    ap.add_argument("run_dir")
-    ap.add_argument("--out")
+    ap.add_argument("run_dir", help="a training run's folder (it holds log.jsonl)")
+    ap.add_argument("--out", help="the picture (default RUN_DIR/curve.png)")
     a = ap.parse_args(argv)
     d = pathlib.Path(a.run_dir)
     recs = []

@@ -122,7 +122,7 @@ def main(argv=None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--binary", required=True, help="path of wakesteer-sim")
     ap.add_argument("--out", default="results/sim", help="output folder (default results/sim)")
-    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--seed", type=int, default=1, help="the simulator's seed (turbulence; default 1)")
     ap.add_argument("--layout", help="draw this farm's flow (row3, grid4x4, hornsrev1, 'x,y;...' or a CSV)")
     ap.add_argument("--turbine", default="dtu10mw", help="with --layout: dtu10mw, v80 or PATH:D=<m>:hub=<m>")
     ap.add_argument("--wd", type=float, default=270.0, help="with --layout: the wind direction [deg]")

@@ -61,10 +61,11 @@ def main(argv=None) -> int:
     from wakesteer.trainer import closed_loop
     ap = argparse.ArgumentParser(prog="wakesteer failures", description=__doc__.split("\n\n")[0],
                                  epilog=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--controller", default="mpc-ideal", choices=["greedy", "mpc-ideal", "mpc-measured", "mpc-policy", "rl-policy", "lut"])
+    ap.add_argument("--controller", default="mpc-ideal", choices=["greedy", "mpc-ideal", "mpc-measured", "mpc-policy", "rl-policy", "lut"],
+                    help="the controller mode the failures meet (default mpc-ideal)")
     ap.add_argument("--policy", help="policy file (mpc-policy / rl-policy; default the shipped one)")
     ap.add_argument("--wd", type=float, action="append", help="wind direction [deg] (repeat; default 265, 275)")
-    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--seed", type=int, default=1, help="the simulator's seed (turbulence; default 1)")
     ap.add_argument("--duration", type=float, default=1000.0, help="controller time after the 300 s burn-in")
     ap.add_argument("--failure", action="append", metavar="KIND:TURBINE:T_START[:DURATION[:MAGNITUDE]]",
                     help="instead of the default table (repeat)")

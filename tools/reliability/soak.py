@@ -152,8 +152,8 @@ def main(argv=None) -> int:
     ap.add_argument("--pace-fraction", type=float, default=0.5,
                     help="without --pace: this fraction of the highest pace without a miss (default 0.5)")
     ap.add_argument("--probe-s", type=float, default=15.0, help="wall seconds of each probe run (default 15)")
-    ap.add_argument("--controller", default="mpc-ideal", choices=["greedy", "mpc-ideal"])
-    ap.add_argument("--wd", type=float, default=270.0)
+    ap.add_argument("--controller", default="mpc-ideal", choices=["greedy", "mpc-ideal"], help="the controller mode (default mpc-ideal)")
+    ap.add_argument("--wd", type=float, default=270.0, help="wind direction [deg] (default 270)")
     ap.add_argument("--rss-every-s", type=float, default=1.0, help="VmRSS sampling period [s] (default 1)")
     for key, what in (("max_rss_growth_kb", "RSS growth after warm-up, each process [kB]"),
                       ("max_latency_drift_ms", "latency median, last tenth over first tenth [ms]"),
