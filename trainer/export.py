@@ -47,7 +47,7 @@ def policy_bytes(actor, obs_offset, obs_scale, action_tag: str, obs_tag: str, la
                  ti=(0.0, 0.0)) -> bytes:
     """The WSPOLICY v1 file's bytes for a CleanRL-layout actor (fc1, fc2, fc_mean)."""
     layers = [actor.fc1, actor.fc2, actor.fc_mean]
-    hidden = [l.out_features for l in layers[:-1]]
+    hidden = [layer.out_features for layer in layers[:-1]]
     obs_dim, act_dim = layers[0].in_features, layers[-1].out_features
     obs_offset = np.asarray(obs_offset, np.float32).reshape(-1)
     obs_scale = np.asarray(obs_scale, np.float32).reshape(-1)
@@ -59,8 +59,8 @@ def policy_bytes(actor, obs_offset, obs_scale, action_tag: str, obs_tag: str, la
     head += _tag(action_tag, "action_tag") + _tag(obs_tag, "obs_tag") + _tag(label, "label")
     assert len(head) == HEADER_BYTES
     arrays = [obs_offset, obs_scale]
-    for l in layers:
-        arrays += [l.weight.detach().cpu().numpy(), l.bias.detach().cpu().numpy()]
+    for layer in layers:
+        arrays += [layer.weight.detach().cpu().numpy(), layer.bias.detach().cpu().numpy()]
     arrays += [actor.action_scale.detach().cpu().numpy(), actor.action_bias.detach().cpu().numpy()]
     body = head + b"".join(np.asarray(a, dtype="<f4").ravel().tobytes() for a in arrays)
     return body + struct.pack("<I", zlib.crc32(body))

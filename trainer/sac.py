@@ -153,7 +153,8 @@ class ReplayBuffer:
 
     def sample(self, batch_size: int, device="cpu") -> dict:
         idx = self.rng.integers(0, len(self), size=batch_size)
-        t = lambda a: torch.from_numpy(a[idx]).to(device)
+        def t(a):
+            return torch.from_numpy(a[idx]).to(device)
         return {"obs": t(self.obs), "next_obs": t(self.next_obs), "actions": t(self.actions),
                 "rewards": t(self.rewards), "dones": t(self.dones)}
 
@@ -580,8 +581,8 @@ def run_training(cfg: dict, make_vec_env: Callable[[dict], Any], make_eval_env: 
         if evaluate_fn is not None and resumed_from is None and run.get("eval_at_start") and state.env_steps == 0:
             state.last_eval = float(evaluate_fn(agent, state))
             logger({"type": "eval", "env_steps": state.env_steps, "eval_return": state.last_eval})
-        save = lambda st: ckpt.save_checkpoint(d / "checkpoints", agent, rb, st, envs, cfg,
-                                               keep=int(run["keep_checkpoints"]))
+        def save(st):
+            return ckpt.save_checkpoint(d / "checkpoints", agent, rb, st, envs, cfg, keep=int(run["keep_checkpoints"]))
         t0 = time.perf_counter()
         steps0, upd0 = state.env_steps, agent.n_updates
         state = train(envs, agent, rb, sc, int(run["total_steps"]), state, logger, save,

@@ -41,12 +41,12 @@ int wsp_check_dims(const policy_t *p, char *msg, size_t len) {
     const uint32_t h = p->hidden_dim[l];
     if (l < p->n_hidden && (h < 1 || h > POLICY_MAX_HIDDEN)) {
       wsp_put_msg(msg, len, "hidden_dim[%lu] = %lu outside 1..%u", (unsigned long)l, (unsigned long)h,
-              POLICY_MAX_HIDDEN);
+                  POLICY_MAX_HIDDEN);
       return 0;
     }
     if (l >= p->n_hidden && h != 0) {
-      wsp_put_msg(msg, len, "hidden_dim[%lu] = %lu but n_hidden is %lu (must be 0)", (unsigned long)l,
-              (unsigned long)h, (unsigned long)p->n_hidden);
+      wsp_put_msg(msg, len, "hidden_dim[%lu] = %lu but n_hidden is %lu (must be 0)", (unsigned long)l, (unsigned long)h,
+                  (unsigned long)p->n_hidden);
       return 0;
     }
   }
@@ -80,7 +80,8 @@ static const char *const k_segment_names[] = {"obs_offset", "obs_scale", "weight
 static void segment_name(const policy_t *p, size_t s, char *out, size_t len) {
   const size_t last = 2 + 2 * ((size_t)p->n_hidden + 1);
   if (s < 2) wsp_put_msg(out, len, "%s", k_segment_names[s]);
-  else if (s < last) wsp_put_msg(out, len, "layer %lu %s", (unsigned long)((s - 2) / 2), k_segment_names[2 + (s - 2) % 2]);
+  else if (s < last)
+    wsp_put_msg(out, len, "layer %lu %s", (unsigned long)((s - 2) / 2), k_segment_names[2 + (s - 2) % 2]);
   else wsp_put_msg(out, len, "%s", s == last ? "action_scale" : "action_bias");
 }
 
@@ -175,9 +176,8 @@ int wsp_check_policy(const policy_t *p, char *msg, size_t len) {
   }
   if (!check_range(p->wd_deg_min, p->wd_deg_max, "wd_deg", msg, len) ||
       !check_range(p->ws_mps_min, p->ws_mps_max, "ws_mps", msg, len) ||
-      !check_range(p->ti_min, p->ti_max, "ti", msg, len) ||
-      !check_tag(p->action_tag, "action_tag", msg, len) || !check_tag(p->obs_tag, "obs_tag", msg, len) ||
-      !check_tag(p->label, "label", msg, len))
+      !check_range(p->ti_min, p->ti_max, "ti", msg, len) || !check_tag(p->action_tag, "action_tag", msg, len) ||
+      !check_tag(p->obs_tag, "obs_tag", msg, len) || !check_tag(p->label, "label", msg, len))
     return POLICY_ERR_VALUE;
   return POLICY_OK;
 }
@@ -231,8 +231,7 @@ static void dense(const float *w, const float *b, uint32_t in, uint32_t out, con
 /* Cheap per-call check: dims within the maxima and the arrays present (bounds every loop). */
 static int usable(const policy_t *p) {
   uint32_t l;
-  if (!wsp_check_dims(p, NULL, 0) || !p->obs_offset || !p->obs_scale || !p->action_scale || !p->action_bias)
-    return 0;
+  if (!wsp_check_dims(p, NULL, 0) || !p->obs_offset || !p->obs_scale || !p->action_scale || !p->action_bias) return 0;
   for (l = 0; l <= p->n_hidden; ++l)
     if (!p->weight[l] || !p->bias[l]) return 0;
   return 1;
@@ -290,8 +289,7 @@ static double denorm(float a, double lo, double hi) {
   return lo + (c + 1.0) * 0.5 * (hi - lo);
 }
 
-int policy_denormalise_inflow(const policy_t *p, const float action[3], double *wd_deg, double *ws_mps,
-                              double *ti) {
+int policy_denormalise_inflow(const policy_t *p, const float action[3], double *wd_deg, double *ws_mps, double *ti) {
   if (!p || !action || !wd_deg || !ws_mps || !ti || p->act_dim != 3) return POLICY_ERR_ARG;
   if (!isfinite(action[0]) || !isfinite(action[1]) || !isfinite(action[2])) return POLICY_ERR_INPUT;
   *wd_deg = denorm(action[0], p->wd_deg_min, p->wd_deg_max);

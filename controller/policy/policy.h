@@ -80,9 +80,9 @@ extern "C" {
 #define POLICY_MAX_ACT 128u
 #define POLICY_TAG_LEN 64u
 /* Floats of the largest network: offsets/scales, 384x256, 2 x 256x256, 256x128, biases, scale/bias. */
-#define POLICY_MAX_PARAMS                                                                      \
-  (2u * POLICY_MAX_OBS + (POLICY_MAX_OBS + 1u) * POLICY_MAX_HIDDEN +                           \
-   (POLICY_MAX_HIDDEN_LAYERS - 1u) * (POLICY_MAX_HIDDEN + 1u) * POLICY_MAX_HIDDEN +            \
+#define POLICY_MAX_PARAMS                                                           \
+  (2u * POLICY_MAX_OBS + (POLICY_MAX_OBS + 1u) * POLICY_MAX_HIDDEN +                \
+   (POLICY_MAX_HIDDEN_LAYERS - 1u) * (POLICY_MAX_HIDDEN + 1u) * POLICY_MAX_HIDDEN + \
    (POLICY_MAX_HIDDEN + 1u) * POLICY_MAX_ACT + 2u * POLICY_MAX_ACT)
 
 #define POLICY_TAG_MPC_ESTIMATE "mpc-estimate wd,ws,ti"
@@ -114,8 +114,8 @@ enum {
   POLICY_ERR_NUMERIC = -11   /* the network produced a non-finite action: no action written */
 };
 
-enum { POLICY_ACT_RELU = 1, POLICY_ACT_TANH = 2 };       /* hidden_activation */
-enum { POLICY_OBS_NORMALISED = 0, POLICY_OBS_RAW = 1 };  /* obs_input */
+enum { POLICY_ACT_RELU = 1, POLICY_ACT_TANH = 2 };      /* hidden_activation */
+enum { POLICY_OBS_NORMALISED = 0, POLICY_OBS_RAW = 1 }; /* obs_input */
 typedef enum {
   POLICY_KIND_UNKNOWN = 0,
   POLICY_KIND_MPC_ESTIMATE = 1, /* action_tag starts with "mpc-estimate" */
@@ -159,8 +159,8 @@ int policy_act_d(const policy_t *policy, const double *obs, double *action_out);
 
 /* SAC-MPC: map the action's three components (wd, ws, ti), each clipped to [-1, 1], onto the
  * policy's ranges. POLICY_ERR_ARG unless act_dim == 3; POLICY_ERR_INPUT for a non-finite action. */
-int policy_denormalise_inflow(const policy_t *policy, const float action[3], double *wd_deg,
-                              double *ws_mps, double *ti);
+int policy_denormalise_inflow(const policy_t *policy, const float action[3], double *wd_deg, double *ws_mps,
+                              double *ti);
 policy_kind_t policy_action_kind(const policy_t *policy);
 
 /* ---- descriptor checks ---- */

@@ -12,9 +12,8 @@ static const char k_magic[8] = {'W', 'S', 'P', 'O', 'L', 'I', 'C', 'Y'};
 /* ------------------------------------------------------------------ CRC-32 and byte order */
 
 uint32_t policy_crc32(uint32_t crc, const void *data, size_t n) {
-  static const uint32_t nibble[16] = {0x00000000u, 0x1DB71064u, 0x3B6E20C8u, 0x26D930ACu,
-                                      0x76DC4190u, 0x6B6B51F4u, 0x4DB26158u, 0x5005713Cu,
-                                      0xEDB88320u, 0xF00F9344u, 0xD6D6A3E8u, 0xCB61B38Cu,
+  static const uint32_t nibble[16] = {0x00000000u, 0x1DB71064u, 0x3B6E20C8u, 0x26D930ACu, 0x76DC4190u, 0x6B6B51F4u,
+                                      0x4DB26158u, 0x5005713Cu, 0xEDB88320u, 0xF00F9344u, 0xD6D6A3E8u, 0xCB61B38Cu,
                                       0x9B64C2B0u, 0x86D3D2D4u, 0xA00AE278u, 0xBDBDF21Cu};
   const unsigned char *b = (const unsigned char *)data;
   size_t i;
@@ -196,17 +195,18 @@ static int load(FILE *f, policy_storage_t *st, char *msg, size_t len) {
     version = get_u32(head + 8);
     if (version != POLICY_FORMAT_VERSION)
       return wsp_put_msg(msg, len, "unsupported format version %lu (this build reads version %u)",
-                     (unsigned long)version, POLICY_FORMAT_VERSION),
+                         (unsigned long)version, POLICY_FORMAT_VERSION),
              POLICY_ERR_VERSION;
   }
   if (got < POLICY_HEADER_BYTES)
     return wsp_put_msg(msg, len, "truncated: %lu bytes, shorter than the %u-byte header", (unsigned long)got,
-                   POLICY_HEADER_BYTES),
+                       POLICY_HEADER_BYTES),
            POLICY_ERR_TRUNCATED;
   decode_header(head, &p);
   if (!wsp_check_dims(&p, msg, len)) return POLICY_ERR_DIMS;
   if (get_u32(head + 44) != 0)
-    return wsp_put_msg(msg, len, "reserved header field (offset 44) is %lu, must be 0", (unsigned long)get_u32(head + 44)),
+    return wsp_put_msg(msg, len, "reserved header field (offset 44) is %lu, must be 0",
+                       (unsigned long)get_u32(head + 44)),
            POLICY_ERR_DIMS;
 
   wsp_layout(&p, st->params);
@@ -222,15 +222,15 @@ static int load(FILE *f, policy_storage_t *st, char *msg, size_t len) {
     if (got < want) {
       if (ferror(f)) return wsp_put_msg(msg, len, "read error"), POLICY_ERR_IO;
       return wsp_put_msg(msg, len, "truncated: %lu bytes, its header describes %lu",
-                     (unsigned long)(POLICY_HEADER_BYTES + 4 * done + got % 4), (unsigned long)expected),
+                         (unsigned long)(POLICY_HEADER_BYTES + 4 * done + got % 4), (unsigned long)expected),
              POLICY_ERR_TRUNCATED;
     }
   }
   got = read_bytes(f, buf, 4);
   if (got < 4) {
     if (ferror(f)) return wsp_put_msg(msg, len, "read error"), POLICY_ERR_IO;
-    return wsp_put_msg(msg, len, "truncated: %lu bytes, its header describes %lu",
-                   (unsigned long)(expected - 4 + got), (unsigned long)expected),
+    return wsp_put_msg(msg, len, "truncated: %lu bytes, its header describes %lu", (unsigned long)(expected - 4 + got),
+                       (unsigned long)expected),
            POLICY_ERR_TRUNCATED;
   }
   stored = get_u32(buf);
@@ -240,12 +240,13 @@ static int load(FILE *f, policy_storage_t *st, char *msg, size_t len) {
     if (size > 0)
       wsp_put_msg(msg, len, "trailing bytes: %ld bytes, its header describes %lu", size, (unsigned long)expected);
     else
-      wsp_put_msg(msg, len, "trailing bytes after the checksum (its header describes %lu bytes)", (unsigned long)expected);
+      wsp_put_msg(msg, len, "trailing bytes after the checksum (its header describes %lu bytes)",
+                  (unsigned long)expected);
     return POLICY_ERR_TRAILING;
   }
   if (stored != crc)
     return wsp_put_msg(msg, len, "checksum mismatch (file says 0x%08lx, contents give 0x%08lx)", (unsigned long)stored,
-                   (unsigned long)crc),
+                       (unsigned long)crc),
            POLICY_ERR_CHECKSUM;
   rc = wsp_check_policy(&p, msg, len);
   if (rc != POLICY_OK) return rc;

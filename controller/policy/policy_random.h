@@ -15,9 +15,8 @@ extern "C" {
 /* A seeded random network (torch's default Linear init U(-1/sqrt(in), 1/sqrt(in)) from splitmix64;
  * offsets in [-0.1, 0.1], scales in [0.75, 1.25], action scales in [0.5, 1.5] and biases in
  * [-0.25, 0.25] so that every array matters; tags "random", placeholder ranges) in caller storage. */
-int policy_init_random(policy_storage_t *storage, uint32_t obs_dim, uint32_t n_hidden,
-                       const uint32_t *hidden_dim, uint32_t act_dim, uint64_t seed, char *err,
-                       size_t errlen);
+int policy_init_random(policy_storage_t *storage, uint32_t obs_dim, uint32_t n_hidden, const uint32_t *hidden_dim,
+                       uint32_t act_dim, uint64_t seed, char *err, size_t errlen);
 
 #ifdef __cplusplus
 }

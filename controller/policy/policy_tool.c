@@ -167,12 +167,12 @@ static int cmd_info(int argc, char **argv) {
   if (!load(argv[2])) return 1;
   printf("{\"obs_dim\": %lu, \"act_dim\": %lu, \"hidden\": [", (unsigned long)p->obs_dim, (unsigned long)p->act_dim);
   for (uint32_t l = 0; l < p->n_hidden; ++l) printf(l ? ", %lu" : "%lu", (unsigned long)p->hidden_dim[l]);
-  printf("], \"activation\": \"%s\", \"obs_input\": \"%s\", \"params\": %lu, \"crc32\": \"0x%08lx\", "
-         "\"yaw_limit_deg\": %.17g, \"wd_deg\": [%.17g, %.17g], \"ws_mps\": [%.17g, %.17g], \"ti\": [%.17g, %.17g], ",
-         p->hidden_activation == POLICY_ACT_RELU ? "relu" : "tanh",
-         p->obs_input == POLICY_OBS_RAW ? "raw" : "normalised", (unsigned long)policy_param_count(p),
-         (unsigned long)policy_checksum(p), p->yaw_limit_deg, p->wd_deg_min, p->wd_deg_max, p->ws_mps_min,
-         p->ws_mps_max, p->ti_min, p->ti_max);
+  printf(
+      "], \"activation\": \"%s\", \"obs_input\": \"%s\", \"params\": %lu, \"crc32\": \"0x%08lx\", "
+      "\"yaw_limit_deg\": %.17g, \"wd_deg\": [%.17g, %.17g], \"ws_mps\": [%.17g, %.17g], \"ti\": [%.17g, %.17g], ",
+      p->hidden_activation == POLICY_ACT_RELU ? "relu" : "tanh", p->obs_input == POLICY_OBS_RAW ? "raw" : "normalised",
+      (unsigned long)policy_param_count(p), (unsigned long)policy_checksum(p), p->yaw_limit_deg, p->wd_deg_min,
+      p->wd_deg_max, p->ws_mps_min, p->ws_mps_max, p->ti_min, p->ti_max);
   /* Tags are printable ASCII; escape what JSON needs. */
   {
     const char *names[3] = {"action_tag", "obs_tag", "label"};
@@ -232,10 +232,10 @@ static int cmd_bench(int argc, char **argv) {
     sink += (double)act[0];
   }
   qsort(t, n, sizeof t[0], cmp_double);
-  printf("{\"dims\": \"%s\", \"params\": %lu, \"calls\": %lu, \"us_mean\": %.3f, \"us_median\": %.3f, "
-         "\"us_p99\": %.3f, \"us_max\": %.3f, \"checksum_of_actions\": %.6g}\n",
-         argv[2], (unsigned long)policy_param_count(p), n, total / (double)n, t[n / 2], t[(n * 99) / 100],
-         t[n - 1], sink);
+  printf(
+      "{\"dims\": \"%s\", \"params\": %lu, \"calls\": %lu, \"us_mean\": %.3f, \"us_median\": %.3f, "
+      "\"us_p99\": %.3f, \"us_max\": %.3f, \"checksum_of_actions\": %.6g}\n",
+      argv[2], (unsigned long)policy_param_count(p), n, total / (double)n, t[n / 2], t[(n * 99) / 100], t[n - 1], sink);
   return 0;
 }
 

@@ -122,9 +122,9 @@ static int same_policy(const policy_t *x, const policy_t *y) {
   int ok = x->obs_dim == y->obs_dim && x->act_dim == y->act_dim && x->n_hidden == y->n_hidden &&
            memcmp(x->hidden_dim, y->hidden_dim, sizeof x->hidden_dim) == 0 &&
            x->hidden_activation == y->hidden_activation && x->obs_input == y->obs_input &&
-           memcmp(&x->yaw_limit_deg, &y->yaw_limit_deg, sizeof(double)) == 0 &&
-           x->wd_deg_min == y->wd_deg_min && x->wd_deg_max == y->wd_deg_max && x->ws_mps_min == y->ws_mps_min &&
-           x->ws_mps_max == y->ws_mps_max && x->ti_min == y->ti_min && x->ti_max == y->ti_max &&
+           memcmp(&x->yaw_limit_deg, &y->yaw_limit_deg, sizeof(double)) == 0 && x->wd_deg_min == y->wd_deg_min &&
+           x->wd_deg_max == y->wd_deg_max && x->ws_mps_min == y->ws_mps_min && x->ws_mps_max == y->ws_mps_max &&
+           x->ti_min == y->ti_min && x->ti_max == y->ti_max &&
            memcmp(x->action_tag, y->action_tag, POLICY_TAG_LEN) == 0 &&
            memcmp(x->obs_tag, y->obs_tag, POLICY_TAG_LEN) == 0 && memcmp(x->label, y->label, POLICY_TAG_LEN) == 0;
   if (!ok) return 0;
@@ -276,8 +276,8 @@ static void test_summation_order(void) {
 static void test_random_vs_reference(void) {
   static const uint32_t shapes[][6] = {
       /* obs, n_hidden, h0, h1, h2, act */
-      {9, 2, 256, 256, 0, 3},   {384, 2, 256, 256, 0, 128}, {17, 3, 5, 33, 7, 4},
-      {1, 1, 1, 0, 0, 1},       {384, 3, 256, 256, 256, 128}, {48, 2, 64, 64, 0, 16},
+      {9, 2, 256, 256, 0, 3}, {384, 2, 256, 256, 0, 128},   {17, 3, 5, 33, 7, 4},
+      {1, 1, 1, 0, 0, 1},     {384, 3, 256, 256, 256, 128}, {48, 2, 64, 64, 0, 16},
   };
   size_t s;
   int k, act_kind;
@@ -411,11 +411,20 @@ static void test_refusals(void) {
       uint32_t v;
       const char *why;
     } dims[] = {
-        {12, 385, "obs_dim 385"},   {12, 0, "obs_dim 0"},          {16, 129, "act_dim 129"},
-        {16, 0, "act_dim 0"},       {20, 0, "n_hidden 0"},         {20, 4, "n_hidden 4"},
-        {24, 257, "hidden_dim[0] = 257"}, {28, 0, "hidden_dim[1] = 0"}, {32, 5, "hidden_dim[2] = 5 but n_hidden is 2"},
-        {36, 0, "hidden_activation 0"}, {36, 3, "hidden_activation 3"}, {40, 2, "obs_input 2"},
-        {44, 1, "reserved"},        {12, 0xffffffffu, "obs_dim 4294967295"},
+        {12, 385, "obs_dim 385"},
+        {12, 0, "obs_dim 0"},
+        {16, 129, "act_dim 129"},
+        {16, 0, "act_dim 0"},
+        {20, 0, "n_hidden 0"},
+        {20, 4, "n_hidden 4"},
+        {24, 257, "hidden_dim[0] = 257"},
+        {28, 0, "hidden_dim[1] = 0"},
+        {32, 5, "hidden_dim[2] = 5 but n_hidden is 2"},
+        {36, 0, "hidden_activation 0"},
+        {36, 3, "hidden_activation 3"},
+        {40, 2, "obs_input 2"},
+        {44, 1, "reserved"},
+        {12, 0xffffffffu, "obs_dim 4294967295"},
     };
     size_t i;
     for (i = 0; i < sizeof dims / sizeof dims[0]; ++i) {
@@ -461,12 +470,9 @@ static void test_refusals(void) {
       float v;
       const char *why;
     } bad[] = {
-        {0, NAN, "obs_offset[0] is NaN"},
-        {9 + 4, INFINITY, "obs_scale[4] is Inf"},
-        {18 + 7, NAN, "layer 0 weight[7] is NaN"},
-        {18 + 144 + 15, -INFINITY, "layer 0 bias[15] is Inf"},
-        {507 - 4, NAN, "action_scale[2] is NaN"},
-        {507 - 1, INFINITY, "action_bias[2] is Inf"},
+        {0, NAN, "obs_offset[0] is NaN"},          {9 + 4, INFINITY, "obs_scale[4] is Inf"},
+        {18 + 7, NAN, "layer 0 weight[7] is NaN"}, {18 + 144 + 15, -INFINITY, "layer 0 bias[15] is Inf"},
+        {507 - 4, NAN, "action_scale[2] is NaN"},  {507 - 1, INFINITY, "action_bias[2] is Inf"},
     };
     size_t i;
     for (i = 0; i < sizeof bad / sizeof bad[0]; ++i) {

@@ -55,9 +55,9 @@ static void test_boundaries(void) {
 
 /* The old forms at the seams: where they left the range the helper stays in it. */
 static void test_old_forms_at_the_seams(void) {
-  CHECK(floor_wrap360(-1e-20) == 360.0);                                  /* out of [0, 360) */
-  CHECK(floor_wrap180(nextafter(180.0, 0.0)) < -180.0);                    /* out of [-180, 180) */
-  CHECK(shifted_fmod_wrap180(nextafter(-180.0, -1e9)) == 180.0);           /* out of [-180, 180) */
+  CHECK(floor_wrap360(-1e-20) == 360.0);                         /* out of [0, 360) */
+  CHECK(floor_wrap180(nextafter(180.0, 0.0)) < -180.0);          /* out of [-180, 180) */
+  CHECK(shifted_fmod_wrap180(nextafter(-180.0, -1e9)) == 180.0); /* out of [-180, 180) */
   CHECK(wakesteer_wrap360_deg(-1e-20) == 0.0);
   CHECK(wakesteer_wrap180_deg(nextafter(180.0, 0.0)) < 180.0);
   CHECK(wakesteer_wrap180_deg(nextafter(-180.0, -1e9)) < 180.0);

@@ -13,7 +13,7 @@ lcm = pytest.importorskip("lcm")
 from wakesteer_msgs import (channels, controller_status_t, farm_measurements_t, header_t,  # noqa: E402
                             inflow_estimate_t, inflow_truth_t, yaw_command_t, yaw_rate_action_t)
 
-from conftest import REPO_ROOT
+from conftest import REPO_ROOT  # noqa: E402
 
 
 def _need_namespace():

@@ -12,7 +12,7 @@ import zlib
 import numpy as np
 import pytest
 
-from conftest import BUILD_DIR, REPO_ROOT
+from conftest import BUILD_DIR
 
 
 from wakesteer.trainer import obs as obsmod  # noqa: E402

@@ -3,7 +3,6 @@ import json
 import shutil
 import struct
 import subprocess
-import sys
 import warnings
 import zlib
 

@@ -4,7 +4,6 @@ Small networks (hidden 64, batch 32) keep these fast; the learning check on Pend
 tools/bench/bench_sac_pendulum.py, not a default test."""
 import json
 import os
-import pathlib
 import random
 import signal
 import sys
@@ -12,9 +11,6 @@ import time
 
 import numpy as np
 import pytest
-
-from conftest import REPO_ROOT
-
 
 torch = pytest.importorskip("torch")
 gym = pytest.importorskip("gymnasium")
@@ -343,7 +339,7 @@ def test_kill9_then_resume(tmp_path):
     cfg = config.load_config(runs / "k" / "config.toml", [f"run.total_steps={done + 60}"])
     s = sac.run_training(cfg, sac.make_pendulum_vec_env)
     assert s["resumed_from"] == str(path) and s["env_steps"] == done + 60
-    log = [json.loads(l) for l in open(runs / "k" / "log.jsonl")]  # every line parses
+    log = [json.loads(line) for line in open(runs / "k" / "log.jsonl")]  # every line parses
     assert any(r["type"] == "resume" and r["exact_env_state"] for r in log)
     _, ck2 = checkpoint.load_latest(folder)
     assert ck2["train"]["env_steps"] == done + 60

@@ -9,9 +9,9 @@ import json
 import pathlib
 import tempfile
 
-REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
-
 from wakesteer.trainer import config, sac
+
+REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 def main() -> int:
@@ -30,8 +30,8 @@ def main() -> int:
             f"run.runs_dir={tmp}", "run.name=bench", "sac.checkpoint_every=0",
             "sac.eval_every=5000", "run.eval_episodes=3", *a.set])
         s = sac.run_training(cfg, sac.make_pendulum_vec_env, sac.pendulum_env_fn(), a.progress)
-        evals = [json.loads(l) for l in open(pathlib.Path(s["run_dir"]) / "log.jsonl")
-                 if '"eval"' in l]
+        evals = [json.loads(line) for line in open(pathlib.Path(s["run_dir"]) / "log.jsonl")
+                 if '"eval"' in line]
     ret = sac.evaluate(s["agent"], sac.pendulum_env_fn(), a.eval_episodes, seed=a.seed + 20_000)
     print(json.dumps({"bench": "sac_pendulum", "env_steps": s["env_steps"], "seed": a.seed,
                       "final_eval_return": round(ret, 1), "passed": ret > -400,
