@@ -55,7 +55,7 @@ SAC_DEFAULTS = {
     "updates_per_step": 1,          # gradient updates per vector step (CleanRL: 1)
     "action_prior_l2": 0.0,         # the actor's loss + this x |deterministic action|^2 (normalised to
                                     # [-1, 1]): a pull towards the middle of the range (SAC-MPC's
-                                    # correction action: no correction); 0: CleanRL's loss (issue 13)
+                                    # correction action: no correction); 0: CleanRL's loss
     "update_lag": 0,                # 0: act after the previous step's updates (CleanRL); 1: those updates
                                     # run while the envs step, the actor acting one vector step behind
     "log_every": 1000,              # vector steps

@@ -57,7 +57,7 @@ FARM_DEFAULTS = {
         "wd_relative_deg": 5.0,     #   (a correction of up to this many degrees to the measured wd)
         "inflow_action": "estimate",  # SAC-MPC's action: "estimate" (the paper's: the MPC's inflow) or
                                     # "correction" (dwd, dws, dti added to the controller's classical
-                                    # estimate from the measurements, mpc-measured's; issue 13)
+                                    # estimate from the measurements, mpc-measured's)
         "correction_wd_deg": 3.0,   # "correction": its half ranges
         "correction_ws_mps": 4.0,
         "correction_ti": 0.04,

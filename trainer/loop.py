@@ -17,7 +17,7 @@ if TYPE_CHECKING:
 WALL_EVERY_STEPS = 25_000  # a "wall" log line every this many transitions: the run's wall time
 
 
-UPDATE_THREAD_NICE = 5  # the learner's thread yields the CPU to the farms' processes (issue 12)
+UPDATE_THREAD_NICE = 5  # the learner's thread yields the CPU to the farms' processes
 
 
 def _lower_priority() -> None:

@@ -51,9 +51,9 @@ MAX_WINDOW_STEPS = 720                 # controller/core/observation.hpp kMaxObs
 INFLOW_RANGES = {
     "wd_deg": (255.0, 285.0),
     "ws_mps": (6.0, 14.0),
-    "ti": (0.02, 0.12),  # centred on the paper's 7 %: a fresh policy's middle estimate (issue 13; with
-}                        # 0.02-0.20 it was TI 0.11, -9.5 % of farm power at 270 deg)
-# SAC-MPC's "correction" action (farm.inflow_action, issue 13): (dwd, dws, dti) on these ranges,
+    "ti": (0.02, 0.12),  # centred on the paper's 7 %: a fresh policy's middle estimate (a
+}                        # range of 0.02-0.20 puts it at TI 0.11: -9.5 % of farm power at 270 deg)
+# SAC-MPC's "correction" action (farm.inflow_action): (dwd, dws, dti) on these ranges,
 # centred on 0 so that a fresh policy's middle action is the classical estimate itself. The sweep's
 # room: about +3 m/s at 270 deg (docs/results.md, estimate-sweep).
 CORRECTION_RANGES = {"wd_deg": (-3.0, 3.0), "ws_mps": (-4.0, 4.0), "ti": (-0.04, 0.04)}

@@ -7,7 +7,7 @@ sequence numbers and episodes, retransmission of unanswered commands on the mono
 the replies matched to their commands, the handshake with the controller, and the accounting of
 bad messages.
 
-Bad messages (issue 14): anything can be published on a shared URL. Every handler the client
+Bad messages: anything can be published on a shared URL. Every handler the client
 installs checks a message's length and fingerprint before decoding it and drops, counted per
 channel in `BadMessages`, what is
   * "malformed": shorter or longer than its type's fixed size, or undecodable;

@@ -40,7 +40,7 @@ class TwinSoftQNetwork(nn.Module):
     """SAC's twin critics Q1, Q2 as one network: each is CleanRL's SoftQNetwork ((obs, a) -> 256 ->
     256 -> 1, ReLU), their weights stacked on a leading axis of 2 so that a layer of both is one
     batched matmul (torch.baddbmm). The arithmetic is that of two networks; what it saves is half
-    the operator calls, the Python between them and their intermediate tensors (issue 12).
+    the operator calls, the Python between them and their intermediate tensors.
     Each critic starts from nn.Linear's own initialisation, drawn in the order two SoftQNetworks
     would draw it. forward(obs, a) -> (2, B, 1): Q1 and Q2."""
 
@@ -278,7 +278,7 @@ class Agent:
                     if prior_l2 > 0.0:
                         # Where Q is flat in an action direction the critic's noise moves the policy
                         # at random; this term's gradient is exact and holds it at the range's middle
-                        # unless Q pays more (issue 13: the correction action drifted by 2 m/s, 2 deg)
+                        # unless Q pays more (without it the correction action drifted by 2 m/s, 2 deg)
                         unit = (mean_pi - self.actor.action_bias) / self.actor.action_scale
                         actor_loss = actor_loss + prior_l2 * unit.pow(2).sum(1).mean()
                     self.actor_optimizer.zero_grad()
@@ -319,7 +319,7 @@ class Agent:
     def load_state_dict(self, s: dict) -> None:
         if "qf" not in s:
             raise ValueError("checkpoint: its critics are two networks (qf1, qf2), from before the twin "
-                             "critic network (issue 12); this trainer cannot resume it: start the run anew")
+                             "critic network; this trainer cannot resume it: start the run anew")
         for k in ("actor", "qf", "qf_target"):
             getattr(self, k).load_state_dict(s[k])
         self.q_optimizer.load_state_dict(s["q_optimizer"])
@@ -388,7 +388,7 @@ class TrainState:
                   "episodes", "last_eval"):
             setattr(self, k, s[k])
         self.rng.bit_generator.state = s["rng"]
-        # Checkpoints before issue 12 have none of these: lockstep, no wall time recorded.
+        # Older checkpoints have none of these: lockstep, no wall time recorded.
         self.pending_updates = int(s.get("pending_updates", 0))
         self.wall_s = float(s.get("wall_s", 0.0))
         self.wall_mark_steps = int(s.get("wall_mark_steps", s["env_steps"]))

@@ -18,7 +18,7 @@ def meas_dtype():
 # The fixed head of both messages the env reads per 5 s sample: the fingerprint and header_t
 # (run_id, env_id, episode, seq, t_s), then farm_measurements_t's n_turbines or inflow_truth_t's
 # (ws, wd, ti). Read with one struct call a message: the generated Python decoders cost about
-# 20 us a message, and 30 farms send 24 of them an agent step each (issue 12).
+# 20 us a message, and 30 farms send 24 of them an agent step each.
 MEAS_HEAD = struct.Struct(">Qqiqqdi")
 TRUTH = struct.Struct(">Qqiqqdddd")
 

@@ -26,7 +26,7 @@ struct MpcConfig {
   double penalty_steepness = 50.0;         // sigma(x) = 0.5 tanh(steepness x) + 0.5, x in rad
   int evals_per_turbine = 40;              // DIRECT's budget for one turbine's (o1, o2)
   double reach_tolerance = 1e-12;          // a wake below this fraction of ws counts as not reaching
-                                           // (the reach sets of the solve; issue 15)
+                                           // (the reach sets of the solve)
   int max_turbines = 128;
   int max_history_steps = 256;             // yaw history kept (>= the largest delay in steps)
   lw_turbine turbine{};                    // the farm's turbine type; DTU 10 MW when diameter_m == 0
@@ -131,7 +131,7 @@ class Mpc {
   std::vector<double> memo_yaw_, memo_term_;  // [receiver][step][kMemo]
   std::vector<unsigned char> memo_count_, memo_next_;
 
-  // The solve's reach sets and the receivers' sums at the current plan (issue 15).
+  // The solve's reach sets and the receivers' sums at the current plan.
   ReachSets reach_;
   std::vector<unsigned char> cone_;     // [source][receiver]: direct wake reach at the inflow
   std::vector<double> receiver_total_;  // [receiver]: its sum at the current plan

@@ -1,4 +1,4 @@
-// Reach sets of the MPC's sequential optimisation (issue 15): whose power a turbine's yaw can
+// Reach sets of the MPC's sequential optimisation: whose power a turbine's yaw can
 // change at one inflow. R(j) = j and every turbine that j's wake reaches, directly or through a
 // turbine whose wake it changes (libwake's lw_wake_reach gives the direct reach, a conservative
 // cone). Only R(j)'s receivers need re-evaluation while turbine j's parameters vary, and of each

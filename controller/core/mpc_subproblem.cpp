@@ -1,5 +1,5 @@
 // The MPC's cost evaluations (see mpc.hpp): the full per-receiver sum, and the incremental one of
-// the sequential optimisation over the reach sets (issue 15): while turbine j's parameters vary,
+// the sequential optimisation over the reach sets: while turbine j's parameters vary,
 // only the receivers in R(j) are re-evaluated, each from a saved state of the sources that hold.
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-// The embedded policies' observation (issue 13), computed from every measurement the controller
+// The embedded policies' observation, computed from every measurement the controller
 // steps: per turbine the rolling means of the measured wind speed, wind direction and yaw offset
 // over the last K measurements (WindGym's Mes/TurbMes convention, core/mes_class.py: a deque of the
 // per-step samples, `ws_rolling_mean` / `wd_rolling_mean` over `window_length`), optionally
@@ -7,7 +7,7 @@
 // then one rounding to float, so an exported actor sees here bit for bit what it was trained on.
 //
 // The policy file names its layout in obs_tag:
-//   "raw ws,wd,yaw per turbine"                  one sample (K = 1), the format before issue 13
+//   "raw ws,wd,yaw per turbine"                  one sample (K = 1): a file that names no window
 //   "raw ws,wd,yaw per turbine mean 60s"         K = 60 s / dt measurements
 //   "... +prev action"                           the previous action after the 3 N_T means
 // Pure C++, no LCM; memory allocated by the constructor, push() and mean() allocate nothing.

@@ -1,4 +1,4 @@
-// Plausibility checks of the turbines' own measurements (issue 7): each turbine against its
+// Plausibility checks of the turbines' own measurements: each turbine against its
 // neighbours and its own history, every step, to find the failures a farm throws at a controller
 // when the turbine does not report them: an anemometer stuck, noisy or returning garbage, a vane
 // bias, a yaw actuator stuck or slowed, a tripped turbine, a turbine whose readings went silent.

@@ -1,4 +1,4 @@
-// A yaw look-up table (issue 16, mode lut), as field wake-steering campaigns run: the steady optimum
+// A yaw look-up table (mode lut), as field wake-steering campaigns run: the steady optimum
 // yaw offset of every turbine over wind direction (and optionally wind speed), made offline by
 // `tools/wakesteer lut build` (tools/experiments/lut.py) from the MPC's steady wake model.
 //

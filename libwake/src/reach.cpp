@@ -1,5 +1,5 @@
 // Which turbines' wakes can reach which (lw_wake_reach): bounds of the Gaussian wake's width and
-// deflection over every yaw and thrust a turbine may have, for the MPC's reach sets (issue 15).
+// deflection over every yaw and thrust a turbine may have, for the MPC's reach sets.
 #include <algorithm>
 #include <cmath>
 

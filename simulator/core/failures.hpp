@@ -1,4 +1,4 @@
-// Failures the simulator injects on request (issue 7; as PX4's simulator `failure` command does for
+// Failures the simulator injects on request (as PX4's simulator `failure` command does for
 // drones): a turbine's sensors or actuator misbehave from t_start_s for duration_s of an episode.
 // The farm applies them (farm.cpp); the process layer takes them from a CLI flag or sim_control_t's
 // CMD_FAILURE. Seeded: the random ones draw from the farm's failure stream, so every other value of

@@ -1,7 +1,7 @@
 // The control law of every mode (controller/core/control.hpp): greedy, fixed, the MPC's plan
 // streamed between solves, hold-then-greedy without inflow, RL rates, the safety layer last, a
 // policy-driven mode, and no heap allocation in the loop (10^4 steps; NLopt's own allocations
-// inside a solve are counted apart); issue 16: mpc-measured (the MPC on the core's own estimate) and
+// inside a solve are counted apart); mpc-measured (the MPC on the core's own estimate) and
 // lut (the table on the filtered wd, its hysteresis, the rate limit).
 #define _GNU_SOURCE 1
 #include <algorithm>
@@ -239,7 +239,7 @@ void test_mpc_measured_solves_on_its_estimate() {
   CHECK(cmd[0] < -5.0);  // wd 265: T0 steers to negative offsets (the truth's 275 would be positive)
 }
 
-// SAC-MPC's correction action (issue 13): the trainer's (dws, dwd, dti) in mpc-estimate with
+// SAC-MPC's correction action: the trainer's (dws, dwd, dti) in mpc-estimate with
 // estimate_correction, and a POLICY_TAG_MPC_CORRECTION policy in mpc-policy, are added to the very
 // estimate mpc-measured makes from the same measurements (then clamped to its plausible ranges).
 void test_correction_adds_to_the_classical_estimate() {
@@ -374,7 +374,7 @@ void test_no_allocation_in_the_loop() {
   rl.mode = ctrl::Mode::kRlDirect;
   ctrl::ControlConfig mpc;
   mpc.mode = ctrl::Mode::kMpcIdeal;
-  // The embedded policy with the rolling-mean observation and the previous action (issue 13).
+  // The embedded policy with the rolling-mean observation and the previous action.
   static policy_storage_t storage;
   const uint32_t hidden[2] = {16, 16};
   char err[128];

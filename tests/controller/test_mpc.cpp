@@ -1,5 +1,5 @@
 // The MPC core: basis function and penalty, the hold cost, the paper's case optimum, solution
-// quality against a dense grid search of the same sequential problem; for large farms (issue 15)
+// quality against a dense grid search of the same sequential problem; for large farms
 // the incremental sub-problem cost against the full cost and the reach sets against the full
 // evaluation (the solve's allocations: test_mpc_alloc.cpp).
 #include <algorithm>

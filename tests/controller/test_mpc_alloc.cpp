@@ -1,4 +1,4 @@
-// The MPC allocates nothing in a solve at 80 turbines (Horns Rev 1, V80; issue 15): everything is
+// The MPC allocates nothing in a solve at 80 turbines (Horns Rev 1, V80): everything is
 // sized by the constructor. NLopt's DIRECT allocates its work arrays inside nlopt_optimize (counted
 // apart); the linker's --wrap routes the core's calls to NLopt through the wrappers below, which stop
 // the count inside NLopt but count again inside the objective, the MPC's own code.

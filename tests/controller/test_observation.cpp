@@ -1,4 +1,4 @@
-// The policies' rolling-mean observation (observation.hpp, issue 13): tag grammar, window means,
+// The policies' rolling-mean observation (observation.hpp): tag grammar, window means,
 // wrap-around, and the core computing it from every stepped measurement.
 //   test_ctrl_observation            unit checks
 //   test_ctrl_observation K < lines  prints the window mean after each line "ws.. wd.. yaw.." of

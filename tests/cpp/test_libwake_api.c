@@ -288,7 +288,7 @@ static void test_delayed_resume(void) {
   CHECK(lw_delayed_state_size(NULL) == 0);
 }
 
-/* The subset save/resume (issue 15): with the prefix split it is lw_evaluate_delayed_turbine bit for
+/* The subset save/resume: with the prefix split it is lw_evaluate_delayed_turbine bit for
  * bit (also after the varying yaws change), and so with a reach matrix that keeps every pair; a
  * receiver with every source left out, or every pair, has the free stream's power; lists that
  * break the rules and states of the other kind are refused. */

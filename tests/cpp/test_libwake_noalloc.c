@@ -63,7 +63,7 @@ int main(void) {
       CHECK(lw_delayed_resume_turbine(c, &inflows[r], traj, STEPS, STEPS - 1, delay_steps, order[N - 1], state,
                                       &resumed) == LW_OK);
       CHECK(resumed == power[order[N - 1]]);
-      /* The subset pair (the same split) and the reach cone (issue 15). */
+      /* The subset pair (the same split) and the reach cone. */
       int fixed_pos[N], varying_pos[N];
       for (int p = 0; p < N; ++p) *(p < N / 2 ? &fixed_pos[p] : &varying_pos[p - N / 2]) = p;
       CHECK(lw_delayed_save_subset(c, &inflows[r], traj, STEPS, STEPS - 1, delay_steps, order[N - 1], fixed_pos,

@@ -282,7 +282,7 @@ def test_bench_mpc_farm():
 
 
 def test_bench_mpc_budget_check():
-    """--budget-check (issue 15): each solve repeated with 10x the evaluations a turbine, J compared;
+    """--budget-check: each solve repeated with 10x the evaluations a turbine, J compared;
     on the paper's row the 40-evaluation plans are within 1 % of it. Without --layout: refused."""
     report = _one_json_line(_launch("bench", "mpc", "--layout", "row3", "--solves", "4", "--budget-check"))
     _assert_all_finite(report)

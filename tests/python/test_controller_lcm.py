@@ -240,7 +240,7 @@ def test_mpc_estimate_waits_for_the_trainer_then_falls_back(controller):
 @pytest.mark.parametrize("controller", [["--mode", "mpc-estimate", "--estimate-correction", "--input-timeout", "10",
                                          "--start-after", "10"]], indirect=True)
 def test_estimate_correction_takes_corrections_only(controller):
-    """--estimate-correction (issue 13): an estimate where a correction is due is rejected with a
+    """--estimate-correction: an estimate where a correction is due is rejected with a
     logged reason (it would be read as a correction of -260 deg); the correction is applied to the
     classical estimate of the measurements so far (two greedy ones, then the decision's)."""
     lc, got, pump, proc = controller

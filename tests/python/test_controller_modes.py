@@ -1,4 +1,4 @@
-"""Issue 16's controller modes closed loop on the paper's case (wd 265, short): mpc-measured (the MPC
+"""The measured-inflow and table controller modes closed loop on the paper's case (wd 265, short): mpc-measured (the MPC
 fed the controller's own estimate from the turbines' measurements, its errors against the truth
 reported) and lut (the shipped yaw table on the filtered measured wd); both gain over greedy. And
 a yaw table the controller cannot use is refused in one line before the loop starts."""

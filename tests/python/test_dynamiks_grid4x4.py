@@ -1,4 +1,4 @@
-"""wakesteer-sim against DYNAMIKS 0.0.7 on the 4 x 4 grid of DTU 10 MW (issue 15, item 5).
+"""wakesteer-sim against DYNAMIKS 0.0.7 on the 4 x 4 grid of DTU 10 MW.
 
 tests/data/dynamiks_grid4x4.json holds DYNAMIKS 0.0.7's mean turbine powers with WindGym's settings
 (Mann turbulence, dt 5 s; made by tools/fixtures/gen_dynamiks_grid4x4.py in a scratch venv, its `meta`

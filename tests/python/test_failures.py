@@ -1,4 +1,4 @@
-"""Failure injection against the plausibility checks, end to end (issue 7): the simulator's
+"""Failure injection against the plausibility checks, end to end: the simulator's
 --failure / CMD_FAILURE breaks one turbine's sensor or actuator in the closed loop (simulator and
 controller as LCM processes, the shipped SAC-MPC policy); the controller must flag that turbine,
 and no other, within the bound of its kind, react (turbine_fault; no farm-wide greedy for an

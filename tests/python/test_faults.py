@@ -1,4 +1,4 @@
-"""Faults (issue 7): the simulator, the controller and the trainer killed (or stopped) at seeded
+"""Faults: the simulator, the controller and the trainer killed (or stopped) at seeded
 moments and restarted, each trial in its own network namespace (tools/reliability/fault_trials.py; the long
 run is `tools/wakesteer fault-trials --trials 100`). One trial of each kind and variant here."""
 import json

@@ -1,4 +1,4 @@
-"""Every Python LCM handler survives malformed input (issue 14, item 4).
+"""Every Python LCM handler survives malformed input.
 
 A fuzzer process (lcm_fuzzer.py) publishes >= 10^5 malformed messages spread over every channel
 of one URL — truncated and extended copies of the real messages it hears, bits flipped, wrong

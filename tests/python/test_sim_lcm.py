@@ -326,7 +326,7 @@ def test_repeated_second_stale_and_foreign_yaw_commands_are_dropped_and_counted(
 @pytest.mark.parametrize("peer", [["--truth", "replies"]], indirect=True)
 def test_truth_only_with_the_measurements_replies_name(peer):
     """--truth replies: inflow_truth_t goes out with a reset's measurement and each STEP's last,
-    just before its measurement, and not with the others (issue 12: fewer messages a step)."""
+    just before its measurement, and not with the others (fewer messages a step)."""
     seq = peer.control(sim_control_t.CMD_RESET, seed=5, duration_s=60.0)
     peer.reply_to(seq)
     assert [t.header.t_s for t in peer.got["truth"] if t.header.env_id == 0] == [0.0]

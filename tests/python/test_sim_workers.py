@@ -1,4 +1,4 @@
-"""Several simulator workers (issue 7, "Scale past one machine"): wakesteer-sim --env-ids A-B serves
+"""Several simulator workers (to scale past one machine): wakesteer-sim --env-ids A-B serves
 one block of a vector's env ids and ignores the others' (not answered, not counted as rejected); the
 trainer's vector env split over 2 workers gives the 1-worker run bit for bit (same seeds, same
 actions); and the workers, the controller and the client on four hosts of a bridge give the one-host

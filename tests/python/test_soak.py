@@ -1,4 +1,4 @@
-"""tools/reliability/soak.py (issue 7, "Soak"): a short real soak passes its checks and reports every figure;
+"""tools/reliability/soak.py: a short real soak passes its checks and reports every figure;
 the checks fail on what they are there to catch (growing RSS, a miss, drifting latency and clock,
 a lost command); find_max bisects to the highest clean pace."""
 import copy

@@ -1,4 +1,4 @@
-"""tools/wakesteer spy against a live run (issue 14, item 5).
+"""tools/wakesteer spy against a live run.
 
 The run is a real experiment started as a user starts it, `tools/wakesteer eval` in a private
 network namespace of its own, on its own port: spy has to join it from outside. `spy --list`

@@ -1,7 +1,8 @@
 """The style the project keeps, checked by the test command: ruff (its settings: pyproject.toml
 [tool.ruff]) on the Python, clang-format (.clang-format) on every tracked C/C++ file but those laid
-out by hand before it (tests/style/clang_format_pending.txt, a list that only shrinks). Each check
-is shown to fail on a deliberately bad file."""
+out by hand before it (tests/style/clang_format_pending.txt, a list that only shrinks), and comments
+that say why rather than when (no issue numbers in code, configs or tests). Each check is shown to
+fail on a deliberately bad file."""
 import pathlib
 import re
 import shutil
@@ -84,3 +85,39 @@ def test_clang_format_finds_a_bad_file(tmp_path):
     good = tmp_path / "good.cpp"
     good.write_text("int main() {\n  int *p = 0;\n  return p == 0 ? 0 : 1;\n}\n")
     assert _unformatted([bad, good]) == [str(bad)]
+
+
+# A comment, docstring or config note that cites an issue ("(issue 4)", "issue 16: ...") instead of
+# the reason. docs/ and the READMEs may tell the history; the code says why.
+ISSUE_CITATION = re.compile(r"\bissues? #?[0-9]+", re.IGNORECASE)
+# Being edited elsewhere right now; their citations go with that change.
+ISSUE_CITATIONS_NOT_YET = {"controller/core/control.cpp", "controller/core/control.hpp",
+                           "controller/core/inflow_estimator.hpp", "controller/process/server.cpp",
+                           "lcm_types/msg/sim_control_t.lcm", "simulator/process/lcm_server.cpp",
+                           "tools/experiments/benchmark.py", "trainer/env.py"}
+# A fixture case's name, recorded in tests/data/mpc_cost_cases.json: renaming it means regenerating.
+ISSUE_CITATION_DATA = {("tools/fixtures/gen_mpc_fixtures.py", 'add("issue 4 example line"')}
+
+
+def issue_citations(text: str, name: str) -> list:
+    return [f"{name}:{i}: {line.strip()}" for i, line in enumerate(text.splitlines(), 1)
+            if ISSUE_CITATION.search(line) and not any(name == f and mark in line for f, mark in ISSUE_CITATION_DATA)]
+
+
+def test_no_issue_numbers_in_code_configs_or_tests():
+    files = subprocess.run(["git", "ls-files"], cwd=REPO_ROOT, capture_output=True, text=True, check=True).stdout.split()
+    code = [f for f in files if not f.startswith("docs/") and not f.endswith((".md", ".json"))
+            and f not in ISSUE_CITATIONS_NOT_YET and f != "tests/python/test_style.py"]
+    assert len(code) > 200
+    found = []
+    for f in code:
+        try:
+            found += issue_citations((REPO_ROOT / f).read_text(encoding="utf-8"), f)
+        except (UnicodeDecodeError, FileNotFoundError):  # binaries (policy files, pictures)
+            pass
+    assert not found, "say why, not which issue:\n" + "\n".join(found)
+
+
+def test_the_issue_check_finds_a_citation():
+    assert issue_citations("x = 1  # the sum (issue 4)\n", "a.py") and issue_citations("// Issue 16: lut\n", "a.cpp")
+    assert not issue_citations("x = 1  # the sum of the powers\n", "a.py")

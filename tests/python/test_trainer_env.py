@@ -1,4 +1,4 @@
-"""The trainer's environment (issue 5, "Environment"): observation/action maps against the C policy,
+"""The trainer's environment: observation/action maps against the C policy,
 and the Gymnasium envs with the real simulator and controller processes over LCM (run inside the
 private namespace of `tools/wakesteer test`)."""
 import ctypes

@@ -167,7 +167,7 @@ def test_reproduce_in_miniature(tmp_path):
     assert other.returncode != 0 and other.stderr.strip().splitlines() == [
         f"wakesteer reproduce: {root / 'runs' / 'sac-mpc-s1'} was trained on --layout 0,0;400,0;800,0 --turbine v80, "
         "not row3 / dtu10mw: give another --run"], other.stderr
-    # Wall times computed over both invocations and every training's resumes (issue 12)
+    # Wall times computed over both invocations and every training's resumes
     res2 = json.loads((root / "results.json").read_text())
     assert res2["invocations"] == 2 and res2["wall_s_all_invocations"] >= res["wall_s"] + res2["wall_s"] - 0.2
     assert all(p["train_wall_s"] > 0 for a in res2["algos"].values() for p in a["per_seed"].values())
@@ -192,7 +192,7 @@ def test_shipped_policies_reproduce_their_evaluation(controller, model):
 
 
 def test_relative_wd_action_trains_and_runs_in_the_controller(tmp_path):
-    """farm.wd_action relative (issue 13): the env sends the measured wd plus a correction of at
+    """farm.wd_action relative: the env sends the measured wd plus a correction of at
     most wd_relative_deg, and the exported policy (POLICY_TAG_MPC_ESTIMATE_DWD) makes the
     controller's C path do the same: every solve's wd lies within 2 deg + that of the truth (the
     vanes' 60 s means are within about 1 deg of it), also for the untrained policy."""
@@ -216,7 +216,7 @@ def test_relative_wd_action_trains_and_runs_in_the_controller(tmp_path):
 
 
 def test_correction_action_trains_and_runs_in_the_controller(tmp_path):
-    """farm.inflow_action correction (issue 13): the env sends (dwd, dws, dti), the controller
+    """farm.inflow_action correction: the env sends (dwd, dws, dti), the controller
     (--estimate-correction) adds them to its classical estimate, and the exported policy
     (POLICY_TAG_MPC_CORRECTION) makes mpc-policy's C path do the same: every solve of the evals
     lies within the correction ranges of the classical estimate, itself within about 1.5 deg and

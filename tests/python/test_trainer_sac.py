@@ -218,7 +218,7 @@ def test_linear_lr_schedule():
 
 
 def test_action_prior_l2_pulls_the_actor_to_the_middle():
-    """sac.action_prior_l2 (issue 13): with a critic that is indifferent to the action (a constant
+    """sac.action_prior_l2: with a critic that is indifferent to the action (a constant
     reward, the same batch), the actor's deterministic action, off the middle at the start, goes
     to the middle of the range with the pull and stays off it without; a negative one is refused."""
     low, high = np.array([-3.0, 0.0]), np.array([1.0, 1.0])   # middle -1 and 0.5

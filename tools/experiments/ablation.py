@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""ablation: the closing evaluations of a set of training runs, grouped by variant (issue 13).
+"""ablation: the closing evaluations of a set of training runs, grouped by variant.
 
 Each run folder (RUNS_DIR/<variant>-s<seed>/, as `tools/wakesteer train --set run.name=...`
 makes them) holds its log.jsonl; a run's result is its last "eval_detail" line at or before

@@ -15,7 +15,7 @@ import shutil
 
 GENERATED_BEGIN = "<!-- reproduce: generated from results.json, do not edit -->"
 GENERATED_END = "<!-- reproduce: end -->"
-REQUIRED_KEYS = ("steps", "baselines", "algos", "figures")  # what docs/results.json must hold (issue 13)
+REQUIRED_KEYS = ("steps", "baselines", "algos", "figures")  # what docs/results.json must hold
 
 
 def _h(s: float) -> float:

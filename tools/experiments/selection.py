@@ -1,4 +1,4 @@
-"""Model selection on validation seeds (issue 13): which of a training's evaluated policies to ship.
+"""Model selection on validation seeds: which of a training's evaluated policies to ship.
 
 A training keeps every evaluated policy beside its evaluation (eval/actor_<steps>.pt and
 eval/policy_<steps>.bin, trainer/farm.py keep_policy). On the paper's directions a policy's gain

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """fault-trials: kill -9 (or stop) the simulator, the controller or the trainer at seeded random
-moments, restart them, and check what the others do (issue 7, "Faults"). Each trial runs in its own
+moments, restart them, and check what the others do. Each trial runs in its own
 private network namespace; one JSON line a trial with --one, a JSON summary otherwise.
 
 Kinds (trial i has kind KINDS[i % 3]; its variant and moments come from the seed):

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""soak: a long paced hardware-in-the-loop run (issue 7, "Soak"). hil's set-up (the simulator paced at
+"""soak: a long paced hardware-in-the-loop run. hil's set-up (the simulator paced at
 K x real time, one farm, the controller in its own process) for --cycles controller cycles (5 s
 steps: one measurement and its yaw command each), checked for what a long run shows and a short one
 hides: deadline misses, growing memory (VmRSS of the simulator and the controller from /proc,

@@ -266,7 +266,7 @@ lw_status lw_delayed_resume_turbine(lw_context *context, const lw_inflow *inflow
                                     const int *delay_steps_ji, int receiver, const double *state,
                                     double *power_w);
 
-/* Subset evaluation for large farms (issue 15): a receiver's propagation over chosen positions of
+/* Subset evaluation for large farms: a receiver's propagation over chosen positions of
  * the downwind order only. fixed_pos (ascending, before the receiver's position) are the sources
  * that hold between resumes; varying_pos (ascending, the receiver's own position last) those whose
  * yaws may differ. lw_delayed_save_subset() propagates the fixed sources among the fixed and varying
