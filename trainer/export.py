@@ -24,8 +24,6 @@ import warnings
 import zlib
 
 import numpy as np
-import torch
-import torch.nn as nn
 
 from wakesteer import paths
 
@@ -35,26 +33,6 @@ TAG_MPC_CORRECTION = "mpc-estimate dwd,dws,dti"   # a correction to the classica
 TAG_RL_DIRECT = "rl-direct yaw-rate"
 OBS_NORMALISED, OBS_RAW = 0, 1
 HEADER_BYTES = 296
-
-
-class DeterministicActor(nn.Module):
-    """The exported network: x = (obs - offset) * scale; ReLU MLP; tanh(mean) * scale + bias."""
-
-    def __init__(self, actor, obs_offset, obs_scale):
-        super().__init__()
-        self.fc1 = actor.fc1
-        self.fc2 = actor.fc2
-        self.fc_mean = actor.fc_mean
-        self.register_buffer("obs_offset", torch.as_tensor(np.asarray(obs_offset, np.float32)))
-        self.register_buffer("obs_scale", torch.as_tensor(np.asarray(obs_scale, np.float32)))
-        self.register_buffer("action_scale", actor.action_scale.detach().clone().float())
-        self.register_buffer("action_bias", actor.action_bias.detach().clone().float())
-
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        x = (obs - self.obs_offset) * self.obs_scale
-        x = torch.relu(self.fc1(x))
-        x = torch.relu(self.fc2(x))
-        return torch.tanh(self.fc_mean(x)) * self.action_scale + self.action_bias
 
 
 def _tag(s: str, what: str) -> bytes:
@@ -69,7 +47,7 @@ def policy_bytes(actor, obs_offset, obs_scale, action_tag: str, obs_tag: str, la
                  ti=(0.0, 0.0)) -> bytes:
     """The WSPOLICY v1 file's bytes for a CleanRL-layout actor (fc1, fc2, fc_mean)."""
     layers = [actor.fc1, actor.fc2, actor.fc_mean]
-    hidden = [l.out_features for l in layers[:-1]]
+    hidden = [layer.out_features for layer in layers[:-1]]
     obs_dim, act_dim = layers[0].in_features, layers[-1].out_features
     obs_offset = np.asarray(obs_offset, np.float32).reshape(-1)
     obs_scale = np.asarray(obs_scale, np.float32).reshape(-1)
@@ -81,8 +59,8 @@ def policy_bytes(actor, obs_offset, obs_scale, action_tag: str, obs_tag: str, la
     head += _tag(action_tag, "action_tag") + _tag(obs_tag, "obs_tag") + _tag(label, "label")
     assert len(head) == HEADER_BYTES
     arrays = [obs_offset, obs_scale]
-    for l in layers:
-        arrays += [l.weight.detach().cpu().numpy(), l.bias.detach().cpu().numpy()]
+    for layer in layers:
+        arrays += [layer.weight.detach().cpu().numpy(), layer.bias.detach().cpu().numpy()]
     arrays += [actor.action_scale.detach().cpu().numpy(), actor.action_bias.detach().cpu().numpy()]
     body = head + b"".join(np.asarray(a, dtype="<f4").ravel().tobytes() for a in arrays)
     return body + struct.pack("<I", zlib.crc32(body))
@@ -121,6 +99,9 @@ def export_actor(actor, outdir, *, obs_offset=None, obs_scale=None, obs_input: s
                         OBS_RAW if obs_input == "raw" else OBS_NORMALISED, yaw_limit_deg, wd, ws, ti)
     bin_path = outdir / "policy.bin"
     write_atomic(bin_path, data)
+    import torch  # here, not at import: the CLI's --help answers without loading torch
+
+    from .torchscript_actor import DeterministicActor
     with warnings.catch_warnings():  # torch >= 2.9 calls TorchScript deprecated; it still works
         warnings.simplefilter("ignore", FutureWarning)
         ts = torch.jit.script(DeterministicActor(actor, off, scl))
@@ -160,20 +141,28 @@ def main(argv=None) -> int:
                                  description="Export a checkpoint's actor: TorchScript, WSPOLICY "
                                              "binary, C source.")
     ap.add_argument("checkpoint", help="a ckpt_*.pt file, or a folder (its newest checkpoint)")
-    ap.add_argument("outdir")
+    ap.add_argument("outdir", help="where actor.pt, policy.bin, policy_weights.c and export.json go")
     ap.add_argument("--action-tag", default=TAG_MPC_ESTIMATE,
                     help=f"'{TAG_MPC_ESTIMATE}' (SAC-MPC) or '{TAG_RL_DIRECT}' (SAC-RL)")
-    ap.add_argument("--obs-tag", default="per-turbine ws,wd,yaw")
+    ap.add_argument("--obs-tag", default="per-turbine ws,wd,yaw",
+                    help="the observation layout the file names (policy.h obs_tag; default per-turbine ws,wd,yaw)")
     ap.add_argument("--label", default=None, help="default: run name, git revision, step")
-    ap.add_argument("--obs-input", choices=["normalised", "raw"], default="normalised")
+    ap.add_argument("--obs-input", choices=["normalised", "raw"], default="normalised",
+                    help="what the controller passes: the normalised observation, or raw measurements that "
+                         "--obs-offset / --obs-scale normalise (default normalised)")
     ap.add_argument("--obs-offset", help="comma-separated, obs_dim values")
     ap.add_argument("--obs-scale", help="comma-separated, obs_dim values")
-    ap.add_argument("--yaw-limit-deg", type=float, default=33.0)
-    ap.add_argument("--wd-range", type=_pair, default=(0.0, 0.0), metavar="MIN,MAX")
-    ap.add_argument("--ws-range", type=_pair, default=(0.0, 0.0), metavar="MIN,MAX")
-    ap.add_argument("--ti-range", type=_pair, default=(0.0, 0.0), metavar="MIN,MAX")
+    ap.add_argument("--yaw-limit-deg", type=float, default=33.0, help="the yaw limit the policy was trained with [deg] (default 33)")
+    ap.add_argument("--wd-range", type=_pair, default=(0.0, 0.0), metavar="MIN,MAX",
+                    help="SAC-MPC: the wd action's denormalisation range [deg] (0,0 where unused)")
+    ap.add_argument("--ws-range", type=_pair, default=(0.0, 0.0), metavar="MIN,MAX",
+                    help="SAC-MPC: the ws action's range [m/s] (0,0 where unused)")
+    ap.add_argument("--ti-range", type=_pair, default=(0.0, 0.0), metavar="MIN,MAX",
+                    help="SAC-MPC: the TI action's range (0,0 where unused)")
     ap.add_argument("--no-c", action="store_true", help="skip the C source")
     a = ap.parse_args(argv)
+    import torch  # after the arguments: --help and a usage error answer without loading torch
+
     from . import checkpoint as ckpt
     from .sac import Actor
     try:

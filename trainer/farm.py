@@ -62,7 +62,7 @@ FARM_DEFAULTS = {
         "wd_relative_deg": 5.0,     #   (a correction of up to this many degrees to the measured wd)
         "inflow_action": "estimate",  # SAC-MPC's action: "estimate" (the paper's: the MPC's inflow) or
                                     # "correction" (dwd, dws, dti added to the controller's classical
-                                    # estimate from the measurements, mpc-measured's; issue 13)
+                                    # estimate from the measurements, mpc-measured's)
         "correction_wd_deg": 3.0,   # "correction": its half ranges
         "correction_ws_mps": 4.0,
         "correction_ti": 0.04,
@@ -401,7 +401,6 @@ class RollingV30:
 def main(argv=None) -> int:
     import argparse
 
-    from .sac import run_training
     ap = argparse.ArgumentParser(prog="wakesteer train", description=__doc__.split("\n\n")[0],
                                  epilog=__doc__.split("\n\n", 1)[1],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -410,6 +409,7 @@ def main(argv=None) -> int:
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     ap.add_argument("--no-resume", action="store_true", help="ignore the run folder's checkpoints")
     a = ap.parse_args(argv)
+    from .sac import run_training  # after the arguments: --help answers without loading torch
     try:
         cfg = load_config(a.config, a.set)
     except config_mod.ConfigError as e:

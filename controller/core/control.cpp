@@ -18,7 +18,6 @@ constexpr struct {
               {Mode::kRlPolicy, "rl-policy"},      {Mode::kMpcMeasured, "mpc-measured"}, {Mode::kLut, "lut"},
               {Mode::kMpcAdaptive, "mpc-adaptive"}, {Mode::kLutAdaptive, "lut-adaptive"}};
 
-double wrap180_deg(double x) { return x - 360.0 * std::floor((x + 180.0) / 360.0); }
 
 SafetyConfig safety_config(const ControlConfig &c) {
   SafetyConfig s;

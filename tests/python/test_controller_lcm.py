@@ -13,7 +13,7 @@ lcm = pytest.importorskip("lcm")
 from wakesteer_msgs import (channels, controller_status_t, farm_measurements_t, header_t,  # noqa: E402
                             inflow_estimate_t, inflow_truth_t, yaw_command_t, yaw_rate_action_t)
 
-from conftest import REPO_ROOT
+from conftest import REPO_ROOT  # noqa: E402
 
 
 def _need_namespace():
@@ -240,7 +240,7 @@ def test_mpc_estimate_waits_for_the_trainer_then_falls_back(controller):
 @pytest.mark.parametrize("controller", [["--mode", "mpc-estimate", "--estimate-correction", "--input-timeout", "10",
                                          "--start-after", "10"]], indirect=True)
 def test_estimate_correction_takes_corrections_only(controller):
-    """--estimate-correction (issue 13): an estimate where a correction is due is rejected with a
+    """--estimate-correction: an estimate where a correction is due is rejected with a
     logged reason (it would be read as a correction of -260 deg); the correction is applied to the
     classical estimate of the measurements so far (two greedy ones, then the decision's)."""
     lc, got, pump, proc = controller

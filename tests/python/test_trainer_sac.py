@@ -4,7 +4,6 @@ Small networks (hidden 64, batch 32) keep these fast. That SAC learns is test_sa
 (a small task, in the default suite); the fuller check on Pendulum-v1 is tools/bench/bench_sac_pendulum.py."""
 import json
 import os
-import pathlib
 import random
 import signal
 import sys
@@ -12,9 +11,6 @@ import time
 
 import numpy as np
 import pytest
-
-from conftest import REPO_ROOT
-
 
 torch = pytest.importorskip("torch")
 gym = pytest.importorskip("gymnasium")
@@ -222,7 +218,7 @@ def test_linear_lr_schedule():
 
 
 def test_action_prior_l2_pulls_the_actor_to_the_middle():
-    """sac.action_prior_l2 (issue 13): with a critic that is indifferent to the action (a constant
+    """sac.action_prior_l2: with a critic that is indifferent to the action (a constant
     reward, the same batch), the actor's deterministic action, off the middle at the start, goes
     to the middle of the range with the pull and stays off it without; a negative one is refused."""
     low, high = np.array([-3.0, 0.0]), np.array([1.0, 1.0])   # middle -1 and 0.5
@@ -343,7 +339,7 @@ def test_kill9_then_resume(tmp_path):
     cfg = config.load_config(runs / "k" / "config.toml", [f"run.total_steps={done + 60}"])
     s = sac.run_training(cfg, sac.make_pendulum_vec_env)
     assert s["resumed_from"] == str(path) and s["env_steps"] == done + 60
-    log = [json.loads(l) for l in open(runs / "k" / "log.jsonl")]  # every line parses
+    log = [json.loads(line) for line in open(runs / "k" / "log.jsonl")]  # every line parses
     assert any(r["type"] == "resume" and r["exact_env_state"] for r in log)
     _, ck2 = checkpoint.load_latest(folder)
     assert ck2["train"]["env_steps"] == done + 60

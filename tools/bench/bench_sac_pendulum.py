@@ -9,19 +9,20 @@ import json
 import pathlib
 import tempfile
 
-REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
-
 from wakesteer.trainer import config, sac
+
+REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=15000)
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--eval-episodes", type=int, default=10)
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    ap.add_argument("--progress", action="store_true")
+    ap.add_argument("--steps", type=int, default=15000, help="training transitions (default 15000)")
+    ap.add_argument("--seed", type=int, default=1, help="SAC's seed; the evaluation uses seed + 20000 (default 1)")
+    ap.add_argument("--threads", type=int, default=1, help="torch threads (run.torch_threads, default 1)")
+    ap.add_argument("--eval-episodes", type=int, default=10, help="episodes of the final evaluation (default 10)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="config override, e.g. sac.lr=1e-3 (repeatable)")
+    ap.add_argument("--progress", action="store_true", help="show a progress bar")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         cfg = config.load_config(None, [
@@ -29,8 +30,8 @@ def main() -> int:
             f"run.runs_dir={tmp}", "run.name=bench", "sac.checkpoint_every=0",
             "sac.eval_every=5000", "run.eval_episodes=3", *a.set])
         s = sac.run_training(cfg, sac.make_pendulum_vec_env, sac.pendulum_env_fn(), a.progress)
-        evals = [json.loads(l) for l in open(pathlib.Path(s["run_dir"]) / "log.jsonl")
-                 if '"eval"' in l]
+        evals = [json.loads(line) for line in open(pathlib.Path(s["run_dir"]) / "log.jsonl")
+                 if '"eval"' in line]
     ret = sac.evaluate(s["agent"], sac.pendulum_env_fn(), a.eval_episodes, seed=a.seed + 20_000)
     print(json.dumps({"bench": "sac_pendulum", "env_steps": s["env_steps"], "seed": a.seed,
                       "final_eval_return": round(ret, 1), "passed": ret > -400,

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""soak: a long paced hardware-in-the-loop run (issue 7, "Soak"). hil's set-up (the simulator paced at
+"""soak: a long paced hardware-in-the-loop run. hil's set-up (the simulator paced at
 K x real time, one farm, the controller in its own process) for --cycles controller cycles (5 s
 steps: one measurement and its yaw command each), checked for what a long run shows and a short one
 hides: deadline misses, growing memory (VmRSS of the simulator and the controller from /proc,
@@ -152,8 +152,8 @@ def main(argv=None) -> int:
     ap.add_argument("--pace-fraction", type=float, default=0.5,
                     help="without --pace: this fraction of the highest pace without a miss (default 0.5)")
     ap.add_argument("--probe-s", type=float, default=15.0, help="wall seconds of each probe run (default 15)")
-    ap.add_argument("--controller", default="mpc-ideal", choices=["greedy", "mpc-ideal"])
-    ap.add_argument("--wd", type=float, default=270.0)
+    ap.add_argument("--controller", default="mpc-ideal", choices=["greedy", "mpc-ideal"], help="the controller mode (default mpc-ideal)")
+    ap.add_argument("--wd", type=float, default=270.0, help="wind direction [deg] (default 270)")
     ap.add_argument("--rss-every-s", type=float, default=1.0, help="VmRSS sampling period [s] (default 1)")
     for key, what in (("max_rss_growth_kb", "RSS growth after warm-up, each process [kB]"),
                       ("max_latency_drift_ms", "latency median, last tenth over first tenth [ms]"),
