@@ -62,6 +62,21 @@ def test_setup_is_idempotent():
     assert "installing" not in proc.stderr  # everything is there already: nothing to do
 
 
+def test_setup_judges_packages_by_what_is_found_not_by_dpkg(tmp_path):
+    # With a foreign architecture (arm64, `firmware`), dpkg-query prints a line per architecture;
+    # the launcher asks the files, commands and pkg-config modules instead, so neither dpkg-query
+    # nor apt-get is run when everything is there.
+    trap = tmp_path / "bin"
+    trap.mkdir()
+    for tool in ("dpkg-query", "apt-get"):
+        (trap / tool).write_text(f"#!/bin/sh\necho 'setup ran {tool}' >&2\nexit 1\n")
+        (trap / tool).chmod(0o755)
+    env = dict(os.environ, PATH=f"{trap}:{os.environ['PATH']}")
+    proc = run("setup", env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert "setup ran" not in proc.stderr and "installing" not in proc.stderr, proc.stderr
+
+
 def _netns_inode():
     return os.stat("/proc/self/ns/net").st_ino
 
