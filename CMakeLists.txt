@@ -16,6 +16,16 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(WAKESTEER_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(WAKESTEER_WERROR "Treat warnings in the project's own code as errors" ON)
 option(WAKESTEER_BUILD_TESTS "Build the C/C++ tests (ctest)" ON)
+# The firmware set: libwake, the message types, the controller (cores, policy inference, process)
+# and their C/C++ tests; no simulator (nor SUNDIALS), no tools. The aarch64 cross build
+# (cmake/toolchains/aarch64-linux-gnu.cmake, tools/wakesteer firmware build) is configured so.
+option(WAKESTEER_FIRMWARE_ONLY "Build only the firmware set (the controller, libwake, messages, their tests)" OFF)
+
+# One rounding per operation everywhere: no fused multiply-adds, which GCC forms by default on
+# aarch64 (and on x86-64 with FMA in -march) and which change results in the last bits. With it the
+# native and the aarch64 build compute the same numbers (tools/wakesteer firmware hil compares
+# their yaw commands bit for bit); x86-64's baseline has no FMA, so the native code is unchanged.
+add_compile_options(-ffp-contract=off)
 
 include(cmake/WakesteerWarnings.cmake)   # wakesteer_strict(<target>): warnings (fatal) for our own code
 
@@ -48,12 +58,19 @@ endif()
 add_subdirectory(common)
 add_subdirectory(lcm_types)
 add_subdirectory(libwake)
-foreach(part simulator controller)
+if(WAKESTEER_FIRMWARE_ONLY)
+  set(_wakesteer_parts controller)
+else()
+  set(_wakesteer_parts simulator controller)
+endif()
+foreach(part ${_wakesteer_parts})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()
 endforeach()
-add_subdirectory(tools)
+if(NOT WAKESTEER_FIRMWARE_ONLY)
+  add_subdirectory(tools)
+endif()
 if(SKBUILD)  # pip install . (scikit-build-core): the Python package's compiled parts
   add_subdirectory(python)
 endif()

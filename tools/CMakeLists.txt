@@ -23,3 +23,9 @@ if(TARGET wakesteer_ctrl_core AND NOT WAKESTEER_SANITIZE)
   target_link_libraries(wakesteer-bench-mpc PRIVATE wakesteer_ctrl_core wakesteer_common)
   wakesteer_strict(wakesteer-bench-mpc)
 endif()
+
+# The QEMU plugin that counts the aarch64 controller's instructions per decision
+# (tools/wakesteer firmware timing); a host library, loaded by qemu-aarch64 -plugin.
+add_library(wakesteer-qemu-insn MODULE firmware/insn_count.c)
+set_target_properties(wakesteer-qemu-insn PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+wakesteer_strict(wakesteer-qemu-insn)

@@ -14,13 +14,19 @@ set(_policy_c ${_policy_gen}/test_policy_weights.c)
 file(MAKE_DIRECTORY ${_policy_gen})
 add_custom_command(
   OUTPUT ${_policy_bin} ${_policy_c}
-  COMMAND wakesteer-policy-tool random-binary ${_policy_bin} 20240917 9,256,256,3
-  COMMAND wakesteer-policy-tool to-c ${_policy_bin} ${_policy_c}
+  COMMAND ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:wakesteer-policy-tool> random-binary ${_policy_bin} 20240917 9,256,256,3
+  COMMAND ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:wakesteer-policy-tool> to-c ${_policy_bin} ${_policy_c}
   DEPENDS wakesteer-policy-tool
   COMMENT "policy: random 9-256-256-3 test policy, binary and C source"
   VERBATIM)
 wakesteer_policy_add_library(wakesteer_policy_test_builtin ${_policy_c})
 
+# Under an emulator (the aarch64 build under qemu-aarch64) the 256-wide layers run ~30 times slower.
+if(CMAKE_CROSSCOMPILING_EMULATOR)
+  set(_policy_test_timeout_s 1800)
+else()
+  set(_policy_test_timeout_s 120)
+endif()
 foreach(variant IN ITEMS plain builtin)
   if(variant STREQUAL "plain")
     set(exe test_policy)
@@ -43,15 +49,17 @@ foreach(variant IN ITEMS plain builtin)
   endif()
   wakesteer_strict(${exe})
   add_test(NAME ${exe} COMMAND ${exe} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-  set_tests_properties(${exe} PROPERTIES LABELS "controller" TIMEOUT 120)
+  set_tests_properties(${exe} PROPERTIES LABELS "controller" TIMEOUT ${_policy_test_timeout_s})
 endforeach()
 
 # Each prints the tool's output, then its exit status, so the regular expression checks both.
+# (sh runs the tool itself: in a cross build through the emulator, ${_run})
+list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " _run)
 add_test(NAME policy_tool_eval
-         COMMAND sh -c "printf '0 0 0 0 0 0 0 0 0\\n0.5 -0.5 0.25 1 -1 0 0.125 0.75 -0.875\\n' | \"$1\" eval \"$2\"; echo rc=$?"
+         COMMAND sh -c "printf '0 0 0 0 0 0 0 0 0\\n0.5 -0.5 0.25 1 -1 0 0.125 0.75 -0.875\\n' | ${_run} \"$1\" eval \"$2\"; echo rc=$?"
                  sh $<TARGET_FILE:wakesteer-policy-tool> ${_policy_bin})
 add_test(NAME policy_tool_eval_refuses_nan
-         COMMAND sh -c "printf '0 0 0 nan 0 0 0 0 0\\n' | \"$1\" eval \"$2\"; echo rc=$?"
+         COMMAND sh -c "printf '0 0 0 nan 0 0 0 0 0\\n' | ${_run} \"$1\" eval \"$2\"; echo rc=$?"
                  sh $<TARGET_FILE:wakesteer-policy-tool> ${_policy_bin})
 set(_num "-?[0-9][0-9.e+-]*")
 set_tests_properties(policy_tool_eval PROPERTIES LABELS "controller" TIMEOUT 30

@@ -21,12 +21,14 @@ wakesteer_strict(test_lcm_cpp)
 add_test(NAME lcm_cpp COMMAND test_lcm_cpp)
 
 # The tool itself: encode from arguments, decode back, and refuse truncated bytes (exit 2).
+# (in a cross build sh runs it through the emulator, ${_run})
+list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " _run)
 add_test(NAME lcm_codec_tool
   COMMAND sh -c "set -e
-    $0 encode yaw_command_t header.seq=5 n_turbines=2 yaw_offset_deg=20,15 valid=1,1 > cmd.bin
-    $0 decode yaw_command_t < cmd.bin | grep -q '\"seq\": 5'
-    $0 check yaw_command_t < cmd.bin > /dev/null
+    ${_run} $0 encode yaw_command_t header.seq=5 n_turbines=2 yaw_offset_deg=20,15 valid=1,1 > cmd.bin
+    ${_run} $0 decode yaw_command_t < cmd.bin | grep -q '\"seq\": 5'
+    ${_run} $0 check yaw_command_t < cmd.bin > /dev/null
     head -c 20 cmd.bin > cut.bin
-    set +e; $0 decode yaw_command_t < cut.bin 2> /dev/null; test $? -eq 2"
+    set +e; ${_run} $0 decode yaw_command_t < cut.bin 2> /dev/null; test $? -eq 2"
     $<TARGET_FILE:lcm_codec_tool>
   WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})

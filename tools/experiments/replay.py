@@ -17,6 +17,7 @@ import argparse
 import json
 import os
 import pathlib
+import shlex
 import subprocess
 import sys
 import threading
@@ -72,6 +73,9 @@ def main(argv=None) -> int:
     ap.add_argument("--run-id", type=int, help="the run to replay (default: the log's)")
     ap.add_argument("--answer-timeout", type=float, default=10.0, help="wall seconds to wait for one answer")
     ap.add_argument("--json", help="write the result here as well")
+    ap.add_argument("--controller-command", metavar="CMD",
+                    help="the controller to replay into, as a command line (default: the build's wakesteer-controller), "
+                         "e.g. 'qemu-aarch64 -L / build-aarch64/controller/process/wakesteer-controller'")
     args, ctrl_args = ap.parse_known_args(argv)
     ctrl_args = [a for a in ctrl_args if a != "--"]
     events, info = load(args.log, lcm, msgs)
@@ -117,7 +121,8 @@ def main(argv=None) -> int:
     keep(channels.YAW_CMD, yaw_command_t)
     keep(channels.CTRL_STATUS, controller_status_t)
     t_wall = time.time()
-    proc = subprocess.Popen([binary("wakesteer-controller"), *ctrl_args], preexec_fn=die_with_parent,
+    controller = shlex.split(args.controller_command) if args.controller_command else [binary("wakesteer-controller")]
+    proc = subprocess.Popen([*controller, *ctrl_args], preexec_fn=die_with_parent,
                             env=dict(os.environ, LCM_DEFAULT_URL=url), stderr=subprocess.PIPE, text=True)
     subscribed = threading.Event()
 
@@ -168,7 +173,8 @@ def main(argv=None) -> int:
         for f in WALL_CLOCK_FIELDS:
             setattr(m, f, 0.0)
         return m.encode()
-    result = {"log": str(args.log), "run_id": run_id, "controller_args": ctrl_args, "stuck_at": stuck}
+    result = {"log": str(args.log), "run_id": run_id, "controller": controller, "controller_args": ctrl_args,
+              "stuck_at": stuck}
     first = None
     for ch, key in ((channels.YAW_CMD, "commands"), (channels.CTRL_STATUS, "statuses")):
         want, have = recorded[ch], got[ch]
