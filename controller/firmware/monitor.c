@@ -9,10 +9,10 @@
  *    receive thread) get a painted stack of their own through pthread_create;
  *  - the end of init is the controller's first wait for a message (lcm_handle_timeout): from then
  *    on the process is in its loop, which must allocate nothing;
- *  - per handled message the markers wakesteer_monitor_handle_begin / _end_decision / _end_other,
- *    which an instruction counter (tools/firmware/insn_count.c, a QEMU plugin) watches: the
- *    instructions of one control decision are those between a begin and an end_decision (a
- *    handled message that published a yaw command).
+ *  - around every subscription handler (lcm_subscribe) the markers wakesteer_monitor_handle_begin
+ *    / _end_decision / _end_other, which an instruction counter (tools/firmware/insn_count.c, a
+ *    QEMU plugin) watches: the instructions of one control decision are those between a begin and
+ *    an end_decision (a handled message that published a yaw command).
  * The report is one JSON object written at exit to $WAKESTEER_MONITOR_REPORT (nothing without it). */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -236,17 +236,45 @@ int lcm_handle_timeout(lcm_t *lcm, int timeout_millis) {
   static handle_fn real;
   if (!real) *(void **)&real = dlsym(RTLD_NEXT, "lcm_handle_timeout");
   if (!g_after_init) end_of_init();
-  g_published_yaw = 0;
-  wakesteer_monitor_handle_begin();
   const int rc = real(lcm, timeout_millis);
   if (rc > 0) ++g_handled;
+  return rc;
+}
+
+/* Every subscription's handler runs between the markers: the instructions of one handled message
+ * are the controller's own (decoding, checks, control, publishing), without LCM's queueing, whose
+ * locks the receive thread contends for at moments the host's timing decides. */
+#define MONITOR_MAX_SUBSCRIPTIONS 16
+struct wrapped_handler {
+  lcm_msg_handler_t handler;
+  void *userdata;
+};
+static struct wrapped_handler g_handlers[MONITOR_MAX_SUBSCRIPTIONS];
+static int g_n_handlers;
+
+static void marked_handler(const lcm_recv_buf_t *rbuf, const char *channel, void *userdata) {
+  const struct wrapped_handler *w = userdata;
+  g_published_yaw = 0;
+  wakesteer_monitor_handle_begin();
+  w->handler(rbuf, channel, w->userdata);
   if (g_published_yaw) {
     ++g_decisions;
     wakesteer_monitor_handle_end_decision();
   } else {
     wakesteer_monitor_handle_end_other();
   }
-  return rc;
+}
+
+typedef lcm_subscription_t *(*subscribe_fn)(lcm_t *, const char *, lcm_msg_handler_t, void *);
+
+lcm_subscription_t *lcm_subscribe(lcm_t *lcm, const char *channel, lcm_msg_handler_t handler, void *userdata) {
+  static subscribe_fn real;
+  if (!real) *(void **)&real = dlsym(RTLD_NEXT, "lcm_subscribe");
+  if (g_n_handlers >= MONITOR_MAX_SUBSCRIPTIONS) return real(lcm, channel, handler, userdata);
+  struct wrapped_handler *w = &g_handlers[g_n_handlers++];
+  w->handler = handler;
+  w->userdata = userdata;
+  return real(lcm, channel, marked_handler, w);
 }
 
 int lcm_publish(lcm_t *lcm, const char *channel, const void *data, unsigned int datalen) {

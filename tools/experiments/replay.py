@@ -188,6 +188,11 @@ def main(argv=None) -> int:
                          else ("missing in the replay" if k in want else "not in the log")}
         result.update({key: len(want), f"{key}_replayed": len(have), f"{key}_identical": same})
     result["first_difference"] = first
+    # how far apart the set points of differing commands are (another build of the controller,
+    # e.g. the aarch64 firmware's: round-off shows here, a different decision as degrees)
+    yaw_gaps = [abs(a - b) for k, (_, w) in recorded[channels.YAW_CMD].items() if k in got[channels.YAW_CMD]
+                for a, b in zip(w.yaw_offset_deg[:w.n_turbines], got[channels.YAW_CMD][k][1].yaw_offset_deg[:w.n_turbines])]
+    result["max_abs_yaw_difference_deg"] = max(yaw_gaps, default=0.0)
     solver = [s for _, s in recorded[channels.CTRL_STATUS].values() if s.fallback_flags & controller_status_t.FALLBACK_SOLVER]
     if solver:  # the one wall-clock input of these modes: a solve over --solve-budget-ms
         result["note"] = f"{len(solver)} recorded steps kept the old plan after a solve over its wall-clock budget"

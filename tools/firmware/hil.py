@@ -10,8 +10,8 @@ paper's cases (wd 265/270/275, 10 m/s, TI 7 %, seed 1, 300 s burn-in + 1000 s):
      episode, which differ between runs by construction, set equal);
   3. replay: the native run's recording replayed into the aarch64 controller (replay.py
      --controller-command): every command and status identical to the native one's, byte for byte.
-One JSON object: per mode both comparisons and the farm powers of both runs. Exit 1 when any
-command differs. Must run in an LCM namespace (`tools/wakesteer firmware hil` makes one).
+One JSON object: per mode both comparisons and the farm powers of both runs; bit_identical, and
+within_bound (YAW_BOUND_DEG below: why there is one). Exit 1 when a mode is outside the bound. Must run in an LCM namespace (`tools/wakesteer firmware hil` makes one).
 """
 from __future__ import annotations
 
@@ -30,6 +30,20 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from firmware_common import MODES, PAPER_WDS, REPO, mode_policy, provenance, under_qemu  # noqa: E402
 
 from wakesteer.jsonreport import emit  # noqa: E402
+
+
+# The bound on a yaw set point's difference between the aarch64 and the native controller. The
+# only arithmetic that differs is Debian's arm64 NLopt (libnlopt.so.0 of libnlopt-dev:arm64),
+# compiled with GCC's default fused multiply-adds on aarch64 (-ffp-contract=fast; hundreds of
+# fmadd/fmsub in it, none in the x86-64 build): DIRECT's rectangle centres, and so the plan's
+# (o1, o2), can come out an ulp or so apart, which the basis function (paper Eq. 3-4, at most
+# 2 r_max t_ah = 100 deg per unit of o1) carries into the set point as ~1e-14 deg; in the loop the
+# farm's state then differs in its last bits too (measured: at most 6.7e-12 deg over the paper's
+# cases and the four modes). The bound is 100 times the largest measured difference, 1e8 below any
+# yaw actuator's resolution; a decision that went another way (DIRECT choosing another
+# rectangle) would differ by tenths of a degree or more and fail it.
+YAW_BOUND_DEG = 1e-9
+POWER_REL_BOUND = 1e-12  # the farm's mean power over a case, relative
 
 
 def yaw_commands(log: str) -> dict:
@@ -119,17 +133,25 @@ def run_mode(mode: str, wds, burn_in_s: float, duration_s: float, work: pathlib.
     except (IndexError, ValueError):
         replayed = {"error": (replay.stderr.strip().splitlines() or ["no output"])[-1]}
     replayed = {k: replayed.get(k) for k in ("commands", "commands_identical", "statuses", "statuses_identical",
-                                             "first_difference", "stuck_at", "note", "error", "wall_s")
+                                             "first_difference", "max_abs_yaw_difference_deg", "stuck_at", "note",
+                                             "error", "wall_s")
                 if k in replayed}
     in_loop = compare(yaw_commands(native_log), yaw_commands(target_log))
     powers = {"native_w": [c["mean_farm_power_w"] for c in native["cases"]],
               "aarch64_w": [c["mean_farm_power_w"] for c in target["cases"]]}
-    ok = (in_loop["identical"] == in_loop["commands_native"] == in_loop["commands_aarch64"] > 0
-          and replay.returncode == 0 and powers["native_w"] == powers["aarch64_w"])
+    bit_identical = (in_loop["identical"] == in_loop["commands_native"] == in_loop["commands_aarch64"] > 0
+                     and replay.returncode == 0 and powers["native_w"] == powers["aarch64_w"])
+    within = (in_loop["commands_native"] == in_loop["commands_aarch64"] > 0
+              and in_loop["differing_in_other_fields"] == 0
+              and in_loop["max_abs_yaw_difference_deg"] <= YAW_BOUND_DEG
+              and replayed.get("commands") == in_loop["commands_native"]
+              and replayed.get("statuses") == replayed.get("statuses_identical")
+              and (replayed.get("max_abs_yaw_difference_deg") or 0.0) <= YAW_BOUND_DEG
+              and all(abs(a - b) <= POWER_REL_BOUND * abs(a) for a, b in zip(powers["native_w"], powers["aarch64_w"])))
     return {"mode": mode, "policy": policy, "aarch64_controller": ctrl, "in_the_loop": in_loop,
             "replay_of_native_log": replayed, "mean_farm_power": powers,
             "wall_s": {"native": round(t_native, 1), "aarch64_in_loop": round(t_target, 1),
-                       "replay": replayed.get("wall_s")}, "identical": ok}
+                       "replay": replayed.get("wall_s")}, "bit_identical": bit_identical, "within_bound": within}
 
 
 def main(argv=None) -> int:
@@ -159,9 +181,11 @@ def main(argv=None) -> int:
         results = [run_mode(m, wds, args.burn_in, args.duration, work, args.timeout) for m in modes]
     report = {"tool": "wakesteer firmware hil", **provenance([r["policy"] for r in results if r["policy"]]),
               "wd_deg": wds, "ws_mps": 10.0, "ti": 0.07, "seed": 1, "burn_in_s": args.burn_in,
-              "duration_s": args.duration, "modes": results, "all_identical": all(r["identical"] for r in results)}
+              "duration_s": args.duration, "yaw_bound_deg": YAW_BOUND_DEG, "power_rel_bound": POWER_REL_BOUND,
+              "modes": results, "all_bit_identical": all(r["bit_identical"] for r in results),
+              "all_within_bound": all(r["within_bound"] for r in results)}
     emit(report, args.json)
-    return 0 if report["all_identical"] else 1
+    return 0 if report["all_within_bound"] else 1
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@
  *   qemu-aarch64 -plugin libwakesteer-qemu-insn.so,out=FILE wakesteer-controller-monitor ...
  *
  * Every executed translation block adds its instruction count to its vCPU's (thread's) counter.
- * The firmware monitor (controller/firmware/monitor.c) brackets each lcm_handle_timeout call with
+ * The firmware monitor (controller/firmware/monitor.c) brackets each subscription handler with
  * calls to wakesteer_monitor_handle_begin and _end_decision (a yaw command was published) or
  * _end_other; at each end the plugin writes one line "decision N" or "other N" to FILE: the
  * instructions that thread retired since its begin. Other threads (LCM's receive thread) are

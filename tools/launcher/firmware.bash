@@ -63,6 +63,18 @@ firmware_build() {
   return "${PIPESTATUS[0]}"
 }
 
+# The default test run's part: the aarch64 build's unit tests and its closed-loop comparison
+# (tests/python/test_firmware.py) need build-aarch64/. Built when the cross toolchain is there;
+# with CI=true (where a skipped test fails the run) installed first; elsewhere those tests skip,
+# naming what is missing — the README's commands never install it.
+firmware_for_tests() {
+  export WAKESTEER_FIRMWARE_BUILD_DIR="$FIRMWARE_DIR"
+  if [ "${CI:-}" = true ] || firmware_toolchain_present; then
+    note "building the aarch64 firmware for its tests ($FIRMWARE_DIR)"
+    firmware_build >&2 || die "firmware build failed"
+  fi
+}
+
 firmware_usage() {
   cat <<'EOF2'
 usage: tools/wakesteer firmware <build|test|hil|report|timing> [options]
