@@ -7,7 +7,7 @@
 // the tool measures the largest of each unit over seeded random inputs and prints one line per
 // marked measurement, "<unit> <turbine>", in the order the counter writes its lines.
 // Options: the controller's (--layout, --turbine, --model, --policy FILE: also the policy's
-// inference); --samples N (default 24); --solve-samples N: whole solves too, for comparison (4).
+// inference); --samples N (default 24); --solve-samples N: whole solves too, for comparison (2).
 #include <nlopt.h>
 
 #include <algorithm>
@@ -45,6 +45,8 @@ struct Lcg {
   }
 };
 
+constexpr int kTurbinesPerSample = 8;
+
 void label(const char *unit, int turbine) { std::printf("%s %d\n", unit, turbine); }
 
 double direct_test_objective(unsigned, const double *x, double *, void *data) {
@@ -55,7 +57,7 @@ double direct_test_objective(unsigned, const double *x, double *, void *data) {
 }  // namespace
 
 int main(int argc, char **argv) {
-  int samples = 24, solve_samples = 4;
+  int samples = 24, solve_samples = 2;
   std::vector<char *> args{argv[0]};
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--samples") == 0 && i + 1 < argc) {
@@ -98,7 +100,9 @@ int main(int argc, char **argv) {
     wakesteer_monitor_handle_begin();
     mpc.cost(inflow, yaw0.data(), o.data(), &j);
     wakesteer_monitor_handle_end_decision();
-    for (int t = 0; t < n; ++t) {
+    // a few turbines a sample, in turn: every turbine over the samples (24 x 8 >= 80, Horns Rev 1)
+    for (int k = 0; k < std::min(n, kTurbinesPerSample); ++k) {
+      const int t = (s * kTurbinesPerSample + k) % n;
       label("begin_turbine", t);
       wakesteer_monitor_handle_begin();
       mpc.begin_turbine(inflow, yaw0.data(), o.data(), t);

@@ -77,7 +77,7 @@ firmware_for_tests() {
 
 firmware_usage() {
   cat <<'EOF2'
-usage: tools/wakesteer firmware <build|test|hil|report|timing> [options]
+usage: tools/wakesteer firmware <build|test|hil|report|timing|fault-trials> [options]
 
   build    cross-build the controller, its policy inference, libwake and their C/C++ tests for
            aarch64 into build-aarch64/ (installs gcc/g++-aarch64-linux-gnu, qemu-user, the arm64
@@ -90,6 +90,8 @@ usage: tools/wakesteer firmware <build|test|hil|report|timing> [options]
            high-water mark per thread, for row3, grid4x4 and hornsrev1 → JSON (--help)
   timing   instructions retired per control decision, counted by QEMU, against the worst case
            from the loop bounds and a reference core's time → JSON (--help)
+  fault-trials  tools/wakesteer fault-trials with the aarch64 controller under qemu-aarch64 (kill -9
+           or stop the simulator, the controller, the trainer; its options)
 EOF2
 }
 
@@ -114,6 +116,17 @@ cmd_firmware() {
       python_env
       export WAKESTEER_FIRMWARE_BUILD_DIR="$FIRMWARE_DIR"
       run_in_netns "$VENV_DIR/bin/python" "$REPO_ROOT/tools/firmware/$sub.py" "$@" ;;
+    fault-trials)
+      case "${1:-}" in
+        -h|--help) firmware_usage; return 0 ;;
+      esac
+      ensure_setup
+      ensure_built
+      firmware_build >&2
+      python_env
+      # each trial makes its own namespace (as tools/wakesteer fault-trials)
+      WAKESTEER_CONTROLLER_COMMAND="qemu-aarch64 -L / $FIRMWARE_DIR/controller/process/wakesteer-controller" \
+        py "$REPO_ROOT/tools/reliability/fault_trials.py" "$@" ;;
     -h|--help|help|"") firmware_usage ;;
     *) firmware_usage >&2; die "firmware: unknown command '$sub'" ;;
   esac

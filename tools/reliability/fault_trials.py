@@ -34,6 +34,7 @@ import json
 import os
 import pathlib
 import random
+import shlex
 import signal
 import subprocess
 import sys
@@ -184,8 +185,15 @@ def sim_argv(run_id: int, *extra) -> list:
             "--no-turbulence", *extra]
 
 
+def controller_command() -> list:
+    """The controller under trial: the build's, or $WAKESTEER_CONTROLLER_COMMAND (a command line:
+    `tools/wakesteer firmware fault-trials` puts the aarch64 firmware under qemu-aarch64 there)."""
+    command = os.environ.get("WAKESTEER_CONTROLLER_COMMAND", "")
+    return shlex.split(command) if command else [str(paths.binary("wakesteer-controller"))]
+
+
 def ctrl_argv(run_id: int, mode: str, *extra) -> list:
-    return [str(paths.binary("wakesteer-controller")), "--envs", "1", "--run-id",
+    return [*controller_command(), "--envs", "1", "--run-id",
             str(run_id), "--mode", mode, "--yaw-limit", str(YAW_LIMIT_DEG), "--meas-timeout", str(MEAS_TIMEOUT_S),
             "--input-timeout", str(INPUT_TIMEOUT_S), *extra]
 
@@ -642,7 +650,7 @@ def main(argv=None) -> int:
             out.flush()
         print(f"fault-trials: {i + 1}/{a.trials} {kind} {r.get('variant', '')} {'ok' if r['ok'] else 'FAILED: ' + r['error']}"
               f" ({r.get('wall_s', '?')} s)", file=sys.stderr, flush=True)
-    print(json.dumps(summarise(results, time.monotonic() - t0)))
+    print(json.dumps({**summarise(results, time.monotonic() - t0), "controller": controller_command()}))
     return 0 if all(r["ok"] for r in results) else 1
 
 
