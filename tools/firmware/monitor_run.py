@@ -8,8 +8,10 @@ from __future__ import annotations
 import json
 import os
 import pathlib
+import signal
 import subprocess
 import tempfile
+import threading
 
 from firmware_common import mode_policy, under_qemu
 
@@ -17,6 +19,10 @@ from firmware_common import mode_policy, under_qemu
 # would: a budget that QEMU's pace could overrun would make the emulated run take another path.
 # The decisions' cost on the target is what the instruction counts measure instead.
 UNLIMITED_SOLVE_BUDGET_MS = 1e7
+
+
+class ProcessDied(Exception):
+    """The simulator or the controller ended while the evaluation was waiting for it."""
 
 
 def insn_plugin() -> str:
@@ -47,25 +53,54 @@ def run_case(mode: str, layout: str, wd_deg: float, *, burn_in_s: float, duratio
         ctrl += [*common, "--mode", mode, "--start-after", repr(burn_in_s), "--model", "niayifar-jimenez",
                  "--solve-budget-ms", repr(UNLIMITED_SOLVE_BUDGET_MS), *(["--policy", policy] if policy else [])]
         env = dict(os.environ, LCM_DEFAULT_URL=url)
-        procs = [subprocess.Popen([binary("wakesteer-sim"), *common], env=env, stdout=subprocess.DEVNULL,
-                                  stderr=subprocess.DEVNULL, preexec_fn=die_with_parent),
+        sim_log = open(pathlib.Path(tmp) / "sim.log", "w")
+        ctrl_log = open(pathlib.Path(tmp) / "controller.log", "w")
+        procs = [subprocess.Popen([binary("wakesteer-sim"), *common], env=env, stdout=sim_log,
+                                  stderr=subprocess.STDOUT, preexec_fn=die_with_parent),
                  subprocess.Popen(ctrl, env=dict(env, WAKESTEER_MONITOR_REPORT=str(report_path)),
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                                  preexec_fn=die_with_parent)]
+                                  stdout=subprocess.DEVNULL, stderr=ctrl_log, preexec_fn=die_with_parent)]
+        stop_watching = threading.Event()
+
+        def watch():  # a process that dies while the evaluation waits for it: stop the wait
+            while not stop_watching.wait(0.5):
+                if any(p.poll() is not None for p in procs):
+                    signal.pthread_kill(threading.main_thread().ident, signal.SIGUSR1)
+                    return
+
+        def on_died(signum, frame):
+            raise ProcessDied()
+        previous = signal.signal(signal.SIGUSR1, on_died)
+        watcher = threading.Thread(target=watch, daemon=True)
+        watcher.start()
+        died = False
         try:
             result = closed_loop.run_cases(mode, [wd_deg], burn_in_s=burn_in_s, duration_s=duration_s, policy=policy,
                                            url=url, attach=run_id, layout=layout, timeout_s=timeout_s,
                                            tool="wakesteer firmware")
+            stop_watching.set()
             for p in procs:
                 p.wait(timeout=120)
+        except ProcessDied:
+            died = True
         finally:
+            stop_watching.set()
+            watcher.join()
+            signal.signal(signal.SIGUSR1, previous)
             for p in procs:
                 if p.poll() is None:
                     p.kill()
                     p.wait()
+        if died:
+            raise SystemExit(f"wakesteer firmware: {mode} on {layout or 'row3'}: a process ended during the run "
+                             f"(simulator exit {procs[0].returncode}, controller exit {procs[1].returncode}); "
+                             f"simulator log: {(pathlib.Path(tmp) / 'sim.log').read_text().strip()[-500:]!r}; "
+                             f"controller: {(pathlib.Path(tmp) / 'controller.log').read_text().strip()[-500:]!r}")
+        if procs[0].returncode != 0:
+            raise SystemExit(f"wakesteer firmware: the simulator failed (exit {procs[0].returncode}): "
+                             f"{(pathlib.Path(tmp) / 'sim.log').read_text().strip()[-500:]}")
         if procs[1].returncode != 0 or not report_path.is_file():
             raise SystemExit(f"wakesteer firmware: the monitor controller failed (exit {procs[1].returncode}): "
-                             f"{procs[1].stderr.read().strip()[-500:]}")
+                             f"{(pathlib.Path(tmp) / 'controller.log').read_text().strip()[-500:]}")
         report = json.loads(report_path.read_text())
         report["mean_farm_power_w"] = result["cases"][0]["mean_farm_power_w"]
         if count_insns:
