@@ -26,6 +26,7 @@ solve budget (--solve-budget-ms, 1000 ms; Horns Rev 1 10000 ms).
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import pathlib
 import statistics
@@ -111,6 +112,26 @@ def seconds(insns: int, ipc: float) -> float:
     return insns / ipc / REFERENCE_CORE["clock_hz"]
 
 
+def markdown(report: dict) -> str:
+    """The docs' table: per farm and mode the decisions' counts and the worst case over them."""
+    mi = lambda n: f"{n / 1e6:.3f}"  # noqa: E731  (millions of instructions)
+    ms = lambda s: f"{s * 1e3:.1f}"  # noqa: E731
+    lines = ["| farm | mode | worst case (M insns) | solve decisions: median / p99 / max (M) | max / median | "
+             "all decisions: median / p99 / max (M) | worst case on the A53 (ms, IPC 0.5) | budget (ms) |",
+             "|---|---|---:|---:|---:|---:|---:|---:|"]
+    for r in report["rows"]:
+        if "mode" not in r:
+            continue
+        a, sd, t = r["decisions"], r["solve_decisions"], r["reference_core_s"]
+        w = r.get("worst_case")
+        lines.append(f"| {r['farm']} | {r['mode']} | {mi(w['decision']) if w else '-'} | "
+                     f"{mi(sd['median'])} / {mi(sd['p99'])} / {mi(sd['max'])} | {sd['max_over_median']} | "
+                     f"{mi(a['median'])} / {mi(a['p99'])} / {mi(a['max'])} | "
+                     f"{ms(t['worst_case_at_ipc_planning']) if w else ms(t['max_measured_at_ipc_planning'])} | "
+                     f"{ms(t['solve_budget_s']) if w else '-'} |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="wakesteer firmware timing", description=__doc__.split("\n\n")[0],
                                  epilog=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -119,6 +140,7 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=1000.0, help="seconds after the 300 s burn-in")
     ap.add_argument("--samples", type=int, default=24, help="seeded inputs per unit of the worst case")
     ap.add_argument("--json", help="write the result here as well")
+    ap.add_argument("--markdown", help="write the docs' table here")
     args = ap.parse_args(argv)
     farms, modes = [f for f in args.farms.split(",") if f], [m for m in args.modes.split(",") if m]
     if not farms or any(f not in FARMS for f in farms) or not modes or any(m not in MODES for m in modes):
@@ -152,6 +174,8 @@ def main(argv=None) -> int:
                                            seconds(max(d["all"]), REFERENCE_CORE["ipc_planning"]), "period_s": PERIOD_S}
             rows.append(row)
         rows.append({"farm": farm, "units": u})
+        if args.json:  # what is done so far (a long run's farms one by one)
+            pathlib.Path(args.json).write_text(json.dumps({"rows": rows, "complete": False}) + "\n")
     report = {"tool": "wakesteer firmware timing", **provenance([SHIPPED_POLICY]),
               "counted_by": "qemu-aarch64 TCG plugin (tools/firmware/insn_count.c): guest instructions retired by "
                             "the controller's thread between the monitor's markers around each lcm_handle_timeout",
@@ -160,6 +184,8 @@ def main(argv=None) -> int:
               "reference_core": REFERENCE_CORE, "solve_max_over_median_bound": SOLVE_MAX_OVER_MEDIAN_BOUND,
               "rows": rows, "worst_case_above_every_decision": bound_ok}
     emit(report, args.json)
+    if args.markdown:
+        pathlib.Path(args.markdown).write_text(markdown(report))
     return 0 if bound_ok else 1
 
 
