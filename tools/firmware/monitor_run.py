@@ -55,7 +55,10 @@ def run_case(mode: str, layout: str, wd_deg: float, *, burn_in_s: float, duratio
         env = dict(os.environ, LCM_DEFAULT_URL=url)
         sim_log = open(pathlib.Path(tmp) / "sim.log", "w")
         ctrl_log = open(pathlib.Path(tmp) / "controller.log", "w")
-        procs = [subprocess.Popen([binary("wakesteer-sim"), *common], env=env, stdout=sim_log,
+        # the simulator waits for the emulated controller's answer as long as it takes (a Horns Rev 1
+        # solve under QEMU on a loaded host takes longer than its default 10 s)
+        sim = [binary("wakesteer-sim"), *common, "--lockstep-timeout", "3600"]
+        procs = [subprocess.Popen(sim, env=env, stdout=sim_log,
                                   stderr=subprocess.STDOUT, preexec_fn=die_with_parent),
                  subprocess.Popen(ctrl, env=dict(env, WAKESTEER_MONITOR_REPORT=str(report_path)),
                                   stdout=subprocess.DEVNULL, stderr=ctrl_log, preexec_fn=die_with_parent)]

@@ -125,6 +125,9 @@ cmd_firmware() {
       firmware_build >&2
       python_env
       # each trial makes its own namespace (as tools/wakesteer fault-trials)
+      # paced trials at 50x (a step every 100 ms, not 50 ms): QEMU translates a restarted
+      # controller's code afresh, and its first answers came later than 50 ms on a loaded host
+      WAKESTEER_FAULT_TRIALS_PACE="${WAKESTEER_FAULT_TRIALS_PACE:-50}" \
       WAKESTEER_CONTROLLER_COMMAND="qemu-aarch64 -L / $FIRMWARE_DIR/controller/process/wakesteer-controller" \
         py "$REPO_ROOT/tools/reliability/fault_trials.py" "$@" ;;
     -h|--help|help|"") firmware_usage ;;

@@ -54,7 +54,10 @@ KINDS = ("sim", "controller", "trainer")
 YAW_LIMIT_DEG = 33.0
 DT_S = 5.0
 RATE_STEP_DEG = 0.5 * DT_S      # the safety layer's 0.5 deg/s over one 5 s step
-PACE = 100.0                    # paced trials: 100 simulated s a wall second (a step every 50 ms)
+# paced trials: 100 simulated s a wall second (a step every 50 ms); $WAKESTEER_FAULT_TRIALS_PACE
+# sets another (`firmware fault-trials`: QEMU translates a restarted controller's code afresh,
+# which makes its first answers later than 50 ms on a loaded host)
+PACE = float(os.environ.get("WAKESTEER_FAULT_TRIALS_PACE", "100"))
 MEAS_TIMEOUT_S = 1.0            # the controller's --meas-timeout in these trials
 INPUT_TIMEOUT_S = 2.0           # its --input-timeout (a live trainer, on 2 loaded cores, must beat it)
 LOCKSTEP_TIMEOUT_S = 1.0        # the simulator's --lockstep-timeout
@@ -650,7 +653,7 @@ def main(argv=None) -> int:
             out.flush()
         print(f"fault-trials: {i + 1}/{a.trials} {kind} {r.get('variant', '')} {'ok' if r['ok'] else 'FAILED: ' + r['error']}"
               f" ({r.get('wall_s', '?')} s)", file=sys.stderr, flush=True)
-    print(json.dumps({**summarise(results, time.monotonic() - t0), "controller": controller_command()}))
+    print(json.dumps({**summarise(results, time.monotonic() - t0), "controller": controller_command(), "pace": PACE}))
     return 0 if all(r["ok"] for r in results) else 1
 
 
