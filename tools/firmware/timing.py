@@ -113,12 +113,14 @@ def seconds(insns: int, ipc: float) -> float:
 
 
 def markdown(report: dict) -> str:
-    """The docs' table: per farm and mode the decisions' counts and the worst case over them."""
+    """The docs' table: per farm and mode the decisions' counts, the worst case over them, and
+    both on the reference core."""
     mi = lambda n: f"{n / 1e6:.3f}"  # noqa: E731  (millions of instructions)
-    ms = lambda s: f"{s * 1e3:.1f}"  # noqa: E731
+    ms = lambda s: f"{s * 1e3:.3g}"  # noqa: E731
     lines = ["| farm | mode | worst case (M insns) | solve decisions: median / p99 / max (M) | max / median | "
-             "all decisions: median / p99 / max (M) | worst case on the A53 (ms, IPC 0.5) | budget (ms) |",
-             "|---|---|---:|---:|---:|---:|---:|---:|"]
+             "all decisions: median / p99 / max (M) | A53, IPC 0.5: worst / max measured (ms) | "
+             "A53, IPC 2: worst (ms) | solve budget (ms) |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in report["rows"]:
         if "mode" not in r:
             continue
@@ -127,8 +129,9 @@ def markdown(report: dict) -> str:
         lines.append(f"| {r['farm']} | {r['mode']} | {mi(w['decision']) if w else '-'} | "
                      f"{mi(sd['median'])} / {mi(sd['p99'])} / {mi(sd['max'])} | {sd['max_over_median']} | "
                      f"{mi(a['median'])} / {mi(a['p99'])} / {mi(a['max'])} | "
-                     f"{ms(t['worst_case_at_ipc_planning']) if w else ms(t['max_measured_at_ipc_planning'])} | "
-                     f"{ms(t['solve_budget_s']) if w else '-'} |")
+                     f"{ms(t['worst_case_at_ipc_planning']) + ' / ' if w else '- / '}"
+                     f"{ms(t['max_measured_at_ipc_planning'])} | "
+                     f"{ms(t['worst_case_at_ipc_peak']) if w else '-'} | {ms(t['solve_budget_s']) if w else '-'} |")
     return "\n".join(lines) + "\n"
 
 
@@ -178,7 +181,7 @@ def main(argv=None) -> int:
             pathlib.Path(args.json).write_text(json.dumps({"rows": rows, "complete": False}) + "\n")
     report = {"tool": "wakesteer firmware timing", **provenance([SHIPPED_POLICY]),
               "counted_by": "qemu-aarch64 TCG plugin (tools/firmware/insn_count.c): guest instructions retired by "
-                            "the controller's thread between the monitor's markers around each lcm_handle_timeout",
+                            "the controller's thread between the monitor's markers around each subscription handler",
               "case": {"wd_deg": 270.0, "ws_mps": 10.0, "ti": 0.07, "seed": 1, "burn_in_s": BURN_IN_S,
                        "duration_s": args.duration},
               "reference_core": REFERENCE_CORE, "solve_max_over_median_bound": SOLVE_MAX_OVER_MEDIAN_BOUND,
