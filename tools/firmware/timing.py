@@ -176,9 +176,10 @@ def main(argv=None) -> int:
                 row["reference_core_s"] = {"max_measured_at_ipc_planning":
                                            seconds(max(d["all"]), REFERENCE_CORE["ipc_planning"]), "period_s": PERIOD_S}
             rows.append(row)
+            if args.json:  # what is done so far (a long run's cases one by one)
+                pathlib.Path(args.json).write_text(json.dumps({"rows": [*rows, {"farm": farm, "units": u}],
+                                                               "complete": False}) + "\n")
         rows.append({"farm": farm, "units": u})
-        if args.json:  # what is done so far (a long run's farms one by one)
-            pathlib.Path(args.json).write_text(json.dumps({"rows": rows, "complete": False}) + "\n")
     report = {"tool": "wakesteer firmware timing", **provenance([SHIPPED_POLICY]),
               "counted_by": "qemu-aarch64 TCG plugin (tools/firmware/insn_count.c): guest instructions retired by "
                             "the controller's thread between the monitor's markers around each subscription handler",
