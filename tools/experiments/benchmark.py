@@ -302,6 +302,8 @@ def main(argv=None) -> int:
     if not a.no_progress:
         from tqdm import tqdm
         bar = tqdm(total=len(jobs), desc="benchmark", unit="evaluation", file=sys.stderr)
+    command = "tools/wakesteer benchmark " + " ".join(argv if argv is not None else sys.argv[1:])
+    started = provenance(command, used, cwd=REPO)  # the code and policies the run starts with
     t0, done = time.time(), {}
     with futures.ProcessPoolExecutor(max_workers=a.parallel) as pool:
         pending = {pool.submit(run_job, j): j for j in jobs}
@@ -313,7 +315,6 @@ def main(argv=None) -> int:
                 bar.update(1)
     if bar:
         bar.close()
-    command = "tools/wakesteer benchmark " + " ".join(argv if argv is not None else sys.argv[1:])
     report = {"type": "benchmark", "what": "the test protocol: every deployable controller on test fields, paired "
                                            "95 % intervals against both tables and the idealised MPC",
               "command": command, "variants": variants, "labels": {v: VARIANTS[v][3] for v in variants},
@@ -325,7 +326,7 @@ def main(argv=None) -> int:
                                          for sc in scenarios},
                            "burn_in_s": BURN_IN_S, "duration_s": DURATION_S},
               "parallel": a.parallel, "wall_s": round(time.time() - t0, 1),
-              "provenance": provenance(command, used, cwd=REPO),
+              "provenance": started,
               "scenarios": {sc: scenario_report({v: done[(sc, v)] for v in variants}, variants) for sc in scenarios}}
     if all(r in variants for r in REFERENCES.values()):
         report["targets"] = {v: targets(report, v) for v in TARGET_CANDIDATES if v in variants}

@@ -1,0 +1,39 @@
+"""The published benchmark is its JSON's: the README's generated block and docs/benchmark.md are
+what tools/experiments/benchmark.py renders from docs/benchmark.json, and every verdict in it
+follows from its interval (ahead / behind only where the 95 % interval excludes 0)."""
+import importlib.util
+import json
+
+from conftest import REPO_ROOT
+
+
+def _benchmark_module():
+    spec = importlib.util.spec_from_file_location("benchmark", REPO_ROOT / "tools" / "experiments" / "benchmark.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_readme_and_markdown_are_rendered_from_the_json():
+    bm = _benchmark_module()
+    report = json.loads((REPO_ROOT / "docs" / "benchmark.json").read_text())
+    readme = (REPO_ROOT / "README.md").read_text()
+    assert bm.readme_block(report) in readme
+    assert (REPO_ROOT / "docs" / "benchmark.md").read_text() == bm.markdown(report)
+
+
+def test_every_verdict_follows_from_its_interval():
+    from wakesteer.trainer.paired import verdict
+    report = json.loads((REPO_ROOT / "docs" / "benchmark.json").read_text())
+    n = 0
+    for sc in report["scenarios"].values():
+        for pairs in sc["paired"].values():
+            for p in pairs.values():
+                assert p["verdict"] == verdict(p["mean"], p["ci95"], p["n"])
+                n += 1
+    assert n > 100
+    prov = report["provenance"]
+    assert prov["git_revision"] and prov["cpu_model"] and prov["date"] and prov["command"]
+    assert all(len(v["sha256"]) == 64 for v in prov["policies"].values())
+    for trained in report["protocol"]["training_fields"].values():
+        assert set(report["protocol"]["test_fields"]).isdisjoint(trained)
