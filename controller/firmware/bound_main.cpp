@@ -19,6 +19,7 @@
 
 #include "mpc.hpp"
 #include "policy.h"
+#include "policy_file.h"
 #include "server.hpp"
 
 extern "C" {

@@ -31,6 +31,7 @@ import sys
 import time
 
 import numpy as np
+from wakesteer.jsonreport import cpu_model
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 FORMAT, VERSION = "wakesteer-yaw-table", 1
@@ -258,15 +259,6 @@ def make_table(x_m, y_m, turbine_spec, model_name, ti, wds, wss, bound, min_gain
             "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
 
 
-def cpu_model() -> str:
-    try:
-        for line in pathlib.Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    import platform
-    return platform.processor() or platform.machine()
 
 
 def build(a) -> dict:

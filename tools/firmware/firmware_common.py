@@ -5,11 +5,12 @@ from __future__ import annotations
 import hashlib
 import os
 import pathlib
-import platform
 import shutil
 import subprocess
 import sys
 import time
+
+from wakesteer.jsonreport import cpu_model
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 PAPER_WDS = (265.0, 270.0, 275.0)
@@ -57,14 +58,6 @@ def _first_line(cmd) -> str:
         return "unknown"
 
 
-def cpu_model() -> str:
-    try:
-        for line in pathlib.Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def sha256(path) -> str:
