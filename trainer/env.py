@@ -396,7 +396,7 @@ class WakeFarmVecEnv(VectorEnv):
         t = 0 measurement (not a decision point, as burn-in > 0); repeat with a new episode if not.
         Returns the farm's turbines."""
         constant = scenarios.SIM_SCENARIO_IDS["constant"]
-        replies = self._bus.handshake(range(self.num_envs), lambda e, _attempt: self._reset_cmd(e, 0, 270.0, constant))
+        replies = self._bus.handshake(range(self.num_envs), lambda e, _attempt: self._reset_cmd(e, 0, self.training_fields[0], 270.0, constant))
         return replies[0].n_turbines
 
     def _draw_scenario(self, slot, override: Optional[str]) -> "scenarios.Entry":

@@ -59,30 +59,39 @@ def _assert_positive(report, keys):
 # ------------------------------------------------------------------------------- benchmark
 
 def test_benchmark_on_two_scenarios(tmp_path):
-    """benchmark with the reference and the idealised MPC on a wd ramp and a TI step, one seed:
-    one JSON line, greedy's gain 0 by construction, the MPC ahead of it with no V30, the greedy
-    nacelles following the ramp's 20 deg, the table and the figure written; a controller it does
-    not know, or a policy file that is not there, is one clear error before anything runs."""
+    """benchmark with the idealised MPC and the fast table on a wd ramp and a TI step, two test
+    fields: one JSON line, greedy's gain 0 by construction, the MPC ahead of it with no V30, the
+    greedy nacelles following the ramp's 20 deg, paired intervals with their verdicts, the markdown
+    and a README block rendered from it; a variant it does not know, a policy file that is not
+    there, or fields outside the test set are one clear error before anything runs."""
     _need_private_url()
-    md, png = tmp_path / "b.md", tmp_path / "b.png"
-    rep = _one_json_line(_launch("benchmark", "--controllers", "mpc-ideal", "--scenarios", "wd-ramp,ti-step",
-                                 "--seeds", "2", "--no-progress", "--markdown", str(md), "--figure", str(png)))
-    _assert_all_finite({k: v for k, v in rep.items() if k != "runs"})
-    assert rep["controllers"] == ["greedy", "mpc-ideal"] and len(rep["runs"]) == 4
-    s = rep["summary"]
-    assert s["greedy"]["wd-ramp"]["gain_pct"]["mean"] == 0.0
-    assert 5.0 < s["mpc-ideal"]["wd-ramp"]["gain_pct"]["mean"] < 40.0
-    assert 5.0 < s["mpc-ideal"]["ti-step"]["gain_pct"]["mean"] < 40.0
-    assert s["mpc-ideal"]["ti-step"]["v30_pct"]["mean"] == 0.0
+    md, readme = tmp_path / "b.md", tmp_path / "README.md"
+    readme.write_text("before\n<!-- benchmark: generated from docs/benchmark.json by tools/wakesteer benchmark, "
+                      "do not edit -->\nold\n<!-- benchmark: end -->\nafter\n")
+    rep = _one_json_line(_launch("benchmark", "--variants", "mpc-ideal,lut-fast", "--scenarios", "wd-ramp,ti-step",
+                                 "--fields", "2", "--no-progress", "--markdown", str(md), "--readme", str(readme)))
+    _assert_all_finite({k: v for k, v in rep.items() if k != "provenance"})
+    assert rep["variants"] == ["greedy", "mpc-ideal", "lut-fast"] and rep["protocol"]["test_fields"] == [100, 101]
+    s = rep["scenarios"]
+    assert s["wd-ramp"]["controllers"]["greedy"]["gain_pct"]["mean"] == 0.0
+    assert 5.0 < s["wd-ramp"]["controllers"]["mpc-ideal"]["gain_pct"]["mean"] < 40.0
+    assert 5.0 < s["ti-step"]["controllers"]["mpc-ideal"]["gain_pct"]["mean"] < 40.0
+    assert s["ti-step"]["controllers"]["mpc-ideal"]["v30_pct"] == 0.0
     # greedy turns with the wind: 20 deg over the 1000 s (72 deg/h), measured from 5 s in
-    assert s["greedy"]["wd-ramp"]["yaw_travel_deg_per_h"]["mean"] == pytest.approx(72.0, rel=0.02)
+    assert s["wd-ramp"]["controllers"]["greedy"]["yaw_travel_deg_per_h"]["mean"] == pytest.approx(72.0, rel=0.02)
+    p = s["wd-ramp"]["paired"]["mpc-ideal"]["vs_lut_fast"]
+    assert p["n"] == 2 and p["verdict"] in ("ahead", "behind", "level")
     assert "| MPC, true inflow (idealised) |" in md.read_text()
-    assert png.read_bytes()[:8] == PNG_MAGIC
-    bad = _launch("benchmark", "--controllers", "mpc-oracle", "--no-progress")
+    text = readme.read_text()
+    assert text.startswith("before\n") and text.endswith("after\n") and "old" not in text and "| wd-ramp |" in text
+    assert len(rep["provenance"]["git_revision"]) >= 40 and rep["provenance"]["cpu_model"]
+    bad = _launch("benchmark", "--variants", "mpc-oracle", "--no-progress")
     assert bad.returncode != 0 and "mpc-oracle" in bad.stderr and not bad.stdout
-    missing = _launch("benchmark", "--controllers", "mpc-policy", "--sac-mpc-policy", str(tmp_path / "none.bin"),
+    missing = _launch("benchmark", "--variants", "sac-mpc", "--sac-mpc-policy", str(tmp_path / "none.bin"),
                       "--no-progress")
     assert missing.returncode != 0 and "none.bin" in missing.stderr and not missing.stdout
+    not_test = _launch("benchmark", "--first-field", "600", "--no-progress")
+    assert not_test.returncode != 0 and "test ids" in not_test.stderr and not not_test.stdout
 
 
 # ------------------------------------------------------------------------------- estimate-sweep
@@ -246,12 +255,12 @@ def test_bench_wake():
 
 def test_bench_sim():
     """--sim-seconds 10, the smallest allowed (the set-up and the 30-farm part are fixed: ~6 s of CPU).
-    README: peak memory 313 MB for all of it in one process (measured 313.1 MB)."""
+    README: peak memory 948 MB for all of it in one process (30 farms on 16 training fields; measured 947.9 MB)."""
     report = _one_json_line(_launch("bench", "sim", "--sim-seconds", "10"))
     _assert_all_finite(report)
     assert report["bench"] == "sim" and report["threads"] == 1
     _assert_positive(report, ["rtf_3wt", "rtf_3wt_dt1", "rtf_16wt", "env_steps_per_s_30env", "setup_s"])
-    assert report["peak_rss_mb"] == pytest.approx(313, rel=0.05)
+    assert report["peak_rss_mb"] == pytest.approx(948, rel=0.05)
 
 
 def test_bench_mpc():

@@ -86,12 +86,15 @@ int main(int argc, char **argv) {
   }
   const double rtf_16 = rtf(grid, sim_s / 5);
 
-  // 30 envs in one process, stepped in turn as the simulator process does.
+  // 30 envs in one process, stepped in turn as the simulator process does, drawing their fields
+  // from a training set of 16 (the trainer's default farm.training_fields, 1000-1015).
   std::vector<std::unique_ptr<sim::Farm>> farms;
   std::string error;
+  constexpr int kTrainingFields = 16;
   for (int e = 0; e < 30; ++e) {
     farms.push_back(std::make_unique<sim::Farm>(row));
-    farms.back()->reset(static_cast<uint64_t>(e + 1), constant(), nullptr, &error);
+    farms.back()->reset(static_cast<uint64_t>(e + 1), static_cast<uint64_t>(1000 + e % kTrainingFields), constant(),
+                        nullptr, &error);
   }
   for (int k = 0; k < 60; ++k)
     for (auto &f : farms) f->step(&error);
