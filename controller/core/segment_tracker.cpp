@@ -11,8 +11,9 @@ SegmentTracker::SegmentTracker(const SegmentTrackerConfig &config) : cfg_(config
     throw std::invalid_argument("segment tracker: 1 <= fast window < capacity");
   if (!(cfg_.threshold > 0.0) || !(cfg_.trend_t > 0.0) || !(cfg_.correlation_inflation >= 1.0) ||
       !(cfg_.lead_steps >= 0.0) || cfg_.trend_min_steps < 3)
-    throw std::invalid_argument("segment tracker: threshold > 0, trend t > 0, inflation >= 1, lead >= 0, "
-                                "a line of >= 3 steps");
+    throw std::invalid_argument(
+        "segment tracker: threshold > 0, trend t > 0, inflation >= 1, lead >= 0, "
+        "a line of >= 3 steps");
   value_.assign(static_cast<size_t>(cfg_.capacity_steps), 0.0);
   valid_.assign(static_cast<size_t>(cfg_.capacity_steps), 0);
 }

@@ -23,14 +23,14 @@
 namespace ctrl {
 
 struct SegmentTrackerConfig {
-  int capacity_steps = 120;      // the longest segment (600 s of 5 s samples)
-  int fast_steps = 12;           // the detection window and a new segment's length (60 s)
-  double threshold = 2.0;        // a change: |fast mean - prediction| above this (the value's unit)
-  bool trend = false;            // fit a line when its slope is significant
-  int trend_min_steps = 24;      // a line needs a segment this long (120 s)
-  double trend_t = 3.0;          // |slope| / its standard error above this
+  int capacity_steps = 120;            // the longest segment (600 s of 5 s samples)
+  int fast_steps = 12;                 // the detection window and a new segment's length (60 s)
+  double threshold = 2.0;              // a change: |fast mean - prediction| above this (the value's unit)
+  bool trend = false;                  // fit a line when its slope is significant
+  int trend_min_steps = 24;            // a line needs a segment this long (120 s)
+  double trend_t = 3.0;                // |slope| / its standard error above this
   double correlation_inflation = 2.0;  // the standard error's factor: 5 s samples are correlated
-  double lead_steps = 0.0;       // the line read this many steps after the newest sample
+  double lead_steps = 0.0;             // the line read this many steps after the newest sample
 };
 
 class SegmentTracker {
@@ -41,8 +41,8 @@ class SegmentTracker {
   // A decision: detect a change, then the segment's estimate. False while no valid sample is held.
   bool update(double *estimate);
   int segment_steps() const { return segment_; }
-  int changes() const { return changes_; }       // detected since clear()
-  bool trending() const { return trending_; }    // the last estimate used a line
+  int changes() const { return changes_; }     // detected since clear()
+  bool trending() const { return trending_; }  // the last estimate used a line
   double slope_per_step() const { return slope_; }
   const SegmentTrackerConfig &config() const { return cfg_; }
 

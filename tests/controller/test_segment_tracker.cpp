@@ -31,9 +31,9 @@ void test_steady_noise_gives_the_long_mean() {
     if (k % 12 == 11) CHECK(t.update(&est));
   }
   CHECK(t.update(&est));
-  CHECK(t.changes() == 0);              // a 12-sample mean of N(0, 1) is never 2 off (6.9 sigma)
-  CHECK(t.segment_steps() == 120);      // bounded by the capacity
-  CHECK(!t.trending());                 // no line on noise
+  CHECK(t.changes() == 0);                     // a 12-sample mean of N(0, 1) is never 2 off (6.9 sigma)
+  CHECK(t.segment_steps() == 120);             // bounded by the capacity
+  CHECK(!t.trending());                        // no line on noise
   CHECK(std::fabs(est - sum / 120.0) < 1e-9);  // the mean of the segment, exactly
 }
 
@@ -78,18 +78,14 @@ void test_bad_settings_are_refused() {
   c.fast_steps = c.capacity_steps;
   try {
     ctrl::SegmentTracker t(c);
-  } catch (const std::invalid_argument &) {
-    threw = true;
-  }
+  } catch (const std::invalid_argument &) { threw = true; }
   CHECK(threw);
   threw = false;
   c = config(false);
   c.threshold = 0.0;
   try {
     ctrl::SegmentTracker t(c);
-  } catch (const std::invalid_argument &) {
-    threw = true;
-  }
+  } catch (const std::invalid_argument &) { threw = true; }
   CHECK(threw);
 }
 

@@ -2,7 +2,6 @@
 wind rose (tests/data/pywake_aep.json, tools/fixtures/gen_pywake_aep_fixtures.py) for both PyWake presets,
 greedy, yawed and without wakes; the command's report on a small farm; the yaw table's interpolation."""
 import json
-import pathlib
 import subprocess
 import sys
 

@@ -18,6 +18,16 @@ from conftest import REPO_ROOT
 
 FIRMWARE_DIR = pathlib.Path(os.environ.get("WAKESTEER_FIRMWARE_BUILD_DIR", REPO_ROOT / "build-aarch64")).resolve()
 sys.path.insert(0, str(REPO_ROOT / "tools" / "firmware"))
+
+
+def _firmware_hil():
+    """tools/firmware/hil.py under a name of its own: tools/reliability/hil.py is `hil` for the
+    other tests (conftest's path), and one module cache serves them all."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("firmware_hil", REPO_ROOT / "tools" / "firmware" / "hil.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 # Under QEMU these take 100-600 s each (the MPC's dense grid checks, the 256-wide policy layers):
 # `tools/wakesteer firmware test` runs them; the default test run runs the rest and covers the
 # MPC on the target by the closed-loop comparison below.
@@ -55,7 +65,7 @@ def test_aarch64_unit_tests_pass_under_qemu(firmware):
 
 def test_greedy_in_the_loop_is_bit_for_bit(firmware, tmp_path):
     _need_namespace()
-    import hil
+    hil = _firmware_hil()
     r = hil.run_mode("greedy", [270.0], 100.0, 100.0, tmp_path, 300.0)
     assert r["bit_identical"], r
     assert r["in_the_loop"]["identical"] == r["in_the_loop"]["commands_native"] == 41  # reset + 40 steps
@@ -64,7 +74,7 @@ def test_greedy_in_the_loop_is_bit_for_bit(firmware, tmp_path):
 
 def test_mpc_in_the_loop_within_the_stated_bound(firmware, tmp_path):
     _need_namespace()
-    import hil
+    hil = _firmware_hil()
     r = hil.run_mode("mpc-ideal", [265.0], 300.0, 300.0, tmp_path, 300.0)
     assert r["within_bound"], r
     loop = r["in_the_loop"]

@@ -27,7 +27,6 @@ import subprocess
 import sys
 import time
 
-import numpy as np
 
 HERE = pathlib.Path(__file__).resolve().parent
 REPO = HERE.parents[1]
@@ -142,10 +141,10 @@ def bench_model(model: str, python, repeats: int, pywake_repeats: int, workers: 
             pw.close()
     out = {"libwake": summary(lw_samples)}
     if pw_samples:
-        p, l = summary(pw_samples), out["libwake"]
-        out.update({"pywake": p, "ratio_median": p["median_s"] / l["median_s"], "ratio_min": p["min_s"] / l["min_s"],
-                    "ratio_cpu_median": p["cpu_median_s"] / l["cpu_median_s"],
-                    "aep_rel_diff": abs(l["aep_gwh"] / p["aep_gwh"] - 1.0)})
+        p, lw = summary(pw_samples), out["libwake"]
+        out.update({"pywake": p, "ratio_median": p["median_s"] / lw["median_s"], "ratio_min": p["min_s"] / lw["min_s"],
+                    "ratio_cpu_median": p["cpu_median_s"] / lw["cpu_median_s"],
+                    "aep_rel_diff": abs(lw["aep_gwh"] / p["aep_gwh"] - 1.0)})
     return out, version
 
 

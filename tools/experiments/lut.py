@@ -216,12 +216,12 @@ def table_rows(model, x_m, y_m, wds, wss, ti, bound, min_gain, progress=False, g
 
 def gains_of(wds, wss, p_opt, p_greedy) -> dict:
     gains = {}
-    for l, ws in enumerate(wss):
-        produces = p_greedy[l] > 0.0  # below cut-in nothing is produced, nothing gained
-        per = np.where(produces, 100.0 * (p_opt[l] / np.where(produces, p_greedy[l], 1.0) - 1.0), 0.0)
+    for j, ws in enumerate(wss):
+        produces = p_greedy[j] > 0.0  # below cut-in nothing is produced, nothing gained
+        per = np.where(produces, 100.0 * (p_opt[j] / np.where(produces, p_greedy[j], 1.0) - 1.0), 0.0)
         at = {f"{w:g}": round(float(per[wds.index(w)]), 4) for w in (265.0, 270.0, 275.0) if w in wds}
-        total = p_greedy[l].sum()
-        gains[f"{ws:g}"] = {"mean_over_wd_pct": round(100.0 * (p_opt[l].sum() / total - 1.0), 4) if total > 0 else 0.0,
+        total = p_greedy[j].sum()
+        gains[f"{ws:g}"] = {"mean_over_wd_pct": round(100.0 * (p_opt[j].sum() / total - 1.0), 4) if total > 0 else 0.0,
                             "max_pct": round(float(per.max()), 4), "at_wd_pct": at}
     return gains
 

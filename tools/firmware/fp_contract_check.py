@@ -40,8 +40,8 @@ def to_assembly(args, directory, out: pathlib.Path, drop_flag: bool) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--build", default=str(REPO / "build"))
-    ap.add_argument("--json")
+    ap.add_argument("--build", default=str(REPO / "build"), help="the native build tree whose compile commands are checked")
+    ap.add_argument("--json", help="write the report here (it is printed as well)")
     args = ap.parse_args(argv)
     commands = json.loads((pathlib.Path(args.build) / "compile_commands.json").read_text())
     files = {}

@@ -138,8 +138,8 @@ def markdown(report: dict) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="wakesteer firmware timing", description=__doc__.split("\n\n")[0],
                                  epilog=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--farms", default=",".join(FARMS))
-    ap.add_argument("--modes", default=",".join(MODES))
+    ap.add_argument("--farms", default=",".join(FARMS), help="farms to count, comma-separated")
+    ap.add_argument("--modes", default=",".join(MODES), help="controller modes to count, comma-separated")
     ap.add_argument("--duration", type=float, default=1000.0, help="seconds after the 300 s burn-in")
     ap.add_argument("--samples", type=int, default=24, help="seeded inputs per unit of the worst case")
     ap.add_argument("--json", help="write the result here as well")
