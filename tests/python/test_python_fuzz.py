@@ -59,8 +59,9 @@ def _train(url: str, runs_dir: pathlib.Path, out: dict) -> None:
 
     def make_env(c):
         f = c["farm"]
+        # two training fields: each new one costs its box (about 1.5 s, more under the fuzzer's load)
         env = WakeFarmVecEnv(int(c["run"]["num_envs"]), "sac-mpc", episode_s=f["episode_s"], burn_in_s=f["burn_in_s"],
-                             lcm_url=url, share_url=True)
+                             lcm_url=url, share_url=True, training_fields="1000-1001")
         out["env"] = env
         return env
     try:
