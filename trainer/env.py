@@ -1,4 +1,4 @@
-"""WakeSteer farms as Gymnasium environments, driven over LCM in lockstep (issue 5, "Environment").
+"""WakeSteer farms as Gymnasium environments, driven over LCM in lockstep.
 
 `WakeFarmVecEnv(num_envs, mode)` is a `gymnasium.vector.VectorEnv` of `num_envs` farms, all hosted
 by ONE `wakesteer-sim --envs N` process and served by ONE `wakesteer-controller --envs N` process
@@ -161,7 +161,7 @@ class WakeFarmVecEnv(VectorEnv):
             if not 0.0 < wd_relative_deg <= 45.0:
                 raise ValueError("wd_relative_deg must be in (0, 45]")
             self.inflow_ranges["wd_deg"] = (-float(wd_relative_deg), float(wd_relative_deg))
-        # "correction" (issue 13): the action is (dwd, dws, dti) on correction_ranges (obs.
+        # "correction": the action is (dwd, dws, dti) on correction_ranges (obs.
         # CORRECTION_RANGES), which the controller (--estimate-correction) adds to its classical
         # estimate from the measurements, as mpc-policy does with a POLICY_TAG_MPC_CORRECTION file;
         # a zero correction is mpc-measured. "estimate": the action is the estimate (wd per wd_action).
@@ -237,7 +237,7 @@ class WakeFarmVecEnv(VectorEnv):
         penv = dict(os.environ, LCM_DEFAULT_URL=self.url)
         if not self.attached:
             # The env reads the truth at its decisions only and the controller's status only in
-            # the handshake: the processes leave the other 5 s samples' out (issue 12).
+            # the handshake: the processes leave the other 5 s samples' out.
             start_sim_and_controller(
                 lambda argv, name: self._start(argv, penv, name), self.num_envs, self.run_id,
                 ["--truth", "replies", *farm_args, *extra_sim_args],

@@ -300,7 +300,7 @@ void ControlCore::remember_action() {
   for (size_t j = 0; j < prev_action_.size(); ++j) prev_action_[j] = std::clamp(action_[j], -1.0f, 1.0f);
 }
 
-// SAC-MPC's "correction" action (issue 13): the classical estimate of this decision (mpc-measured's)
+// SAC-MPC's "correction" action: the classical estimate of this decision (mpc-measured's)
 // plus the agent's (dws, dwd, dti), kept within the estimator's plausible ranges. A zero correction
 // is mpc-measured exactly, so a fresh policy starts at a good estimate and learns only the bias.
 bool ControlCore::corrected_inflow(const Inflow &correction, Inflow *out) {

@@ -1,8 +1,8 @@
 // One env's control law: from a farm measurement (plus the inflow or action its mode needs) to the
-// yaw command, through the safety layer. Modes (issue 4): greedy, fixed, mpc-ideal (inflow = truth),
+// yaw command, through the safety layer. Modes: greedy, fixed, mpc-ideal (inflow = truth),
 // mpc-estimate (inflow = the trainer's estimate), mpc-policy (inflow = the embedded C policy),
-// rl-direct (yaw rates from the trainer), rl-policy (yaw rates from the embedded C policy); issue 16:
-// mpc-measured (inflow = a classical estimate from the turbines' measurements, inflow_estimator.hpp),
+// rl-direct (yaw rates from the trainer), rl-policy (yaw rates from the embedded C policy); the
+// baselines without learning: mpc-measured (inflow = a classical estimate from the turbines' measurements, inflow_estimator.hpp),
 // lut (a steady yaw table scheduled on the filtered measured wd, with hysteresis, yaw_table.hpp);
 // mpc-adaptive and lut-adaptive (mpc-measured and lut on the adaptive-bandwidth estimate: the
 // estimator's kAdaptive filter).
@@ -64,11 +64,11 @@ struct ControlConfig {
   double yaw_limit_deg = 33.0;                  // safety layer and MPC bounds
   double yaw_rate_max_deg_s = 0.5;
   const policy_t *policy = nullptr;             // kMpcPolicy, kRlPolicy (raw-observation policy)
-  bool plausibility = true;                     // check the measurements and react (issue 7)
+  bool plausibility = true;                     // check the measurements and react (plausibility.hpp)
   PlausibilityConfig plausibility_config;       // its dt and rate are set from the above
   InflowEstimatorConfig estimator;              // kMpcMeasured, kLut, corrections (its dt is set from the above)
   bool estimate_correction = false;             // kMpcEstimate: the input's inflow is a correction
-                                                // (dws, dwd, dti) to the estimator's estimate (issue 13)
+                                                // (dws, dwd, dti) to the estimator's estimate
   const YawTable *yaw_table = nullptr;          // kLut; must fit the layout
   double lut_hysteresis_deg = 1.0;              // kLut: the table's wd input moves only by more
   double lut_hysteresis_mps = 0.5;              //   than this (field campaigns: 1-2 deg); ws likewise
@@ -97,7 +97,7 @@ struct ControlOutput {
   const uint32_t *turbine_fault = nullptr;  // n TurbineFault bit sets (latched), or null
 };
 
-// Reactions to what the plausibility checks find (issue 7), per turbine and for the farm:
+// Reactions to what the plausibility checks find, per turbine and for the farm:
 //   yaw actuator stuck       left out of the MPC's optimisation, modelled and held at its measured
 //                            offset (it cannot follow anyway); the others are planned around it
 //   yaw actuator slow        flagged, still commanded: it turns (late) and the MPC re-plans from
@@ -127,8 +127,8 @@ class ControlCore {
   bool rl_decision_due(double t_s) const;
   // The command for this step (n_turbines offsets [deg], already through the safety layer).
   const double *step(const ControlInput &in, ControlOutput *out);
-  // The solve of the last step() overran its time budget: go back to the plan before it (issue 4:
-  // keep the previous plan) and recompute that step's command from it. Null when there was no
+  // The solve of the last step() overran its time budget: go back to the plan before it (a late
+  // plan is no plan: keep the previous one) and recompute that step's command from it. Null when there was no
   // previous plan (the new one then stands).
   const double *redo_with_previous_plan(const ControlInput &in, ControlOutput *out);
   // The observation the policies see: per turbine (ws, wd, yaw), raw (the policy normalises),

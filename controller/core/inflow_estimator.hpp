@@ -1,4 +1,4 @@
-// A classical inflow estimate from the turbines' own measurements (issue 16, mode mpc-measured; the
+// A classical inflow estimate from the turbines' own measurements (mode mpc-measured; the
 // lut mode's filtered wind direction): no trainer, no truth.
 //   free stream  the turbines no other in-service turbine's wake reaches at the current wd
 //                estimate (a cone: half width wake_half_width_D + wake_spread * distance); at least

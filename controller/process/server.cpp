@@ -57,7 +57,7 @@ struct EnvState {
   // The trainer's input did not come within --input-timeout: decisions go ahead without waiting
   // until it speaks again (a dead trainer costs one timeout, not one a decision).
   bool input_silent = false;
-  // Measurement watchdog (issue 7, faults): the newest valid measurement's header and wall time;
+  // Measurement watchdog (a dead or silent simulator): the newest valid measurement's header and wall time;
   // `silent` once none came for --meas-timeout (a dead or stopped simulator), counted in n_meas_gaps.
   bool have_meas = false, silent = false;
   msg::header_t last_meas{};

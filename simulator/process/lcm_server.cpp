@@ -64,7 +64,7 @@ struct Env {
   int64_t n_late = 0, n_rejected = 0;
   int64_t late_run = 0;        // consecutive steps without a fresh command (a dead controller): logged once
   // The newest truth and measurement published: sent again when a lockstep wait times out, so that
-  // a restarted controller (which never saw them) can answer (issue 7, faults).
+  // a restarted controller (which never saw them) can answer.
   msg::inflow_truth_t last_truth{};
   bool last_truth_sent = true;  // last_truth went out with last_meas (--truth replies leaves some out)
   msg::farm_measurements_t last_meas{};

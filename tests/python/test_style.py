@@ -90,11 +90,6 @@ def test_clang_format_finds_a_bad_file(tmp_path):
 # A comment, docstring or config note that cites an issue ("(issue 4)", "issue 16: ...") instead of
 # the reason. docs/ and the READMEs may tell the history; the code says why.
 ISSUE_CITATION = re.compile(r"\bissues? #?[0-9]+", re.IGNORECASE)
-# Being edited elsewhere right now; their citations go with that change.
-ISSUE_CITATIONS_NOT_YET = {"controller/core/control.cpp", "controller/core/control.hpp",
-                           "controller/core/inflow_estimator.hpp", "controller/process/server.cpp",
-                           "lcm_types/msg/sim_control_t.lcm", "simulator/process/lcm_server.cpp",
-                           "tools/experiments/benchmark.py", "trainer/env.py"}
 # A fixture case's name, recorded in tests/data/mpc_cost_cases.json: renaming it means regenerating.
 ISSUE_CITATION_DATA = {("tools/fixtures/gen_mpc_fixtures.py", 'add("issue 4 example line"')}
 
@@ -107,7 +102,7 @@ def issue_citations(text: str, name: str) -> list:
 def test_no_issue_numbers_in_code_configs_or_tests():
     files = subprocess.run(["git", "ls-files"], cwd=REPO_ROOT, capture_output=True, text=True, check=True).stdout.split()
     code = [f for f in files if not f.startswith("docs/") and not f.endswith((".md", ".json"))
-            and f not in ISSUE_CITATIONS_NOT_YET and f != "tests/python/test_style.py"]
+            and f != "tests/python/test_style.py"]
     assert len(code) > 200
     found = []
     for f in code:
