@@ -21,13 +21,8 @@ sys.path.insert(0, str(REPO_ROOT / "tools" / "firmware"))
 
 
 def _firmware_hil():
-    """tools/firmware/hil.py under a name of its own: tools/reliability/hil.py is `hil` for the
-    other tests (conftest's path), and one module cache serves them all."""
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("firmware_hil", REPO_ROOT / "tools" / "firmware" / "hil.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    import firmware_hil
+    return firmware_hil
 # Under QEMU these take 100-600 s each (the MPC's dense grid checks, the 256-wide policy layers):
 # `tools/wakesteer firmware test` runs them; the default test run runs the rest and covers the
 # MPC on the target by the closed-loop comparison below.

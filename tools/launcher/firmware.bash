@@ -75,6 +75,11 @@ firmware_for_tests() {
   fi
 }
 
+# `firmware hil` is firmware_hil.py: tools/reliability/hil.py is the soak rig's `hil` module.
+firmware_script() {
+  case "$1" in hil) echo firmware_hil.py ;; *) echo "$1.py" ;; esac
+}
+
 firmware_usage() {
   cat <<'EOF2'
 usage: tools/wakesteer firmware <build|test|hil|report|timing|fault-trials> [options]
@@ -108,14 +113,14 @@ cmd_firmware() {
       ctest --test-dir "$FIRMWARE_DIR" --output-on-failure --no-tests=error -j "$JOBS" "$@" ;;
     hil|report|timing)
       case "${1:-}" in
-        -h|--help) ensure_setup; py "$REPO_ROOT/tools/firmware/$sub.py" --help; return 0 ;;
+        -h|--help) ensure_setup; py "$REPO_ROOT/tools/firmware/$(firmware_script "$sub")" --help; return 0 ;;
       esac
       ensure_setup
       ensure_built
       firmware_build >&2
       python_env
       export WAKESTEER_FIRMWARE_BUILD_DIR="$FIRMWARE_DIR"
-      run_in_netns "$VENV_DIR/bin/python" "$REPO_ROOT/tools/firmware/$sub.py" "$@" ;;
+      run_in_netns "$VENV_DIR/bin/python" "$REPO_ROOT/tools/firmware/$(firmware_script "$sub")" "$@" ;;
     fault-trials)
       case "${1:-}" in
         -h|--help) firmware_usage; return 0 ;;
