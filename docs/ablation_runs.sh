@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 RUNS="${1:-$HOME/wakesteer-ablation}"
 run() {  # name seed overrides...
   local name=$1 seed=$2; shift 2
-  tools/wakesteer train --config trainer/configs/sac-mpc.toml --no-progress \
+  tools/wakesteer train --config python/wakesteer/rl/configs/sac-mpc.toml --no-progress \
     --set run.total_steps=100000 --set run.runs_dir="$RUNS" --set run.name="$name" --set sac.seed="$seed" \
     --set farm.inflow_action=estimate --set sac.action_prior_l2=0 --set farm.reward_offset=0.65 "$@"  # that day's config
 }

@@ -42,4 +42,4 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/libwakeConfigVersio
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/libwakeConfig.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/libwakeConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/libwake)
-install(FILES python/libwake/__init__.py DESTINATION ${CMAKE_INSTALL_DATADIR}/libwake/python/libwake)
+install(FILES ${PROJECT_SOURCE_DIR}/python/wakesteer/libwake/__init__.py DESTINATION ${CMAKE_INSTALL_DATADIR}/libwake/python/libwake)

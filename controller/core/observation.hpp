@@ -3,7 +3,7 @@
 // over the last K measurements (WindGym's Mes/TurbMes convention, core/mes_class.py: a deque of the
 // per-step samples, `ws_rolling_mean` / `wd_rolling_mean` over `window_length`), optionally
 // followed by the policy's previous action. The trainer computes the same numbers in
-// trainer/obs.py (window_mean): the same double operations in the same order,
+// python/wakesteer/envs/obs.py (window_mean): the same double operations in the same order,
 // then one rounding to float, so an exported actor sees here bit for bit what it was trained on.
 //
 // The policy file names its layout in obs_tag:

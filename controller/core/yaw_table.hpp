@@ -1,6 +1,6 @@
 // A yaw look-up table (mode lut), as field wake-steering campaigns run: the steady optimum
 // yaw offset of every turbine over wind direction (and optionally wind speed), made offline by
-// `tools/wakesteer lut build` (tools/experiments/lut.py) from the MPC's steady wake model.
+// `tools/wakesteer lut build` (python/wakesteer/evaluation/lut.py) from the MPC's steady wake model.
 //
 // File (JSON, written by lut.py; format "wakesteer-yaw-table", version 1):
 //   layout {x_m, y_m}       the farm it was made for (must be the controller's, to kLayoutTolM)

@@ -40,7 +40,7 @@
  * activation / obs_input values and a non-zero reserved field), a truncated file, trailing bytes,
  * a checksum mismatch, NaN/Inf anywhere, bad metadata (limits, ranges, tags).
  *
- * A Python writer (CleanRL's Actor `actor`, numpy, struct, zlib) (trainer/export.py writes it so):
+ * A Python writer (CleanRL's Actor `actor`, numpy, struct, zlib) (python/wakesteer/rl/export.py writes it so):
  *   import struct, zlib, numpy as np
  *   def write_policy(path, actor, obs_offset, obs_scale, action_tag, obs_tag, label, obs_input,
  *                    yaw_limit_deg, wd=(0, 0), ws=(0, 0), ti=(0, 0)):

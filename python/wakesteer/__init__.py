@@ -7,13 +7,15 @@
     envs = gym.make_vec("WakeSteer/Farm-v0", num_envs=4)  # N farms, one simulator and one controller
 
 Each env starts the package's own simulator and controller processes (on the caller's private LCM
-URL, LCM_DEFAULT_URL with ttl=0, or in a network namespace it makes: trainer/netns.py) and stops
-them on close(). Keyword arguments are the farm's settings (wakesteer.trainer.env.WakeFarmVecEnv).
+URL, LCM_DEFAULT_URL with ttl=0, or in a network namespace it makes: python/wakesteer/bus/netns.py) and stops
+them on close(). Keyword arguments are the farm's settings (wakesteer.envs.farm_env.WakeFarmVecEnv).
 `gym.make_vec` builds that vector env itself (its vector entry point): N farms served by one
 simulator and one controller process, not N copies of the one-farm env.
 
-Parts: wakesteer.trainer (the envs over LCM, SAC, configs, export), wakesteer.libwake (the steady
-wake model), wakesteer.pettingzoo (one agent a turbine), wakesteer.paths (where the binaries are).
+Layers, bottom up (a module imports only from its own layer or below): common (paths, angles,
+reports), libwake (the steady wake model), steady (wind roses, AEP) and bus (the LCM client, the
+processes), envs (Gymnasium, PettingZoo one agent a turbine, the closed loop), rl (SAC, configs,
+export, the farm training), evaluation / reliability / figures (the experiments), bench, cli.
 """
 from __future__ import annotations
 
@@ -31,8 +33,8 @@ ENV_IDS = ("WakeSteer/Farm-v0", "WakeSteer/FarmYaw-v0")
 def _register() -> None:
     for env_id, mode in zip(ENV_IDS, ("sac-mpc", "sac-rl")):
         if env_id not in gymnasium.registry:
-            gymnasium.register(id=env_id, entry_point="wakesteer.trainer.env:WakeFarmEnv",
-                               vector_entry_point="wakesteer.trainer.env:WakeFarmVecEnv", kwargs={"mode": mode},
+            gymnasium.register(id=env_id, entry_point="wakesteer.envs.farm_env:WakeFarmEnv",
+                               vector_entry_point="wakesteer.envs.farm_env:WakeFarmVecEnv", kwargs={"mode": mode},
                                disable_env_checker=False)
 
 

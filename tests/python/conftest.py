@@ -2,7 +2,7 @@
 
 The project's Python parts are the installed package `wakesteer` (`tools/wakesteer setup` installs
 it editable into .venv). The build directory the tests drive is `build/` at the repository root
-unless WAKESTEER_BUILD_DIR says otherwise (tools/wakesteer sets it; wakesteer.paths reads it too).
+unless WAKESTEER_BUILD_DIR says otherwise (tools/wakesteer sets it; wakesteer.common.paths reads it too).
 """
 import os
 import pathlib

@@ -4,7 +4,7 @@
 
 Publishes malformed messages on every WakeSteer channel at RATE_PER_S until MAX_MESSAGES are sent
 (or it gets SIGTERM), then writes REPORT_JSON and exits: per channel the messages sent of each kind the
-receivers count them as (wakesteer.trainer.protocol.BAD_KINDS) and the monotonic send times.
+receivers count them as (wakesteer.bus.protocol.BAD_KINDS) and the monotonic send times.
 It copies the real messages it hears (the newest well-formed one a channel) and garbles them:
   * "malformed": truncated (and bits flipped in what is left), or extended by random bytes;
   * "wrong_fingerprint": a bit flipped in the fingerprint, another type's message, random bytes;
@@ -19,7 +19,7 @@ import sys
 import threading
 import time
 
-from wakesteer.trainer.protocol import BAD_KINDS, FINGERPRINT_AND_RUN_ID, MessageCheck
+from wakesteer.bus.protocol import BAD_KINDS, FINGERPRINT_AND_RUN_ID, MessageCheck
 
 RUN_ID_AT = 8  # header_t.run_id: the 8 bytes after the fingerprint
 # Truncations and random bytes stay under this: every process's socket gets every message on the

@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 
 from conftest import REPO_ROOT
-from wakesteer.aep import (YawTableError, aep_gwh, farm_power_over_rose, load_yaw_table, no_wake_power, sector_of,
+from wakesteer.steady.aep import (YawTableError, aep_gwh, farm_power_over_rose, load_yaw_table, no_wake_power, sector_of,
                            yaw_table_from_dict)
 from wakesteer.libwake import WakeModel, layout, turbine_table
-from wakesteer.windrose import load_wind_rose
+from wakesteer.steady.windrose import load_wind_rose
 
 FIXTURE = json.loads((REPO_ROOT / "tests" / "data" / "pywake_aep.json").read_text())
-AEP_TOOL = REPO_ROOT / "tools" / "experiments" / "aep.py"
+AEP_TOOL = ["-m", "wakesteer.evaluation.aep"]
 REL_TOL = 1e-6  # the target; measured: round-off (about 1e-15)
 
 
@@ -63,7 +63,7 @@ def test_sectors_are_centred_on_north():
 
 
 def _aep(*args, timeout=600):
-    proc = subprocess.run([sys.executable, str(AEP_TOOL), *args], capture_output=True, text=True, timeout=timeout)
+    proc = subprocess.run([sys.executable, *AEP_TOOL, *args], capture_output=True, text=True, timeout=timeout)
     assert proc.returncode == 0, proc.stderr
     return json.loads(proc.stdout.strip().splitlines()[-1]), proc.stderr
 
@@ -111,7 +111,7 @@ def test_the_shipped_row_table_gives_an_uplift_over_the_rose(tmp_path):
     (["--model", "jensen"], "--model 'jensen'"),
 ])
 def test_a_bad_farm_or_table_is_one_line(tmp_path, args, mentions):
-    proc = subprocess.run([sys.executable, str(AEP_TOOL), "--wind-rose", str(small_rose(tmp_path)), *args],
+    proc = subprocess.run([sys.executable, *AEP_TOOL, "--wind-rose", str(small_rose(tmp_path)), *args],
                           capture_output=True, text=True, timeout=120)
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert proc.returncode == 2 and proc.stdout == "" and len(lines) == 1, proc.stderr
@@ -119,7 +119,7 @@ def test_a_bad_farm_or_table_is_one_line(tmp_path, args, mentions):
 
 
 def test_the_help_names_every_flag():
-    proc = subprocess.run([sys.executable, str(AEP_TOOL), "--help"], capture_output=True, text=True, timeout=60)
+    proc = subprocess.run([sys.executable, *AEP_TOOL, "--help"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0
     for flag in ("--mode", "--layout", "--turbine", "--wind-rose", "--model", "--ti", "--lut", "--lut-out",
                  "--no-optimal", "--bound", "--min-gain", "--above-rated", "--sectors", "--workers", "--progress", "--json",
@@ -156,7 +156,7 @@ def test_a_table_for_another_farm_is_refused(tmp_path):
 def test_bench_aep_says_when_pywake_is_absent(tmp_path):
     out = tmp_path / "bench.json"
     env = {k: v for k, v in __import__("os").environ.items() if k != "WAKESTEER_PYWAKE_PYTHON"}
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "bench" / "bench_aep.py"), "--models",
+    proc = subprocess.run([sys.executable, "-m", "wakesteer.bench.aep", "--models",
                            "bastankhah-jimenez", "--repeats", "1", "--json", str(out)],
                           capture_output=True, text=True, timeout=300, env=env)
     assert proc.returncode == 0, proc.stderr

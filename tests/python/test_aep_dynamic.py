@@ -8,9 +8,8 @@ import sys
 
 import pytest
 
-from conftest import REPO_ROOT
 
-AEP_TOOL = REPO_ROOT / "tools" / "experiments" / "aep.py"
+AEP_TOOL = ["-m", "wakesteer.evaluation.aep"]
 SMALL = ["--mode", "dynamic", "--sectors", "2", "--speeds", "10", "--seeds", "4,5", "--controllers", "greedy",
          "--burn-in", "0", "--duration", "60", "--no-progress"]
 
@@ -21,7 +20,7 @@ def _need_namespace():
 
 
 def _run(*args):
-    return subprocess.run([sys.executable, str(AEP_TOOL), *args], capture_output=True, text=True, timeout=600)
+    return subprocess.run([sys.executable, *AEP_TOOL, *args], capture_output=True, text=True, timeout=600)
 
 
 def test_a_stopped_campaign_resumes_to_the_same_result(tmp_path):

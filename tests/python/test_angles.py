@@ -1,4 +1,4 @@
-"""wakesteer.angles: the ranges at the +-180 and 0/360 seams, exactness in range, scalars and
+"""wakesteer.common.angles: the ranges at the +-180 and 0/360 seams, exactness in range, scalars and
 arrays alike, and the same bits as the C/C++ helper (common/include/wakesteer/angles.h), which the
 controller's observation uses where the trainer's obs.py uses this one."""
 import math
@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from wakesteer.angles import wrap180_deg, wrap360_deg
+from wakesteer.common.angles import wrap180_deg, wrap360_deg
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
 BELOW_180 = math.nextafter(180.0, 0.0)

@@ -1,5 +1,5 @@
 """The published benchmark is its JSON's: the README's generated block and docs/benchmark.md are
-what tools/experiments/benchmark.py renders from docs/benchmark.json, and every verdict in it
+what python/wakesteer/evaluation/benchmark.py renders from docs/benchmark.json, and every verdict in it
 follows from its interval (ahead / behind only where the 95 % interval excludes 0)."""
 import importlib.util
 import json
@@ -8,10 +8,7 @@ from conftest import REPO_ROOT
 
 
 def _benchmark_module():
-    spec = importlib.util.spec_from_file_location("benchmark", REPO_ROOT / "tools" / "experiments" / "benchmark.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return importlib.import_module("wakesteer.evaluation.benchmark")
 
 
 def test_readme_and_markdown_are_rendered_from_the_json():
@@ -23,7 +20,7 @@ def test_readme_and_markdown_are_rendered_from_the_json():
 
 
 def test_every_verdict_follows_from_its_interval():
-    from wakesteer.trainer.paired import verdict
+    from wakesteer.evaluation.paired import verdict
     report = json.loads((REPO_ROOT / "docs" / "benchmark.json").read_text())
     n = 0
     for sc in report["scenarios"].values():

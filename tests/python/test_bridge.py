@@ -25,7 +25,7 @@ def spec(out_json: str) -> dict:
         ["sim", ["{build}/simulator/process/wakesteer-sim", *common]],
         ["ctrl", ["{build}/controller/process/wakesteer-controller", *common, "--mode", CASE["controller"],
                   "--start-after", repr(CASE["burn_in_s"]), "--model", "niayifar-jimenez"]],
-        ["client", [sys.executable, str(REPO / "tools" / "experiments" / "eval.py"), "--attach", str(RUN_ID),
+        ["client", [sys.executable, "-m", "wakesteer.evaluation.eval", "--attach", str(RUN_ID),
                     "--controller", CASE["controller"], "--wd", str(CASE["wd_deg"]), "--burn-in", str(CASE["burn_in_s"]),
                     "--duration", str(CASE["duration_s"]), "--seed", str(CASE["seed"]), "--traces", "--timeout", "120",
                     "--json", out_json]]]}
@@ -41,7 +41,7 @@ def test_three_hosts_on_a_bridge_give_the_one_host_result(build_dir, tmp_path):
     missing = [t for t in ("ip", "unshare", "nsenter") if not shutil.which(t)]
     if missing:
         pytest.skip(f"needs {', '.join(missing)}")
-    from wakesteer.trainer import closed_loop
+    from wakesteer.envs import closed_loop
     c = CASE
     one_host = closed_loop.run_cases(c["controller"], [c["wd_deg"]], burn_in_s=c["burn_in_s"], duration_s=c["duration_s"],
                                      seed=c["seed"], traces=True, timeout_s=120)

@@ -155,10 +155,10 @@ def _readme_demo_table():
 
 
 def test_demo_table_is_the_readmes(tmp_path):
-    """tools/experiments/demo_table.py, the table of `tools/wakesteer demo` (lockstep, deterministic): the table
+    """python/wakesteer/evaluation/demo_table.py, the table of `tools/wakesteer demo` (lockstep, deterministic): the table
     printed is the README's, line for line; demo.json holds the same figures; the two figures are PNGs."""
     _need_private_url()
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "demo_table.py"), "--out", str(tmp_path)],
+    proc = subprocess.run([sys.executable, "-m", "wakesteer.evaluation.demo_table", "--out", str(tmp_path)],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     readme_table = _readme_demo_table()
@@ -187,7 +187,7 @@ def test_demo_on_another_farm(tmp_path):
     """demo --layout / --turbine: greedy and the idealised MPC on two V80s 5 D apart; the shipped
     policies (the paper's row of DTU 10 MW) are left out with a line saying why; demo.json names the farm."""
     _need_private_url()
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "demo_table.py"), "--out", str(tmp_path),
+    proc = subprocess.run([sys.executable, "-m", "wakesteer.evaluation.demo_table", "--out", str(tmp_path),
                            "--layout", "0,0;400,0", "--turbine", "v80"], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     notes = [line for line in proc.stdout.splitlines() if line.startswith("note: ")]
@@ -223,7 +223,7 @@ def test_a_bad_farm_is_one_line_before_any_process(tmp_path, args, says):
     _need_private_url()
     out = ["--results-dir", str(tmp_path / "out")] if args[0] == "reproduce.py" else \
         ["--out", str(tmp_path / "out")] if args[0] == "demo_table.py" else []
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / args[0]), *args[1:], *out],
+    proc = subprocess.run([sys.executable, "-m", "wakesteer.evaluation." + args[0].removesuffix(".py"), *args[1:], *out],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and proc.stderr.strip().splitlines() == [says], proc.stderr[-2000:]
     assert proc.stdout == "" and not (tmp_path / "out").exists()

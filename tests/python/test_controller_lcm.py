@@ -1,4 +1,4 @@
-"""wakesteer-controller over LCM: closed loop with the simulator (tools/experiments/eval.py), and its answers
+"""wakesteer-controller over LCM: closed loop with the simulator (python/wakesteer/evaluation/eval.py), and its answers
 to a scripted peer that plays the simulator with good and bad measurements."""
 import json
 import os
@@ -23,7 +23,7 @@ def _need_namespace():
 
 def _eval(build_dir, port, *args):
     env = dict(os.environ, LCM_DEFAULT_URL=f"udpm://239.255.76.67:{port}?ttl=0", WAKESTEER_BUILD_DIR=str(build_dir))
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "eval.py"), *args], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "wakesteer.evaluation.eval", *args], capture_output=True,
                           text=True, env=env, timeout=300)
     assert proc.returncode == 0, proc.stderr
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -63,7 +63,7 @@ def test_eval_follows_a_time_varying_scenario(build_dir):
     assert greedy["cases"][0]["yaw_travel_deg_per_h"] == pytest.approx(16.0 * 355 / 360 * 3600 / 355, rel=0.1)
     assert mpc["cases"][0]["yaw_travel_deg_per_h"] > 1.2 * greedy["cases"][0]["yaw_travel_deg_per_h"]
     env = dict(os.environ, LCM_DEFAULT_URL="udpm://239.255.76.67:7907?ttl=0", WAKESTEER_BUILD_DIR=str(build_dir))
-    bad = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "eval.py"), "--controller",
+    bad = subprocess.run([sys.executable, "-m", "wakesteer.evaluation.eval", "--controller",
                           "greedy", "--duration", "60", "--scenario", "wd-ramp:260"], capture_output=True,
                          text=True, env=env, timeout=120)
     assert bad.returncode != 0 and "wd-ramp:260" in bad.stderr, bad.stderr
@@ -82,7 +82,7 @@ def test_eval_on_another_farm(build_dir):
     assert mpc["cases"][0]["deadline_misses"] == 0
     env = dict(os.environ, LCM_DEFAULT_URL="udpm://239.255.76.67:7910?ttl=0", WAKESTEER_BUILD_DIR=str(build_dir))
     policy = REPO_ROOT / "models" / "sac-mpc" / "policy.bin"
-    bad = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "eval.py"), "--controller",
+    bad = subprocess.run([sys.executable, "-m", "wakesteer.evaluation.eval", "--controller",
                           "mpc-policy", "--policy", str(policy), *common], capture_output=True, text=True,
                          env=env, timeout=120)
     assert bad.returncode != 0 and "16 turbines" in bad.stderr, bad.stderr[-2000:]
@@ -276,7 +276,7 @@ def test_hil_paced_run_has_no_deadline_miss(build_dir):
     controller answers every step in time, MPC solves included."""
     _need_namespace()
     env = dict(os.environ, LCM_DEFAULT_URL="udpm://239.255.76.67:7905?ttl=0", WAKESTEER_BUILD_DIR=str(build_dir))
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "reliability" / "hil.py"), "--pace", "10", "--steps", "24"],
+    proc = subprocess.run([sys.executable, "-m", "wakesteer.reliability.hil", "--pace", "10", "--steps", "24"],
                           capture_output=True, text=True, env=env, timeout=300)
     assert proc.returncode == 0, proc.stderr
     run = json.loads(proc.stdout.strip().splitlines()[-1])["runs"][0]

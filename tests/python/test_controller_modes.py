@@ -21,7 +21,7 @@ def _need_namespace():
 
 def _eval(build_dir, port, *args):
     env = dict(os.environ, LCM_DEFAULT_URL=f"udpm://239.255.76.67:{port}?ttl=0", WAKESTEER_BUILD_DIR=str(build_dir))
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "eval.py"), *args],
+    proc = subprocess.run([sys.executable, "-m", "wakesteer.evaluation.eval", *args],
                           capture_output=True, text=True, env=env, timeout=300)
     assert proc.returncode == 0, proc.stderr
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -76,7 +76,7 @@ def test_a_bad_table_is_one_clear_error(build_dir, tmp_path, text, mentions):
 
 def test_lut_build_writes_a_table_the_controller_runs(build_dir, tmp_path, greedy):
     out = tmp_path / "sector.json"
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "lut.py"), "build",
+    proc = subprocess.run([sys.executable, "-m", "wakesteer.evaluation.lut", "build",
                            "--wd", "255:286:5", "--out", str(out)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     printed = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -94,7 +94,7 @@ def test_lut_build_writes_a_table_the_controller_runs(build_dir, tmp_path, greed
 
 def test_lut_build_refuses_bad_axes(tmp_path):
     for args in (["--wd", "0:400:1"], ["--wd", "270,260"], ["--ws", "-1"], ["--bound", "0"]):
-        proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "lut.py"), "build", *args,
+        proc = subprocess.run([sys.executable, "-m", "wakesteer.evaluation.lut", "build", *args,
                                "--out", str(tmp_path / "t.json")], capture_output=True, text=True, timeout=60)
         assert proc.returncode != 0 and "lut build:" in proc.stderr and not (tmp_path / "t.json").exists(), (args, proc.stderr)
 
@@ -104,7 +104,7 @@ def test_eval_takes_a_list_of_wind_directions(build_dir):
     res = _eval(build_dir, 7945, "--controller", "greedy", "--wd", "265,270", "--wd", "275", "--burn-in", "0",
                 "--duration", "60")
     assert [c["wd_deg"] for c in res["cases"]] == [265.0, 270.0, 275.0]
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "eval.py"), "--controller",
+    proc = subprocess.run([sys.executable, "-m", "wakesteer.evaluation.eval", "--controller",
                            "greedy", "--wd", "265,x"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "--wd" in proc.stderr and "265,x" in proc.stderr
 

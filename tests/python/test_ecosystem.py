@@ -67,9 +67,9 @@ class _no_sb3_warnings:
 def test_make_vec_builds_the_n_farm_vector_env(env_id, act_dim):
     """gym.make_vec uses the registered vector entry point: one WakeFarmVecEnv for N farms (one
     simulator and one controller process), the registered mode and the caller's settings passed on."""
-    from wakesteer.trainer.env import WakeFarmVecEnv
+    from wakesteer.envs.farm_env import WakeFarmVecEnv
     import wakesteer  # noqa: F401
-    assert gym.registry[env_id].vector_entry_point == "wakesteer.trainer.env:WakeFarmVecEnv"
+    assert gym.registry[env_id].vector_entry_point == "wakesteer.envs.farm_env:WakeFarmVecEnv"
     envs = gym.make_vec(env_id, num_envs=2, episode_s=300.0)
     try:
         assert isinstance(envs, WakeFarmVecEnv) and envs.num_envs == 2
@@ -131,7 +131,7 @@ def test_sb3_sac_example_trains_a_few_hundred_steps(tmp_path):
 
 def test_pettingzoo_parallel_env_passes_the_api_test():
     from pettingzoo.test import parallel_api_test
-    from wakesteer.multiagent import FarmParallelEnv
+    from wakesteer.envs.multiagent import FarmParallelEnv
     env = FarmParallelEnv(episode_s=300.0)
     try:
         assert env.possible_agents == ["turbine_0", "turbine_1", "turbine_2"]

@@ -32,14 +32,14 @@ def _need_namespace():
 @pytest.fixture(scope="module")
 def report(build_dir, tmp_path_factory):
     _need_namespace()
-    import failures  # tools/reliability/failures.py
+    from wakesteer.reliability import failures
     path = tmp_path_factory.mktemp("failures") / "report.json"
     assert failures.main(["--controller", "mpc-policy", "--wd", "265", "--duration", "700", "--json", str(path)]) == 0
     return json.loads(path.read_text())
 
 
 def test_the_table_covers_every_failure_kind(report):
-    from wakesteer.trainer import closed_loop
+    from wakesteer.envs import closed_loop
     assert sorted(r["failure"]["kind"] for r in report["failures"]) == sorted(closed_loop.FAILURE_KINDS)
 
 

@@ -150,6 +150,6 @@ def test_the_default_farm_count_is_libwakes_row3():
     """closed_loop.farm_turbines answers the default farm without libwake (a controller built
     alone has none, test_trainer_firmware): its constant must be libwake's row3."""
     from wakesteer.libwake import layout
-    from wakesteer.trainer import closed_loop
+    from wakesteer.envs import closed_loop
     assert closed_loop.farm_turbines() == closed_loop.PAPER_ROW_TURBINES == len(layout("row3")[0])
     assert closed_loop.farm_turbines("row3", "v80") == 3

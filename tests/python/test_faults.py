@@ -1,5 +1,5 @@
 """Faults: the simulator, the controller and the trainer killed (or stopped) at seeded
-moments and restarted, each trial in its own network namespace (tools/reliability/fault_trials.py; the long
+moments and restarted, each trial in its own network namespace (python/wakesteer/reliability/fault_trials.py; the long
 run is `tools/wakesteer fault-trials --trials 100`). One trial of each kind and variant here."""
 import json
 import os
@@ -10,9 +10,9 @@ import sys
 
 import pytest
 
-from conftest import BUILD_DIR, REPO_ROOT
+from conftest import BUILD_DIR
 
-import fault_trials  # noqa: E402  (tools/ is on the path: conftest)
+from wakesteer.reliability import fault_trials
 
 # (kind, trial seed) -> the variant that seed draws (asserted, so a changed draw is noticed)
 CASES = [("sim", 1, "kill"), ("sim", 4, "stop"), ("controller", 1, "paced"), ("controller", 4, "lockstep"),
@@ -47,8 +47,8 @@ def test_json_logger_ends_a_torn_line(tmp_path):
     """A kill that cut the log's last line: the next record starts a line of its own, the readers
     skip only the torn one."""
     pytest.importorskip("torch")
-    from wakesteer.trainer.sac import JsonLogger
-    from wakesteer.trainer.loop import read_log
+    from wakesteer.rl.loop import JsonLogger
+    from wakesteer.rl.loop import read_log
     path = tmp_path / "log.jsonl"
     path.write_bytes(b'{"type": "train", "env_steps": 10}\n{"type": "train", "env_ste')
     log = JsonLogger(path)
@@ -61,7 +61,7 @@ def test_json_logger_ends_a_torn_line(tmp_path):
 
 def test_tool_refuses_bad_arguments():
     for args in (["--trials", "0"], ["--trials", "x"], ["--kinds", "sim,nothing"]):
-        p = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "reliability" / "fault_trials.py"), *args], capture_output=True,
+        p = subprocess.run([sys.executable, "-m", "wakesteer.reliability.fault_trials", *args], capture_output=True,
                            text=True, env={k: v for k, v in os.environ.items()})
         assert p.returncode == 2 and "error" in p.stderr.splitlines()[-1], p.stderr
 

@@ -6,9 +6,10 @@ import subprocess
 
 import pytest
 
-from wakesteer.trainer import farm, fields
-from wakesteer.trainer.config import ConfigError
-from wakesteer.trainer.paired import paired, summary, t_975, verdict
+from wakesteer.rl import farm
+from wakesteer.envs import fields
+from wakesteer.rl.config import ConfigError
+from wakesteer.evaluation.paired import paired, summary, t_975, verdict
 
 
 def _standalone(build_dir, *args):
@@ -68,7 +69,7 @@ def test_training_on_reserved_fields_is_refused():
 
 
 def test_the_env_refuses_a_reserved_training_set_before_starting_anything():
-    from wakesteer.trainer.env import WakeFarmVecEnv
+    from wakesteer.envs.farm_env import WakeFarmVecEnv
     with pytest.raises(ValueError, match="training_fields: field 2 is a test field"):
         WakeFarmVecEnv(1, "sac-mpc", training_fields="2", lcm_url="udpm://239.255.76.67:7999?ttl=0")
 

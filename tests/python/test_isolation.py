@@ -23,7 +23,7 @@ def test_two_experiments_on_one_url_do_not_cross_talk(build_dir):
     url = os.environ.get("LCM_DEFAULT_URL", "")
     if "ttl=0" not in url:
         pytest.skip("needs the private LCM namespace of `tools/wakesteer test`")
-    from wakesteer.trainer import closed_loop
+    from wakesteer.envs import closed_loop
     alone = [closed_loop.run_cases(**r, **COMMON) for r in RUNS]  # each on a port of its own
     shared = url.split("?")[0].rsplit(":", 1)[0] + f":{7700 + os.getpid() % 100}?ttl=0&recv_buf_size=4194304"
     both_ready = threading.Barrier(len(RUNS), timeout=120)  # step at the same time, not one after the other

@@ -11,11 +11,11 @@ import pytest
 from conftest import REPO_ROOT
 from wakesteer.libwake import layout
 
-LUT = REPO_ROOT / "tools" / "experiments" / "lut.py"
+LUT = ["-m", "wakesteer.evaluation.lut"]
 
 
 def _build(*args, timeout=600):
-    proc = subprocess.run([sys.executable, str(LUT), "build", *args], capture_output=True, text=True, timeout=timeout)
+    proc = subprocess.run([sys.executable, *LUT, "build", *args], capture_output=True, text=True, timeout=timeout)
     assert proc.returncode == 0, proc.stderr
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
@@ -73,7 +73,7 @@ def test_the_axes_of_a_wind_rose(tmp_path):
     _build("--wind-rose", str(rose), "--out", str(out))
     t = json.loads(out.read_text())
     assert t["wd_deg"] == [0.0, 90.0, 180.0, 270.0] and t["ws_mps"] == [8.0, 12.0]
-    proc = subprocess.run([sys.executable, str(LUT), "build", "--wind-rose", str(tmp_path / "none.csv"), "--out",
+    proc = subprocess.run([sys.executable, *LUT, "build", "--wind-rose", str(tmp_path / "none.csv"), "--out",
                            str(tmp_path / "x.json")], capture_output=True, text=True, timeout=60)
     assert proc.returncode != 0 and "lut build: --wind-rose:" in proc.stderr and not (tmp_path / "x.json").exists()
 
@@ -85,7 +85,7 @@ def test_the_axes_of_a_wind_rose(tmp_path):
     (["--wd", "0:361:1"], "--wd"),
 ])
 def test_a_bad_farm_or_axis_is_refused(tmp_path, args, mentions):
-    proc = subprocess.run([sys.executable, str(LUT), "build", *args, "--out", str(tmp_path / "t.json")],
+    proc = subprocess.run([sys.executable, *LUT, "build", *args, "--out", str(tmp_path / "t.json")],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode != 0 and f"lut build: {mentions}" in proc.stderr and not (tmp_path / "t.json").exists(), \
         (args, proc.stderr)
@@ -94,7 +94,7 @@ def test_a_bad_farm_or_axis_is_refused(tmp_path, args, mentions):
 def test_a_shipped_table_is_not_overwritten_without_force():
     shipped = REPO_ROOT / "models" / "lut" / "row3.json"
     before = shipped.read_bytes()
-    proc = subprocess.run([sys.executable, str(LUT), "build", "--wd", "270", "--out", str(shipped)],
+    proc = subprocess.run([sys.executable, *LUT, "build", "--wd", "270", "--out", str(shipped)],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode != 0 and "shipped model" in proc.stderr and "--force" in proc.stderr
     assert shipped.read_bytes() == before

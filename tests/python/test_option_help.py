@@ -6,9 +6,9 @@ import pathlib
 import pytest
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
-SOURCE_DIRS = ("python", "trainer", "tools", "libwake/python", "examples")
+SOURCE_DIRS = ("python", "tools", "examples")
 # Being reworked by other changes right now; their options get their help there.
-NOT_YET = {"tools/experiments/eval.py", "tools/experiments/benchmark.py"}
+NOT_YET = {"python/wakesteer/evaluation/eval.py", "python/wakesteer/evaluation/benchmark.py"}
 
 
 def options_without_help(source: str, name: str = "<source>") -> list:

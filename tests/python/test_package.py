@@ -39,10 +39,10 @@ def installed_wheel(tmp_path_factory):
 
 def test_the_wheel_holds_every_part(installed_wheel):
     _, names = installed_wheel
-    for part in ("wakesteer/__init__.py", "wakesteer/paths.py", "wakesteer/multiagent.py",
-                 "wakesteer/trainer/env.py", "wakesteer/trainer/sac.py", "wakesteer/trainer/configs/sac-mpc.toml",
-                 "wakesteer/libwake/__init__.py", "wakesteer/windrose.py", "wakesteer/aep.py",
-                 "wakesteer/data/hornsrev1_wind_rose.csv", "wakesteer/bin/wakesteer-sim", "wakesteer/bin/wakesteer-controller",
+    for part in ("wakesteer/__init__.py", "wakesteer/common/paths.py", "wakesteer/envs/multiagent.py",
+                 "wakesteer/envs/farm_env.py", "wakesteer/rl/sac.py", "wakesteer/rl/configs/sac-mpc.toml",
+                 "wakesteer/libwake/__init__.py", "wakesteer/steady/windrose.py", "wakesteer/steady/aep.py",
+                 "wakesteer/steady/data/hornsrev1_wind_rose.csv", "wakesteer/evaluation/eval.py", "wakesteer/bin/wakesteer-sim", "wakesteer/bin/wakesteer-controller",
                  "wakesteer/bin/wakesteer-policy-tool", "wakesteer/lib/libwake.so.0", "wakesteer/_build.py",
                  "wakesteer_msgs/__init__.py", "wakesteer_msgs/farm_measurements_t.py"):
         assert part in names, part
@@ -64,7 +64,7 @@ def test_the_installed_wheel_runs_an_env_outside_the_clone(installed_wheel, tmp_
         pytest.skip("needs the private LCM namespace of `tools/wakesteer test`")
     target, _ = installed_wheel
     code = """
-import json, gymnasium as gym, wakesteer, wakesteer.paths as paths, wakesteer.libwake as lw
+import json, gymnasium as gym, wakesteer, wakesteer.common.paths as paths, wakesteer.libwake as lw
 info = paths.describe()
 m = lw.WakeModel(); m.set_layout([0, 891.5, 1783], [0, 0, 0])
 p = m.evaluate(ws_mps=10, wd_deg=270, ti=0.07, yaw_deg=[0, 0, 0]).power_w

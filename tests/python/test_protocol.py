@@ -1,4 +1,4 @@
-"""The one protocol client (wakesteer.trainer.protocol), in-process on LCM's memq:// provider: bad
+"""The one protocol client (wakesteer.bus.protocol), in-process on LCM's memq:// provider: bad
 messages counted per channel and dropped, replies matched, commands sent again on the monotonic
 clock, the constants the tools name taken from the generated types."""
 import gc
@@ -7,7 +7,7 @@ import struct
 
 import pytest
 
-from wakesteer.trainer import protocol
+from wakesteer.bus import protocol
 from wakesteer_msgs import channels, controller_status_t, farm_measurements_t, sim_control_t, sim_state_t, yaw_command_t
 
 RUN_ID = 4242
@@ -82,7 +82,7 @@ def test_constants_are_the_generated_types():
     assert protocol.flag_names(controller_status_t, "TFAULT_") == {
         1: "ws_stuck", 2: "ws_implausible", 4: "wd_bias", 8: "yaw_actuator", 16: "tripped", 32: "silent",
         64: "reported"}
-    import fault_trials  # tools/reliability (pytest's pythonpath)
+    from wakesteer.reliability import fault_trials
     assert fault_trials.HOLD == yaw_command_t.MODE_HOLD == 4
     assert (fault_trials.INFLOW_STALE, fault_trials.MEAS_STALE) == (1, 2)
 
@@ -94,7 +94,7 @@ def test_a_port_it_cannot_listen_on_is_a_clear_error():
     import socket
     if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
         pytest.skip("needs the private LCM namespace of `tools/wakesteer test`")
-    from wakesteer.trainer import simbus
+    from wakesteer.bus import simbus
     holder = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     holder.bind(("0.0.0.0", 0))
     port = holder.getsockname()[1]
@@ -147,7 +147,7 @@ def test_close_lets_go_of_the_lcm_instance():
 def test_simbus_close_lets_go_of_the_lcm_instance_too():
     """SimBus (closed_loop's client) overrides close(); a benchmark of 250 runs leaked 6 descriptors
     a run through it until LCM's select() crashed the process."""
-    from wakesteer.trainer.simbus import SimBus
+    from wakesteer.bus.simbus import SimBus
     url = os.environ.get("LCM_DEFAULT_URL", "")
     if "ttl=0" not in url:
         pytest.skip("needs the private LCM URL of tools/wakesteer test")

@@ -9,7 +9,7 @@ import tomllib
 import pytest
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
-SOURCE_DIRS = ("python", "trainer", "tools", "libwake/python", "examples", "tests/python")
+SOURCE_DIRS = ("python", "tools", "examples", "tests/python")
 
 # (module, name or None for the module itself) -> the Python version that added it
 NEWER_STDLIB = {

@@ -43,15 +43,15 @@ def _need_namespace():
 
 
 def _evaluate(url: str, share_url: bool) -> dict:
-    from wakesteer.trainer import closed_loop
+    from wakesteer.envs import closed_loop
     return closed_loop.run_cases("greedy", WDS_DEG, url=url, share_url=share_url, timeout_s=300.0, **EVAL)
 
 
 def _train(url: str, runs_dir: pathlib.Path, out: dict) -> None:
     """A few hundred SAC-MPC transitions on 2 farms on `url`; out gets the env, the summary, the window."""
-    from wakesteer.trainer import farm, sac
-    from wakesteer.trainer.env import WakeFarmVecEnv
-    cfg = farm.load_config(REPO_ROOT / "trainer" / "configs" / "sac-mpc.toml",
+    from wakesteer.rl import farm, training
+    from wakesteer.envs.farm_env import WakeFarmVecEnv
+    cfg = farm.load_config(REPO_ROOT / "python" / "wakesteer" / "rl" / "configs" / "sac-mpc.toml",
                            ["run.num_envs=2", "farm.episode_s=600", "farm.burn_in_s=60", "sac.learning_starts=40",
                             "sac.batch_size=32", "sac.hidden=64", "sac.buffer_size=2000", "sac.checkpoint_every=0",
                             "sac.eval_every=0", f"run.total_steps={TRAIN_TRANSITIONS}", f"run.runs_dir={runs_dir}",
@@ -66,7 +66,7 @@ def _train(url: str, runs_dir: pathlib.Path, out: dict) -> None:
         return env
     try:
         out["t_start"] = time.monotonic()
-        out["summary"] = sac.run_training(cfg, make_env)
+        out["summary"] = training.run_training(cfg, make_env)
     except BaseException as e:  # noqa: BLE001  reported by the test's thread
         out["error"] = e
     finally:
@@ -108,7 +108,7 @@ def _check_evaluation(quiet: dict, loud: dict) -> None:
 
 def test_python_clients_survive_a_fuzzed_url(tmp_path):
     _need_namespace()
-    from wakesteer.trainer.simbus import private_lcm_url
+    from wakesteer.bus.simbus import private_lcm_url
     from wakesteer_msgs import channels
     baseline = _evaluate(private_lcm_url(), share_url=False)  # the same evaluation on a quiet URL of its own
     url = private_lcm_url()

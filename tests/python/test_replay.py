@@ -1,5 +1,5 @@
 """Record and replay: a closed-loop run recorded (eval's --lcm-log), its simulator messages replayed
-into a fresh controller (tools/experiments/replay.py), every yaw command and status identical byte for byte
+into a fresh controller (python/wakesteer/evaluation/replay.py), every yaw command and status identical byte for byte
 (solve times aside); a replay with another controller option, or of a log with a lost message, is
 told apart."""
 import json
@@ -11,7 +11,6 @@ import pytest
 
 lcm = pytest.importorskip("lcm")
 
-from conftest import REPO_ROOT  # noqa: E402
 
 CASES = [("mpc-ideal", [265.0, 270.0], 400.0), ("greedy", [270.0], 200.0)]  # controller, wds, sim seconds
 
@@ -23,7 +22,7 @@ def _need_namespace():
 
 def _replay(build_dir, log, *args):
     env = dict(os.environ, WAKESTEER_BUILD_DIR=str(build_dir))
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "replay.py"), str(log), *args],
+    proc = subprocess.run([sys.executable, "-m", "wakesteer.evaluation.replay", str(log), *args],
                           capture_output=True, text=True, env=env, timeout=300)
     out = json.loads(proc.stdout.strip().splitlines()[-1]) if proc.stdout.strip() else None
     return proc.returncode, out, proc.stderr
@@ -32,7 +31,7 @@ def _replay(build_dir, log, *args):
 @pytest.fixture(scope="module")
 def logs(build_dir, tmp_path_factory):
     _need_namespace()
-    from wakesteer.trainer import closed_loop
+    from wakesteer.envs import closed_loop
     out = {}
     for controller, wds, sim_s in CASES:
         path = tmp_path_factory.mktemp("replay") / f"{controller}.lcmlog"

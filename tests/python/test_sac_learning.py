@@ -1,4 +1,4 @@
-"""SAC learns: the trainer's own Agent and train loop (trainer/sac.py), on a task small enough for the
+"""SAC learns: the trainer's own Agent and train loop (python/wakesteer/rl/sac.py), on a task small enough for the
 default suite.
 
 The task is a one-dimensional steering problem, s' = clip(s + 0.3 a, -1.5, 1.5), s0 ~ U(-1, 1), ten
@@ -6,17 +6,17 @@ steps, reward -|s| of the state a step starts from. The reward a step pays does 
 an action pays only through the next state, so only the critic's bootstrapped target (r + gamma (min Q' -
 alpha log pi')) can tell the actions apart, and only an actor that follows dQ/da can use that. Holding
 a = 0 returns about -5.0, the untrained policy about -5.6, the optimum (straight to 0 at full rate) -0.83.
-Pendulum-v1 (tools/bench/bench_sac_pendulum.py) is the fuller check; it needs about 15 k updates of the
+Pendulum-v1 (python/wakesteer/bench/sac_pendulum.py) is the fuller check; it needs about 15 k updates of the
 256-unit networks, minutes on this 2-core machine, and stays a benchmark.
 
 Two checks:
-  * end to end (sac.train, autotuned alpha, 3200 transitions, 769 updates): the deterministic policy's
+  * end to end (loop.train, autotuned alpha, 3200 transitions, 769 updates): the deterministic policy's
     mean return passes -1.5 (measured -0.98 / -1.07 / -1.10 on seeds 1 / 2 / 3);
   * the critic alone (the actor held, alpha fixed at 0.5 so that the entropy term weighs, 1500 updates on
     random play): Q(s, mu(s)) is the policy's soft value by Monte Carlo within 0.8 for s in [-1, 1]
     (measured worst 0.32 / 0.45 / 0.50 on seeds 1 / 2 / 3; the values are -0.3 ... -13).
 
-Shown to fail, each with trainer/sac.py broken on purpose (seed 1, not committed):
+Shown to fail, each with python/wakesteer/rl/sac.py broken on purpose (seed 1, not committed):
   * the target from the online critic, its gradient flowing (no no_grad): critic worst 5.4 (return -1.60);
   * the target's entropy term with the wrong sign (+ alpha log pi'): critic worst 2.6;
   * the target without its bootstrap (r only): critic worst 11.7, return -4.76;
@@ -32,7 +32,7 @@ import pytest
 torch = pytest.importorskip("torch")
 gym = pytest.importorskip("gymnasium")
 
-from wakesteer.trainer import config, sac  # noqa: E402
+from wakesteer.rl import config, loop, sac  # noqa: E402
 
 STEP_GAIN = 0.3
 HORIZON = 10
@@ -124,7 +124,7 @@ def test_sac_learns_to_steer():
     rb = sac.ReplayBuffer(1, 1, sc["buffer_size"], seed=sc["seed"])
     before = _mean_return(lambda o: agent.act(o, deterministic=True))
     t0 = time.perf_counter()
-    sac.train(envs, agent, rb, sc, TRANSITIONS)
+    loop.train(envs, agent, rb, sc, TRANSITIONS)
     wall_s = time.perf_counter() - t0
     after = _mean_return(lambda o: agent.act(o, deterministic=True))
     print(f"SAC on the steering task, seed {seed}: mean return {before:.3f} untrained, {after:.3f} after "

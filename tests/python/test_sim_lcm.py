@@ -345,7 +345,7 @@ def test_a_reset_carries_a_scenario_spec(peer):
     base, a ws step); a spec the simulator cannot parse, one with a scenario id beside it and one
     with bytes that are not printable are refused (ERR_BAD_SCENARIO / a failed check) and the log
     names the spec; the simulator keeps serving."""
-    from wakesteer.trainer.protocol import scenario_spec_field
+    from wakesteer.bus.protocol import scenario_spec_field
 
     def spec(text):
         n, data = scenario_spec_field(text)

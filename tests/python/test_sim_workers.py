@@ -18,7 +18,7 @@ import netbridge
 from conftest import REPO_ROOT
 
 
-from wakesteer.trainer.simbus import worker_env_ids  # noqa: E402
+from wakesteer.bus.simbus import worker_env_ids  # noqa: E402
 
 
 def _need_private_url():
@@ -40,7 +40,7 @@ def test_a_worker_answers_only_its_env_ids(build_dir):
     nothing rejected; each worker says at its end how many of the other's messages it ignored."""
     _need_private_url()
     from wakesteer_msgs import sim_control_t, sim_state_t
-    from wakesteer.trainer.simbus import SimBus, private_lcm_url
+    from wakesteer.bus.simbus import SimBus, private_lcm_url
     url, run_id = private_lcm_url(), 31337
     bus = SimBus(url, run_id, 60.0, "test")
     sim = str(build_dir / "simulator" / "process" / "wakesteer-sim")
@@ -72,7 +72,7 @@ def test_a_worker_answers_only_its_env_ids(build_dir):
 def _trajectory(workers: int, n_envs: int = 4, steps: int = 4) -> list:
     """SAC-MPC over n_envs farms with fixed seeds and seeded random actions; 2 actions an episode,
     so the run goes through a same-step autoreset. Everything the trainer sees, in order."""
-    from wakesteer.trainer.env import WakeFarmVecEnv
+    from wakesteer.envs.farm_env import WakeFarmVecEnv
     seeds = [4 * (e + 1) for e in range(n_envs)]  # one pooled turbulence box (seed mod 4), distinct draws
     out, n_ended = [], 0
     with WakeFarmVecEnv(n_envs, "sac-mpc", episode_s=120.0, burn_in_s=60.0, sim_workers=workers,
@@ -117,7 +117,7 @@ def test_two_workers_on_their_own_hosts_give_the_one_host_result(build_dir, tmp_
     missing = [t for t in ("ip", "unshare", "nsenter") if not shutil.which(t)]
     if missing:
         pytest.skip(f"needs {', '.join(missing)}")
-    from wakesteer.trainer import closed_loop
+    from wakesteer.envs import closed_loop
     c = CASE
     one_host = closed_loop.run_cases(c["controller"], c["wds_deg"], burn_in_s=c["burn_in_s"], duration_s=c["duration_s"],
                                      seed=c["seed"], traces=True, timeout_s=120)
@@ -130,7 +130,7 @@ def test_two_workers_on_their_own_hosts_give_the_one_host_result(build_dir, tmp_
         ["sim1", [sim, "--env-ids", "1-1", *rid]],
         ["ctrl", ["{build}/controller/process/wakesteer-controller", "--envs", "2", *rid, "--mode", c["controller"],
                   "--start-after", repr(c["burn_in_s"]), "--model", "niayifar-jimenez"]],
-        ["client", [sys.executable, str(REPO_ROOT / "tools" / "experiments" / "eval.py"), "--attach", str(RUN_ID),
+        ["client", [sys.executable, "-m", "wakesteer.evaluation.eval", "--attach", str(RUN_ID),
                     "--controller", c["controller"], *wd_args, "--burn-in", str(c["burn_in_s"]),
                     "--duration", str(c["duration_s"]), "--seed", str(c["seed"]), "--traces", "--timeout", "120",
                     "--json", str(out)]]]}
@@ -144,9 +144,9 @@ def test_two_workers_on_their_own_hosts_give_the_one_host_result(build_dir, tmp_
 
 
 def test_sim_workers_config_key_is_checked():
-    from wakesteer.trainer import config, farm
-    cfg = farm.load_config(REPO_ROOT / "trainer" / "configs" / "sac-mpc.toml", ["farm.sim_workers=2"])
+    from wakesteer.rl import config, farm
+    cfg = farm.load_config(REPO_ROOT / "python" / "wakesteer" / "rl" / "configs" / "sac-mpc.toml", ["farm.sim_workers=2"])
     assert cfg["farm"]["sim_workers"] == 2
     for bad in ("0", "31", "1.5"):
         with pytest.raises(config.ConfigError, match="sim_workers"):
-            farm.load_config(REPO_ROOT / "trainer" / "configs" / "sac-mpc.toml", [f"farm.sim_workers={bad}"])
+            farm.load_config(REPO_ROOT / "python" / "wakesteer" / "rl" / "configs" / "sac-mpc.toml", [f"farm.sim_workers={bad}"])

@@ -1,4 +1,4 @@
-"""tools/reliability/soak.py: a short real soak passes its checks and reports every figure;
+"""python/wakesteer/reliability/soak.py: a short real soak passes its checks and reports every figure;
 the checks fail on what they are there to catch (growing RSS, a miss, drifting latency and clock,
 a lost command); find_max bisects to the highest clean pace."""
 import copy
@@ -9,10 +9,9 @@ import sys
 
 import pytest
 
-from conftest import REPO_ROOT
 
-import hil  # noqa: E402  (tools/ is on the path: conftest)
-import soak  # noqa: E402
+from wakesteer.reliability import hil
+from wakesteer.reliability import soak  # noqa: E402
 
 CYCLES = 2000
 
@@ -27,7 +26,7 @@ def short_soak(build_dir):
     """2000 cycles at 300x (33 s): under half of the highest zero-miss pace found on the 2-core VM (720x)."""
     _need_private_url()
     env = dict(os.environ, WAKESTEER_BUILD_DIR=str(build_dir))
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "reliability" / "soak.py"), "--pace", "300",
+    proc = subprocess.run([sys.executable, "-m", "wakesteer.reliability.soak", "--pace", "300",
                            "--cycles", str(CYCLES), "--rss-every-s", "0.2"],
                           capture_output=True, text=True, env=env, timeout=120)
     return proc, json.loads(proc.stdout.strip().splitlines()[-1])

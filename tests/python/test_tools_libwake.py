@@ -9,9 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import REPO_ROOT
 
-WAKE_EVAL = [sys.executable, str(REPO_ROOT / "tools" / "jsonl" / "wake_eval.py")]
+WAKE_EVAL = [sys.executable, "-m", "wakesteer.evaluation.wake_eval"]
 
 
 def _env():

@@ -15,7 +15,7 @@ import pytest
 from conftest import BUILD_DIR
 
 
-from wakesteer.trainer import obs as obsmod  # noqa: E402
+from wakesteer.envs import obs as obsmod  # noqa: E402
 
 POLICY_TOOL = BUILD_DIR / "controller" / "policy" / "wakesteer-policy-tool"
 N_T = 3
@@ -155,7 +155,7 @@ def _gone(pid):
 
 def test_sac_mpc_vec_env_random_agent():
     _needs_lcm()
-    from wakesteer.trainer.env import WakeFarmVecEnv
+    from wakesteer.envs.farm_env import WakeFarmVecEnv
     env = WakeFarmVecEnv(2, "sac-mpc", **FAST)
     pids = [p.pid for _, p, _ in env._procs]
     try:
@@ -191,7 +191,7 @@ def test_sac_rl_env_yaw_follows_rates():
     _needs_lcm()
     from gymnasium.utils.passive_env_checker import (check_action_space, check_observation_space,
                                                      env_reset_passive_checker, env_step_passive_checker)
-    from wakesteer.trainer.env import WakeFarmEnv
+    from wakesteer.envs.farm_env import WakeFarmEnv
     with WakeFarmEnv("sac-rl", obs_window_s=5.0, **FAST) as env:  # the latest sample: the yaw now
         pids = [p.pid for _, p, _ in env._vec._procs]
         assert env.observation_space.shape == (9,) and env.action_space.shape == (3,)
@@ -220,14 +220,14 @@ def test_check_env():
     """Gymnasium's own checker, its determinism check included (same seed, same episode)."""
     _needs_lcm()
     from gymnasium.utils.env_checker import check_env
-    from wakesteer.trainer.env import WakeFarmEnv
+    from wakesteer.envs.farm_env import WakeFarmEnv
     with WakeFarmEnv("sac-mpc", **FAST) as env:
         check_env(env, skip_render_check=True)
 
 
 def test_autoreset_same_step():
     _needs_lcm()
-    from wakesteer.trainer.env import WakeFarmVecEnv
+    from wakesteer.envs.farm_env import WakeFarmVecEnv
     with WakeFarmVecEnv(2, "sac-rl", episode_s=20.0, burn_in_s=30.0, obs_window_s=5.0, **FAST) as env:
         pids = [p.pid for _, p, _ in env._procs]
         obs, info = env.reset(seed=3)
@@ -245,7 +245,7 @@ def test_autoreset_same_step():
 
 
 def test_refuses_without_private_namespace(monkeypatch):
-    from wakesteer.trainer.env import private_lcm_url
+    from wakesteer.bus.simbus import private_lcm_url
     monkeypatch.setenv("LCM_DEFAULT_URL", "udpm://239.255.76.67:7667?ttl=1")
     with pytest.raises(RuntimeError, match="ttl=0"):
         private_lcm_url()
@@ -260,7 +260,7 @@ def test_attach_to_running_processes_and_rejoin():
     """The env joins a simulator and a controller that run already (attach_run_id), leaves them
     running on close, and a second env — a restarted trainer — rejoins the same run."""
     _needs_lcm()
-    from wakesteer.trainer.env import WakeFarmVecEnv
+    from wakesteer.envs.farm_env import WakeFarmVecEnv
     url = "udpm://239.255.76.67:7931?ttl=0&recv_buf_size=4194304"
     penv = dict(os.environ, LCM_DEFAULT_URL=url)
     common = ["--envs", "2", "--run-id", "4242"]
@@ -289,7 +289,7 @@ def test_attach_to_running_processes_and_rejoin():
 def test_reward_offset_shifts_every_reward():
     """farm.reward_offset: the same episode (seed, actions) gives every reward less the offset."""
     _needs_lcm()
-    from wakesteer.trainer.env import WakeFarmVecEnv
+    from wakesteer.envs.farm_env import WakeFarmVecEnv
     out = {}
     for offset in (0.0, 0.6):
         with WakeFarmVecEnv(1, "sac-mpc", episode_s=180.0, burn_in_s=60.0, reward_offset=offset, **FAST) as env:
@@ -324,7 +324,7 @@ def test_a_lost_input_resumes_the_step_and_changes_nothing(mode):
     measurement again; the env publishes the input again and resumes the step. Observations and
     rewards equal those of the run that lost nothing (lockstep never advances without an answer)."""
     _needs_lcm()
-    from wakesteer.trainer.env import WakeFarmVecEnv
+    from wakesteer.envs.farm_env import WakeFarmVecEnv
     from wakesteer_msgs import channels
     actions = np.array([[0.3, -0.2, -0.5], [-0.4, 0.1, 0.2], [0.0, 0.5, -0.1]], np.float32)
     out = {}
@@ -369,7 +369,7 @@ def test_a_stalled_burn_in_resumes_and_changes_nothing():
     is refused with ERR_TIMEOUT, the env resumes it where it stopped, and the episode is the one
     drawn: its observations and rewards equal those of the run without the stall."""
     _needs_lcm()
-    from wakesteer.trainer.env import WakeFarmVecEnv
+    from wakesteer.envs.farm_env import WakeFarmVecEnv
     from wakesteer_msgs import channels
     out = {}
     for stall in (False, True):
@@ -395,8 +395,8 @@ def test_scenario_mix_draws_per_episode():
     spec entry reaches the simulator with the drawn wd as base (its inflow moves as the spec says),
     a constant one keeps the drawn wd; a bad mix or spec is a clear error."""
     _needs_lcm()
-    from wakesteer.trainer import scenarios
-    from wakesteer.trainer.env import WakeFarmVecEnv
+    from wakesteer.envs import scenarios
+    from wakesteer.envs.farm_env import WakeFarmVecEnv
     mix = scenarios.parse_mix("constant@3; wd-ramp:250:290:0:400 ;wander")
     assert [(e.name, e.scenario_id, e.spec) for e in mix] == [
         ("constant", 0, ""), ("wd-ramp:250:290:0:400", 0, "wd-ramp:250:290:0:400"), ("wander", 1, "")]
@@ -429,7 +429,7 @@ def test_env_on_a_grid_of_v80():
     """layout / turbine reach both processes: the observation and the action follow the farm (16
     V80 at grid4x4: 48 observation values), the reward is normalised by the V80's power."""
     _needs_lcm()
-    from wakesteer.trainer.env import WakeFarmVecEnv
+    from wakesteer.envs.farm_env import WakeFarmVecEnv
     with WakeFarmVecEnv(1, "sac-rl", episode_s=20.0, burn_in_s=60.0, layout="grid4x4", turbine="v80",
                         **FAST) as env:
         assert env.n_turbines == 16 and env.single_observation_space.shape == (48,)

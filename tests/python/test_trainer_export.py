@@ -15,7 +15,7 @@ from conftest import BUILD_DIR, REPO_ROOT
 torch = pytest.importorskip("torch")
 torch.set_num_threads(1)
 
-from wakesteer.trainer import export, sac  # noqa: E402
+from wakesteer.rl import export, loop, sac  # noqa: E402
 
 POLICY_DIR = REPO_ROOT / "controller" / "policy"
 # The policy tool's units (controller/policy/CMakeLists.txt): inference, file, emitter, random nets.
@@ -115,10 +115,10 @@ def test_parity_compiled_c_source(exported, tmp_path):
 
 
 def test_cli_from_checkpoint(tmp_path, capsys):
-    from wakesteer.trainer import checkpoint
+    from wakesteer.rl import checkpoint
     agent = sac.Agent(9, 3, -np.ones(3), np.ones(3), dict(_sac_cfg()))
     rb = sac.ReplayBuffer(9, 3, 16)
-    st = sac.TrainState(0)
+    st = loop.TrainState(0)
     checkpoint.save_checkpoint(tmp_path / "ck", agent, rb, st, keep=1)
     assert export.main([str(tmp_path / "ck"), str(tmp_path / "out"), "--action-tag",
                         export.TAG_RL_DIRECT, "--yaw-limit-deg", "25"]) == 0
@@ -143,5 +143,5 @@ def pathlib_name(p):
 
 
 def _sac_cfg():
-    from wakesteer.trainer import config
+    from wakesteer.rl import config
     return config.SAC_DEFAULTS

@@ -1,4 +1,4 @@
-"""Farm training (wakesteer.trainer.farm) and the reproduction (tools/experiments/reproduce.py), end to end on
+"""Farm training (wakesteer.rl.farm) and the reproduction (python/wakesteer/evaluation/reproduce.py), end to end on
 the real simulator and controller processes, in miniature: 2 envs, short episodes, a few hundred
 transitions — every part runs (training, periodic evaluation through the controller's C path
 against greedy, checkpoints, V30, export, held-out evaluation, figures, resume)."""
@@ -16,8 +16,8 @@ from conftest import REPO_ROOT
 
 pytest.importorskip("torch")
 
-from wakesteer.trainer import config as config_mod  # noqa: E402
-from wakesteer.trainer import farm  # noqa: E402
+from wakesteer.rl import config as config_mod  # noqa: E402
+from wakesteer.rl import farm  # noqa: E402
 
 TINY = ["run.num_envs=2", "farm.episode_s=600", "sac.learning_starts=40", "sac.batch_size=32",
         "sac.buffer_size=2000", "eval.duration_s=300", "sac.checkpoint_every=20", "sac.log_every=5"]
@@ -45,7 +45,7 @@ def test_config_errors_are_one_line():
         farm.load_config(None, ["farm.layout=row5"])
     with pytest.raises(config_mod.ConfigError, match="farm.turbine: unknown turbine 'v90'"):
         farm.load_config(None, ["farm.turbine=v90"])
-    cfg = farm.load_config(REPO_ROOT / "trainer" / "configs" / "sac-rl.toml", [])
+    cfg = farm.load_config(REPO_ROOT / "python" / "wakesteer" / "rl" / "configs" / "sac-rl.toml", [])
     assert cfg["run"]["env"] == "sac-rl" and cfg["run"]["num_envs"] == 30 and cfg["sac"]["eval_every"] == 25000
 
 
@@ -65,7 +65,7 @@ def test_rolling_v30_window():
 
 def test_farm_training_evaluates_against_greedy_and_resumes(tmp_path):
     _need_namespace()
-    cmd = [sys.executable, "-m", "wakesteer.trainer.farm", "--config", str(REPO_ROOT / "trainer" / "configs" / "sac-mpc.toml"),
+    cmd = [sys.executable, "-m", "wakesteer.rl.farm", "--config", str(REPO_ROOT / "python" / "wakesteer" / "rl" / "configs" / "sac-mpc.toml"),
            "--no-progress", "--set", f"run.runs_dir={tmp_path}", "--set", "run.name=tiny", "--set", "run.total_steps=120",
            "--set", "sac.eval_every=60", *sum((["--set", s] for s in TINY), [])]
     env = dict(_env(7921))
@@ -103,7 +103,7 @@ def test_reproduce_in_miniature(tmp_path):
     """The reproduction on a farm of its --layout / --turbine (three V80s 5 D apart): the trainings'
     configs, every evaluation and the results carry it; the same --run for another farm is refused."""
     _need_namespace()
-    base_args = [sys.executable, str(REPO_ROOT / "tools" / "experiments" / "reproduce.py"), "--results-dir", str(tmp_path),
+    base_args = [sys.executable, "-m", "wakesteer.evaluation.reproduce", "--results-dir", str(tmp_path),
                  "--run", "mini", "--steps", "80", "--seeds", "1", "--no-progress", "--set", "sac.eval_every=40",
                  *sum((["--set", s] for s in TINY), [])]
     args = [*base_args, *MINI_FARM]
@@ -185,7 +185,7 @@ def test_shipped_policies_reproduce_their_evaluation(controller, model):
     _need_namespace()
     doc = json.loads((REPO_ROOT / "models" / model / "evaluation.json").read_text())
     env = dict(_env(7925))
-    r = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "eval.py"), "--controller", controller, "--wd", "270"],
+    r = subprocess.run([sys.executable, "-m", "wakesteer.evaluation.eval", "--controller", controller, "--wd", "270"],
                        capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     res = json.loads(r.stdout.strip().splitlines()[-1])
@@ -199,7 +199,7 @@ def test_relative_wd_action_trains_and_runs_in_the_controller(tmp_path):
     controller's C path do the same: every solve's wd lies within 2 deg + that of the truth (the
     vanes' 60 s means are within about 1 deg of it), also for the untrained policy."""
     _need_namespace()
-    cmd = [sys.executable, "-m", "wakesteer.trainer.farm", "--config", str(REPO_ROOT / "trainer" / "configs" / "sac-mpc.toml"),
+    cmd = [sys.executable, "-m", "wakesteer.rl.farm", "--config", str(REPO_ROOT / "python" / "wakesteer" / "rl" / "configs" / "sac-mpc.toml"),
            "--no-progress", "--set", f"run.runs_dir={tmp_path}", "--set", "run.name=rel", "--set", "run.total_steps=60",
            "--set", "sac.eval_every=60", "--set", "farm.inflow_action=estimate", "--set", "farm.wd_action=relative",
            "--set", "farm.wd_relative_deg=3",
@@ -224,7 +224,7 @@ def test_correction_action_trains_and_runs_in_the_controller(tmp_path):
     lies within the correction ranges of the classical estimate, itself within about 1.5 deg and
     1.5 m/s of the truth, also for the untrained policy."""
     _need_namespace()
-    cmd = [sys.executable, "-m", "wakesteer.trainer.farm", "--config", str(REPO_ROOT / "trainer" / "configs" / "sac-mpc.toml"),
+    cmd = [sys.executable, "-m", "wakesteer.rl.farm", "--config", str(REPO_ROOT / "python" / "wakesteer" / "rl" / "configs" / "sac-mpc.toml"),
            "--no-progress", "--set", f"run.runs_dir={tmp_path}", "--set", "run.name=corr", "--set", "run.total_steps=60",
            "--set", "sac.eval_every=60", "--set", "farm.inflow_action=correction", "--set", "farm.correction_ws_mps=2",
            *sum((["--set", s] for s in TINY), [])]
@@ -232,7 +232,7 @@ def test_correction_action_trains_and_runs_in_the_controller(tmp_path):
     assert r.returncode == 0, r.stderr[-3000:]
     log = [json.loads(line) for line in (tmp_path / "corr" / "log.jsonl").read_text().splitlines()]
     assert log
-    from wakesteer.trainer import export
+    from wakesteer.rl import export
     for name in ("eval_000000000.json", "eval_000000060.json"):
         ev = json.loads((tmp_path / "corr" / "eval" / name).read_text())
         kept = pathlib.Path(ev["result"]["policy"])  # the evaluated policy, kept beside its evaluation
@@ -244,7 +244,7 @@ def test_correction_action_trains_and_runs_in_the_controller(tmp_path):
             assert sol
             assert max(abs(s["wd_deg"] - s["true"][1]) for s in sol) <= 3.0 + 1.5, (name, case["wd_deg"])
             assert max(abs(s["ws_mps"] - s["true"][0]) for s in sol) <= 2.0 + 1.5, (name, case["wd_deg"])
-    from wakesteer.trainer import sac
+    from wakesteer.rl import sac
     cfg = farm.load_config(None, ["farm.inflow_action=correction"])
     actor = sac.Actor(9, 3, -np.ones(3), np.ones(3))
     farm.export_trained(actor, cfg, tmp_path / "x", c_source=False)

@@ -15,12 +15,12 @@ from conftest import REPO_ROOT
 torch = pytest.importorskip("torch")
 torch.set_num_threads(1)
 
-from wakesteer.trainer import farm, sac  # noqa: E402
+from wakesteer.rl import farm, sac  # noqa: E402
 
 
 def _eval(build_dir, port, *args):
     env = dict(os.environ, LCM_DEFAULT_URL=f"udpm://239.255.76.67:{port}?ttl=0", WAKESTEER_BUILD_DIR=str(build_dir))
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "eval.py"), *args], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "wakesteer.evaluation.eval", *args], capture_output=True,
                           text=True, env=env, timeout=300)
     assert proc.returncode == 0, proc.stderr
     return json.loads(proc.stdout.strip().splitlines()[-1])

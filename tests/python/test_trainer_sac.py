@@ -1,7 +1,7 @@
 """Trainer SAC: config, replay buffer, agent, exact resume from a checkpoint, kill -9 and resume.
 
 Small networks (hidden 64, batch 32) keep these fast. That SAC learns is test_sac_learning.py's
-(a small task, in the default suite); the fuller check on Pendulum-v1 is tools/bench/bench_sac_pendulum.py."""
+(a small task, in the default suite); the fuller check on Pendulum-v1 is python/wakesteer/bench/sac_pendulum.py."""
 import json
 import os
 import random
@@ -16,7 +16,7 @@ torch = pytest.importorskip("torch")
 gym = pytest.importorskip("gymnasium")
 torch.set_num_threads(1)
 
-from wakesteer.trainer import checkpoint, config, sac  # noqa: E402
+from wakesteer.rl import checkpoint, config, loop, sac, training  # noqa: E402
 
 SMALL = ["sac.hidden=64", "sac.batch_size=32", "sac.learning_starts=100", "sac.log_every=50",
          "sac.eval_every=0", "sac.buffer_size=5000", "run.num_envs=2"]
@@ -25,10 +25,10 @@ SMALL = ["sac.hidden=64", "sac.batch_size=32", "sac.learning_starts=100", "sac.l
 def _objects(cfg):
     sc = cfg["sac"]
     sac.seed_everything(sc["seed"])
-    envs = sac.make_pendulum_vec_env(cfg)
+    envs = training.make_pendulum_vec_env(cfg)
     agent = sac.Agent(3, 1, envs.single_action_space.low, envs.single_action_space.high, sc)
     rb = sac.ReplayBuffer(3, 1, sc["buffer_size"], seed=sc["seed"])
-    return envs, agent, rb, sac.TrainState(sc["seed"])
+    return envs, agent, rb, loop.TrainState(sc["seed"])
 
 
 # ---- config ----
@@ -129,7 +129,7 @@ def test_train_loop_skips_autoreset_transitions(tmp_path):
     cfg = config.load_config(None, SMALL + ["sac.learning_starts=10000"])
     envs, agent, rb, st = _objects(cfg)
     episodes = []
-    st = sac.train(envs, agent, rb, cfg["sac"], 420, st,
+    st = loop.train(envs, agent, rb, cfg["sac"], 420, st,
                    log=lambda r: episodes.append(r) if r["type"] == "episode" else None)
     assert st.env_steps == 420 and len(rb) == 420 and st.global_step == 211  # one reset step
     assert [e["length"] for e in episodes] == [200] * 2
@@ -170,19 +170,19 @@ def test_resume_is_bit_identical(tmp_path, lag, schedule):
     def save(s):
         if not saved:
             saved.append(checkpoint.save_checkpoint(folder, agent, rb, s, envs, cfg))
-    st = sac.train(envs, agent, rb, cfg["sac"], 500, st, checkpoint=save)
+    st = loop.train(envs, agent, rb, cfg["sac"], 500, st, checkpoint=save)
     path, ck = checkpoint.load_latest(folder)
     assert path == saved[0] and ck["train"]["env_steps"] == 300
     assert ck["agent"]["n_updates"] == 100 - lag  # lag 1: step 150's update still pending
     assert ck["train"]["pending_updates"] == lag
 
     sac.seed_everything(12345)  # disturb every RNG: the checkpoint must restore them
-    envs2 = sac.make_pendulum_vec_env(cfg)
+    envs2 = training.make_pendulum_vec_env(cfg)
     agent2 = sac.Agent(3, 1, envs2.single_action_space.low, envs2.single_action_space.high, cfg["sac"])
     rb2 = sac.ReplayBuffer(3, 1, cfg["sac"]["buffer_size"], seed=77)
-    st2 = sac.TrainState(99)
+    st2 = loop.TrainState(99)
     assert checkpoint.restore(ck, agent2, rb2, st2, envs2) is True
-    st2 = sac.train(envs2, agent2, rb2, cfg["sac"], 500, st2)
+    st2 = loop.train(envs2, agent2, rb2, cfg["sac"], 500, st2)
     assert st2.env_steps == st.env_steps == 500 and agent2.n_updates == agent.n_updates
     a, b = _all_tensors(agent, rb), _all_tensors(agent2, rb2)
     assert a.keys() == b.keys()
@@ -200,13 +200,13 @@ def test_linear_lr_schedule():
     cfg = config.load_config(None, SMALL + ["sac.lr_schedule=linear", "sac.lr_final_frac=0.1",
                                             "sac.policy_lr=2e-3", "sac.q_lr=1e-3"])
     sc = cfg["sac"]
-    assert sac.lr_scale(sc, 0, 400) == 1.0
-    assert sac.lr_scale(sc, 200, 400) == pytest.approx(0.55)
-    assert sac.lr_scale(sc, 400, 400) == pytest.approx(0.1)
-    assert sac.lr_scale(sc, 900, 400) == pytest.approx(0.1)  # past the end: held
-    assert sac.lr_scale({"lr_schedule": "constant"}, 300, 400) == 1.0
+    assert config.lr_scale(sc, 0, 400) == 1.0
+    assert config.lr_scale(sc, 200, 400) == pytest.approx(0.55)
+    assert config.lr_scale(sc, 400, 400) == pytest.approx(0.1)
+    assert config.lr_scale(sc, 900, 400) == pytest.approx(0.1)  # past the end: held
+    assert config.lr_scale({"lr_schedule": "constant"}, 300, 400) == 1.0
     envs, agent, rb, st = _objects(cfg)
-    sac.train(envs, agent, rb, sc, 400, st)
+    loop.train(envs, agent, rb, sc, 400, st)
     envs.close()
     rates = [g["lr"] for o in (agent.actor_optimizer, agent.q_optimizer, agent.a_optimizer)
              for g in o.param_groups]
@@ -248,7 +248,7 @@ def _updates_seen_by_actor(lag: int, ups: int = 2):
     envs, agent, rb, st = _objects(cfg)
     seen, act = [], agent.act
     agent.act = lambda o, deterministic=False: (seen.append(agent.n_updates), act(o, deterministic))[1]
-    st = sac.train(envs, agent, rb, cfg["sac"], 300, st)
+    st = loop.train(envs, agent, rb, cfg["sac"], 300, st)
     envs.close()
     return seen, agent, rb, st
 
@@ -303,7 +303,7 @@ def test_checkpoint_rotation_and_fallback(tmp_path):
 def _train_child(args):
     os.environ["OMP_NUM_THREADS"] = "1"
     sys.stdout = open(os.devnull, "w")
-    os._exit(sac.main(args))
+    os._exit(training.main(args))
 
 
 def test_kill9_then_resume(tmp_path):
@@ -337,7 +337,7 @@ def test_kill9_then_resume(tmp_path):
     done = ck["train"]["env_steps"]
     assert done > 100  # past the warm-up: the networks have been updated
     cfg = config.load_config(runs / "k" / "config.toml", [f"run.total_steps={done + 60}"])
-    s = sac.run_training(cfg, sac.make_pendulum_vec_env)
+    s = training.run_training(cfg, training.make_pendulum_vec_env)
     assert s["resumed_from"] == str(path) and s["env_steps"] == done + 60
     log = [json.loads(line) for line in open(runs / "k" / "log.jsonl")]  # every line parses
     assert any(r["type"] == "resume" and r["exact_env_state"] for r in log)
@@ -370,10 +370,10 @@ def test_kill9_resume_ends_identical_to_an_uninterrupted_run_with_overlap(tmp_pa
     _, ck = checkpoint.load_latest(folder)
     assert 200 < ck["train"]["env_steps"] < total
     cfg = config.load_config(runs / "killed" / "config.toml")
-    resumed = sac.run_training(cfg, sac.make_pendulum_vec_env)
+    resumed = training.run_training(cfg, training.make_pendulum_vec_env)
     assert resumed["resumed_from"] and resumed["env_steps"] == total
-    whole = sac.run_training(config.load_config(None, [*sets, "run.name=whole", f"run.total_steps={total}"]),
-                             sac.make_pendulum_vec_env)
+    whole = training.run_training(config.load_config(None, [*sets, "run.name=whole", f"run.total_steps={total}"]),
+                             training.make_pendulum_vec_env)
     assert whole["resumed_from"] is None and whole["updates"] == resumed["updates"]
     a = {k: v for k, v in whole["agent"].state_dict().items() if k in ("actor", "qf", "qf_target")}
     b = {k: v for k, v in resumed["agent"].state_dict().items() if k in ("actor", "qf", "qf_target")}
@@ -386,11 +386,11 @@ def test_train_loop_same_step_autoreset():
     """SAME_STEP autoreset: every step is a transition; at an episode's end next_obs is the final
     observation (infos["final_obs"]), not the reset one."""
     cfg = config.load_config(None, SMALL + ["sac.learning_starts=10000"])
-    envs = gym.vector.SyncVectorEnv([sac.pendulum_env_fn() for _ in range(2)],
+    envs = gym.vector.SyncVectorEnv([training.pendulum_env_fn() for _ in range(2)],
                                     autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
     agent = sac.Agent(3, 1, envs.single_action_space.low, envs.single_action_space.high, cfg["sac"])
     rb = sac.ReplayBuffer(3, 1, 1000)
-    st = sac.train(envs, agent, rb, cfg["sac"], 420, sac.TrainState(1))
+    st = loop.train(envs, agent, rb, cfg["sac"], 420, loop.TrainState(1))
     assert st.env_steps == 420 and st.global_step == 210 and len(rb) == 420
     o, n = rb.obs[:420].reshape(-1, 2, 3), rb.next_obs[:420].reshape(-1, 2, 3)
     assert np.array_equal(n[:199], o[1:200]) and not np.array_equal(n[199], o[200])

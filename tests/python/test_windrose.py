@@ -6,9 +6,8 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import REPO_ROOT
 from wakesteer.libwake import turbine_table
-from wakesteer.windrose import WindRoseError, load_wind_rose, parse_wind_rose, rose_names
+from wakesteer.steady.windrose import WindRoseError, load_wind_rose, parse_wind_rose, rose_names
 
 V80_WS = turbine_table("v80")["ws_mps"]
 
@@ -73,7 +72,7 @@ def test_the_aep_command_refuses_a_bad_rose_in_one_line(tmp_path):
     rose = tmp_path / "site.csv"
     rose.write_text("# my site\n" + HEADER + "270,8,0.2,0.1\n270,9,-0.2,0.1\n")
     for spec, mentions in ((str(rose), f"{rose}:4: freq -0.2"), (str(tmp_path / "none.csv"), "cannot be read")):
-        proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "aep.py"), "--wind-rose", spec,
+        proc = subprocess.run([sys.executable, "-m", "wakesteer.evaluation.aep", "--wind-rose", spec,
                                "--no-optimal"], capture_output=True, text=True, timeout=120)
         lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
         assert proc.returncode == 2 and proc.stdout == "", proc.stderr

@@ -10,7 +10,7 @@ import subprocess
 import sys
 import time
 
-from wakesteer.jsonreport import cpu_model
+from wakesteer.common.jsonreport import cpu_model
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 PAPER_WDS = (265.0, 270.0, 275.0)
@@ -66,7 +66,7 @@ def sha256(path) -> str:
 
 def provenance(policies=()) -> dict:
     """command, git revision, CPU model, date, the toolchain and the sha256 of every policy used."""
-    from wakesteer.trainer.config import git_revision
+    from wakesteer.rl.config import git_revision
     return {"command": " ".join(["tools/wakesteer", "firmware", pathlib.Path(sys.argv[0]).stem, *sys.argv[1:]]),
             "git_revision": git_revision(REPO), "cpu_model": cpu_model(), "host_cores": os.cpu_count(),
             "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),

@@ -27,9 +27,9 @@ import tempfile
 import time
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from firmware_common import MODES, PAPER_WDS, REPO, mode_policy, provenance, under_qemu  # noqa: E402
+from firmware_common import MODES, PAPER_WDS, mode_policy, provenance, under_qemu  # noqa: E402
 
-from wakesteer.jsonreport import emit  # noqa: E402
+from wakesteer.common.jsonreport import emit  # noqa: E402
 
 
 # The bound on a yaw set point's difference between the aarch64 and the native controller. The
@@ -88,7 +88,7 @@ def compare(native: dict, target: dict) -> dict:
 
 def start_aarch64_loop(url: str, run_id: int, mode: str, burn_in_s: float, n_envs: int, logs: pathlib.Path):
     """The native simulator and the aarch64 controller of run `run_id` on `url`."""
-    from wakesteer.trainer.simbus import binary, die_with_parent
+    from wakesteer.bus.simbus import binary, die_with_parent
     env = dict(os.environ, LCM_DEFAULT_URL=url)
     common = ["--envs", str(n_envs), "--run-id", str(run_id)]
     ctrl = [*under_qemu("wakesteer-controller"), *common, "--mode", mode, "--start-after", repr(burn_in_s),
@@ -101,8 +101,8 @@ def start_aarch64_loop(url: str, run_id: int, mode: str, burn_in_s: float, n_env
 
 
 def run_mode(mode: str, wds, burn_in_s: float, duration_s: float, work: pathlib.Path, timeout_s: float) -> dict:
-    from wakesteer.trainer import closed_loop
-    from wakesteer.trainer.simbus import private_lcm_url
+    from wakesteer.envs import closed_loop
+    from wakesteer.bus.simbus import private_lcm_url
     policy = mode_policy(mode)
     native_log, target_log = str(work / f"native-{mode}.lcmlog"), str(work / f"aarch64-{mode}.lcmlog")
     t0 = time.time()
@@ -125,7 +125,7 @@ def run_mode(mode: str, wds, burn_in_s: float, duration_s: float, work: pathlib.
                 p.kill()
                 p.wait()
     t_target = time.time() - t0
-    replay = subprocess.run([sys.executable, str(REPO / "tools" / "experiments" / "replay.py"), native_log,
+    replay = subprocess.run([sys.executable, "-m", "wakesteer.evaluation.replay", native_log,
                              "--controller-command", shlex.join(under_qemu("wakesteer-controller"))],
                             capture_output=True, text=True, timeout=timeout_s)
     try:

@@ -26,7 +26,7 @@ class ProcessDied(Exception):
 
 
 def insn_plugin() -> str:
-    from wakesteer.paths import build_dir
+    from wakesteer.common.paths import build_dir
     lib = build_dir() / "tools" / "libwakesteer-qemu-insn.so"
     if not lib.is_file():
         raise SystemExit(f"{lib} missing: build it with `tools/wakesteer build`")
@@ -37,15 +37,15 @@ def run_case(mode: str, layout: str, wd_deg: float, *, burn_in_s: float, duratio
              native: bool = False, timeout_s: float = 3600.0) -> dict:
     """The monitor's report of one case, with "insns": {"decision": [...], "other": [...], "threads": {...}}
     when count_insns (aarch64 only)."""
-    from wakesteer.trainer import closed_loop
-    from wakesteer.trainer.simbus import binary, die_with_parent, private_lcm_url
+    from wakesteer.envs import closed_loop
+    from wakesteer.bus.simbus import binary, die_with_parent, private_lcm_url
     with tempfile.TemporaryDirectory(prefix="wakesteer-fw-monitor-") as tmp:
         report_path, insn_path = pathlib.Path(tmp) / "monitor.json", pathlib.Path(tmp) / "insns.txt"
         url = private_lcm_url()
         run_id = int.from_bytes(os.urandom(4), "little")
         common = ["--envs", "1", "--run-id", str(run_id), *(["--layout", layout] if layout else [])]
         if native:
-            from wakesteer.paths import build_dir
+            from wakesteer.common.paths import build_dir
             ctrl = [str(build_dir() / "controller" / "firmware" / "wakesteer-controller-monitor")]
         else:
             ctrl = under_qemu("wakesteer-controller-monitor", f"{insn_plugin()},out={insn_path}" if count_insns else "")

@@ -21,7 +21,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from firmware_common import aarch64_program, firmware_build_dir, provenance, mode_policy  # noqa: E402
 from monitor_run import run_case  # noqa: E402
 
-from wakesteer.jsonreport import emit  # noqa: E402
+from wakesteer.common.jsonreport import emit  # noqa: E402
 
 FARMS = ("row3", "grid4x4", "hornsrev1")
 NAMED = (".text", ".rodata", ".data", ".bss")
@@ -48,7 +48,7 @@ def sections(path: pathlib.Path, size_tool: str) -> dict:
 
 def image(native: bool) -> dict:
     if native:
-        from wakesteer.paths import build_dir
+        from wakesteer.common.paths import build_dir
         root, tool = build_dir(), "size"
         exe = root / "controller" / "process" / "wakesteer-controller"
         libs = {}

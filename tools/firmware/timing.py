@@ -38,7 +38,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from firmware_common import SHIPPED_POLICY, firmware_build_dir, provenance, qemu, QEMU_ARGS  # noqa: E402
 from monitor_run import insn_plugin, run_case  # noqa: E402
 
-from wakesteer.jsonreport import emit  # noqa: E402
+from wakesteer.common.jsonreport import emit  # noqa: E402
 
 FARMS = ("row3", "grid4x4", "hornsrev1")
 MODES = ("greedy", "mpc-ideal", "mpc-measured", "mpc-policy")

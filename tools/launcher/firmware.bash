@@ -75,7 +75,7 @@ firmware_for_tests() {
   fi
 }
 
-# `firmware hil` is firmware_hil.py: tools/reliability/hil.py is the soak rig's `hil` module.
+# `firmware hil` is firmware_hil.py: python/wakesteer/reliability/hil.py is the soak rig's `hil` module.
 firmware_script() {
   case "$1" in hil) echo firmware_hil.py ;; *) echo "$1.py" ;; esac
 }
@@ -134,7 +134,7 @@ cmd_firmware() {
       # controller's code afresh, and its first answers came later than 50 ms on a loaded host
       WAKESTEER_FAULT_TRIALS_PACE="${WAKESTEER_FAULT_TRIALS_PACE:-50}" \
       WAKESTEER_CONTROLLER_COMMAND="qemu-aarch64 -L / $FIRMWARE_DIR/controller/process/wakesteer-controller" \
-        py "$REPO_ROOT/tools/reliability/fault_trials.py" "$@" ;;
+        py -m wakesteer.reliability.fault_trials "$@" ;;
     -h|--help|help|"") firmware_usage ;;
     *) firmware_usage >&2; die "firmware: unknown command '$sub'" ;;
   esac

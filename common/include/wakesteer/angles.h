@@ -1,5 +1,5 @@
 /* Angle wrapping in degrees, for C99 and C++: the one definition the simulator, the controller and
- * the tests share (python/wakesteer/angles.py is its Python twin, the same operations).
+ * the tests share (python/wakesteer/common/angles.py is its Python twin, the same operations).
  *
  *   wakesteer_wrap180_deg(x)  in [-180, 180): a difference of two directions (180 maps to -180)
  *   wakesteer_wrap360_deg(x)  in [0, 360):    a compass direction (-0 maps to +0)
