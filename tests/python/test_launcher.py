@@ -11,13 +11,14 @@ from conftest import REPO_ROOT
 LAUNCHER = str(REPO_ROOT / "tools" / "wakesteer")
 
 
-def _dispatched_commands():
-    """The commands the launcher's main() dispatches (lines `name) cmd_name "$@" ;;`), from its source."""
-    lines = (REPO_ROOT / "tools" / "wakesteer").read_text().splitlines()
-    return [line.strip().split(")")[0] for line in lines if ") cmd_" in line and "|" not in line.split(")")[0]]
+def _table_commands():
+    """The commands of the command line (python/wakesteer/cli/commands.txt: NAME|NEEDS|SUMMARY), the
+    table both the launcher and `wakesteer` read."""
+    lines = (REPO_ROOT / "python" / "wakesteer" / "cli" / "commands.txt").read_text().splitlines()
+    return [line.split("|")[0] for line in lines if line.strip() and not line.startswith("#")]
 
 
-COMMANDS = _dispatched_commands()
+COMMANDS = _table_commands()
 BENCHMARKS = ["wake", "sim", "mpc", "train"]
 
 
@@ -94,6 +95,30 @@ def test_help_with_the_venv_and_build_lists_the_options(cmd, tmp_path):
     assert "usage" in proc.stdout.lower() and len(proc.stdout.splitlines()) >= 3
     assert "once the venv is set up" not in proc.stdout and "once it is built" not in proc.stdout
     assert not log.exists(), log.read_text()
+
+
+def test_the_python_command_line_has_every_command():
+    """`wakesteer` (the console script, python -m wakesteer.cli) lists every command of the table and
+    answers each one's --help itself; the launcher's own commands it names as the launcher's."""
+    import sys
+    proc = subprocess.run([sys.executable, "-m", "wakesteer.cli", "--help"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    for cmd in COMMANDS:
+        assert cmd in proc.stdout, cmd
+    for cmd in COMMANDS:
+        t0 = time.monotonic()
+        proc = subprocess.run([sys.executable, "-m", "wakesteer.cli", cmd, "--help"], capture_output=True, text=True,
+                              timeout=60)
+        assert proc.returncode == 0 and "usage" in proc.stdout.lower(), (cmd, proc.stdout, proc.stderr)
+        assert time.monotonic() - t0 < 2.0, f"wakesteer {cmd} --help took {time.monotonic() - t0:.2f} s"
+
+
+def test_the_launcher_keeps_only_what_precedes_python():
+    """tools/wakesteer sets up, builds and hands every other command to `wakesteer`: none of the
+    Python modules' commands is named in it or its sourced parts."""
+    launcher = "\n".join(p.read_text() for p in [REPO_ROOT / "tools" / "wakesteer", *(REPO_ROOT / "tools" / "launcher").glob("*.bash")])
+    assert "-m wakesteer." not in launcher
+    assert len((REPO_ROOT / "tools" / "wakesteer").read_text().splitlines()) < 200
 
 
 @pytest.mark.parametrize("benchmark", BENCHMARKS)

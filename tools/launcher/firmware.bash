@@ -134,7 +134,7 @@ cmd_firmware() {
       # controller's code afresh, and its first answers came later than 50 ms on a loaded host
       WAKESTEER_FAULT_TRIALS_PACE="${WAKESTEER_FAULT_TRIALS_PACE:-50}" \
       WAKESTEER_CONTROLLER_COMMAND="qemu-aarch64 -L / $FIRMWARE_DIR/controller/process/wakesteer-controller" \
-        py -m wakesteer.reliability.fault_trials "$@" ;;
+        "$VENV_DIR/bin/wakesteer" fault-trials "$@" ;;
     -h|--help|help|"") firmware_usage ;;
     *) firmware_usage >&2; die "firmware: unknown command '$sub'" ;;
   esac
