@@ -15,7 +15,7 @@ using nlohmann::json;
 constexpr double kMaxTableYawDeg = 90.0;
 // Keys lut.py writes besides the ones read here: descriptive, checked for presence of nothing.
 const std::set<std::string> kDescriptiveKeys = {"turbine", "model", "ti", "optimiser", "gain", "command",
-                                                "git_revision", "created"};
+                                                "git_revision", "created", "what"};
 
 bool fail(std::string *error, const std::string &why) {
   if (error) *error = why;

@@ -570,7 +570,7 @@ int run_controller(const ControllerOptions &options) {
   }
   lcm::LCM lcm;
   if (!lcm.good()) {
-    std::fprintf(stderr, "wakesteer-controller: LCM init failed (is multicast routed? see README)\n");
+    std::fprintf(stderr, "wakesteer-controller: LCM init failed (is multicast routed? see docs/lcm.md)\n");
     return 1;
   }
   LcmController controller(options, cc, lcm);

@@ -563,7 +563,7 @@ void LcmServer::set_applied_observer(AppliedFn fn, void *user) { impl_->server.s
 int run_lcm_server(const SimOptions &options) {
   lcm::LCM lcm;  // LCM_DEFAULT_URL (the launcher sets a ttl=0 URL in a private namespace)
   if (!lcm.good()) {
-    std::fprintf(stderr, "wakesteer-sim: LCM init failed (is multicast routed? see README)\n");
+    std::fprintf(stderr, "wakesteer-sim: LCM init failed (is multicast routed? see docs/lcm.md)\n");
     return 1;
   }
   LcmServer server(options, lcm);

@@ -185,7 +185,7 @@ RandomCase random_case(std::mt19937_64 &rng, ctrl::Mpc &mpc) {
 
 // Turbine j's sub-problem cost (the receivers of R(j) re-evaluated from saved states, the others'
 // sums kept) against the full cost of the same plan, and a solve's J against the full cost of its
-// plan, on random 16- and 80-turbine farms: bitwise equal (README, docs/farms.md), the wakes the
+// plan, on random 16- and 80-turbine farms: bitwise equal (README, docs/results/farms.md), the wakes the
 // reach tolerance (1e-12 of ws) leaves out being below the sums' round-off.
 void test_incremental_cost_equals_full_cost() {
   std::mt19937_64 rng(21);

@@ -1,27 +1,29 @@
-"""The published benchmark is its JSON's: the README's generated block and docs/benchmark.md are
-what python/wakesteer/evaluation/benchmark.py renders from docs/benchmark.json, and every verdict in it
-follows from its interval (ahead / behind only where the 95 % interval excludes 0)."""
+"""The published benchmark is its JSON's: the generated block of docs/results/benchmark.md and
+docs/results/benchmark/table.md are what wakesteer.evaluation.benchmark renders from
+docs/results/benchmark/benchmark.json, and every verdict in it follows from its interval (ahead / behind only where the 95 % interval excludes 0)."""
 import importlib.util
 import json
 
 from conftest import REPO_ROOT
 
 
+RESULTS = REPO_ROOT / "docs" / "results"
+
+
 def _benchmark_module():
     return importlib.import_module("wakesteer.evaluation.benchmark")
 
 
-def test_readme_and_markdown_are_rendered_from_the_json():
+def test_summary_and_markdown_are_rendered_from_the_json():
     bm = _benchmark_module()
-    report = json.loads((REPO_ROOT / "docs" / "benchmark.json").read_text())
-    readme = (REPO_ROOT / "README.md").read_text()
-    assert bm.readme_block(report) in readme
-    assert (REPO_ROOT / "docs" / "benchmark.md").read_text() == bm.markdown(report)
+    report = json.loads((RESULTS / "benchmark" / "benchmark.json").read_text())
+    assert bm.summary_block(report) in (RESULTS / "benchmark.md").read_text()
+    assert (RESULTS / "benchmark" / "table.md").read_text() == bm.markdown(report)
 
 
 def test_every_verdict_follows_from_its_interval():
     from wakesteer.evaluation.paired import verdict
-    report = json.loads((REPO_ROOT / "docs" / "benchmark.json").read_text())
+    report = json.loads((RESULTS / "benchmark" / "benchmark.json").read_text())
     n = 0
     for sc in report["scenarios"].values():
         for pairs in sc["paired"].values():

@@ -1,7 +1,7 @@
 """The launcher's commands that had no test, run as a user runs them (tools/wakesteer ...), at the
 smallest sizes their flags allow: estimate-sweep on a two-case grid, the demo's table (which must be
 the README's, figure for figure), and every benchmark (one JSON line, every figure finite, the
-README's deterministic figures where it gives some)."""
+docs/results/performance.md's deterministic figures where it gives some)."""
 import json
 import math
 import os
@@ -62,14 +62,14 @@ def test_benchmark_on_two_scenarios(tmp_path):
     """benchmark with the idealised MPC and the fast table on a wd ramp and a TI step, two test
     fields: one JSON line, greedy's gain 0 by construction, the MPC ahead of it with no V30, the
     greedy nacelles following the ramp's 20 deg, paired intervals with their verdicts, the markdown
-    and a README block rendered from it; a variant it does not know, a policy file that is not
+    and a summary block rendered from it; a variant it does not know, a policy file that is not
     there, or fields outside the test set are one clear error before anything runs."""
     _need_private_url()
-    md, readme = tmp_path / "b.md", tmp_path / "README.md"
-    readme.write_text("before\n<!-- benchmark: generated from docs/benchmark.json by tools/wakesteer benchmark, "
+    md, summary = tmp_path / "b.md", tmp_path / "benchmark.md"
+    summary.write_text("before\n<!-- benchmark: generated from docs/results/benchmark/benchmark.json by tools/wakesteer benchmark, "
                       "do not edit -->\nold\n<!-- benchmark: end -->\nafter\n")
     rep = _one_json_line(_launch("benchmark", "--variants", "mpc-ideal,lut-fast", "--scenarios", "wd-ramp,ti-step",
-                                 "--fields", "2", "--no-progress", "--markdown", str(md), "--readme", str(readme)))
+                                 "--fields", "2", "--no-progress", "--markdown", str(md), "--summary", str(summary)))
     _assert_all_finite({k: v for k, v in rep.items() if k != "provenance"})
     assert rep["variants"] == ["greedy", "mpc-ideal", "lut-fast"] and rep["protocol"]["test_fields"] == [100, 101]
     s = rep["scenarios"]
@@ -82,7 +82,7 @@ def test_benchmark_on_two_scenarios(tmp_path):
     p = s["wd-ramp"]["paired"]["mpc-ideal"]["vs_lut_fast"]
     assert p["n"] == 2 and p["verdict"] in ("ahead", "behind", "level")
     assert "| MPC, true inflow (idealised) |" in md.read_text()
-    text = readme.read_text()
+    text = summary.read_text()
     assert text.startswith("before\n") and text.endswith("after\n") and "old" not in text and "| wd-ramp |" in text
     assert len(rep["provenance"]["git_revision"]) >= 40 and rep["provenance"]["cpu_model"]
     bad = _launch("benchmark", "--variants", "mpc-oracle", "--no-progress")
@@ -255,7 +255,7 @@ def test_bench_wake():
 
 def test_bench_sim():
     """--sim-seconds 10, the smallest allowed (the set-up and the 30-farm part are fixed: ~6 s of CPU).
-    README: peak memory 948 MB for all of it in one process (30 farms on 16 training fields; measured 947.9 MB)."""
+    docs/results/performance.md: peak memory 948 MB for all of it in one process (30 farms on 16 training fields; measured 947.9 MB)."""
     report = _one_json_line(_launch("bench", "sim", "--sim-seconds", "10"))
     _assert_all_finite(report)
     assert report["bench"] == "sim" and report["threads"] == 1
@@ -264,7 +264,7 @@ def test_bench_sim():
 
 
 def test_bench_mpc():
-    """One solve of each size. README: 120 and 640 evaluations a solve (40 a turbine), the loop
+    """One solve of each size. docs/results/performance.md: 120 and 640 evaluations a solve (40 a turbine), the loop
     allocating nothing (loop_heap_allocs 0), NLopt about 235 blocks a 3-turbine solve."""
     report = _one_json_line(_launch("bench", "mpc", "--solves", "1", "1"))
     _assert_all_finite(report)

@@ -4,9 +4,9 @@ tests/data/dynamiks_grid4x4.json holds DYNAMIKS 0.0.7's mean turbine powers with
 (Mann turbulence, dt 5 s; made by tools/fixtures/gen_dynamiks_grid4x4.py in a scratch venv, its `meta`
 says how) at wd 270, 10 m/s, TI 0.07, 300 s burn-in then 1000 s, seeds 1 and 2: greedy and yaw
 20/15/10/0 deg by column held from t = 0. This test runs wakesteer-sim on the same cases and seeds (as
-test_dynamiks_row3.py compares the row of 3, README "Against DYNAMIKS 0.0.7 with WindGym's settings") and checks
+test_dynamiks_row3.py compares the row of 3, docs/simulator.md "Against DYNAMIKS 0.0.7 with WindGym's settings") and checks
 the issue's targets: greedy farm power within 3 %, the fixed-yaw gain within 5 points. Both are met, with
-little to spare (measured -2.77 % and -4.14 points; docs/farms.md). It pins our figures to docs/farms.md's
+little to spare (measured -2.77 % and -4.14 points; docs/results/farms.md). It pins our figures to docs/results/farms.md's
 table to its rounding (same seed, bit-identical output).
 
 tests/data/dynamiks_grid4x4_steady.json is the same farm made steady (no fluctuations, no meandering, TI
@@ -89,7 +89,7 @@ def test_against_dynamiks(build_dir, reference):
     # The issue's targets (measured -2.77 % and -4.14 points).
     assert abs(ours["greedy"].sum() / d_greedy.sum() - 1) <= 0.03
     assert abs(gain - d_gain) <= 5.0
-    # docs/farms.md's table, to its rounding.
+    # docs/results/farms.md's table, to its rounding.
     doc_greedy, doc_fixed = [6.967, 1.506, 0.688, 0.558], [5.788, 3.334, 2.408, 1.579]
     assert np.all(np.abs(_columns(ours["greedy"]) * 1e-6 - doc_greedy) <= 0.0005)
     assert np.all(np.abs(_columns(ours["fixed"]) * 1e-6 - doc_fixed) <= 0.0005)

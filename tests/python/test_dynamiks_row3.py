@@ -1,16 +1,16 @@
-"""wakesteer-sim against DYNAMIKS 0.0.7 on the paper's row (3 x DTU 10 MW at 5 D), the README's
+"""wakesteer-sim against DYNAMIKS 0.0.7 on the paper's row (3 x DTU 10 MW at 5 D), docs/simulator.md's
 "Against DYNAMIKS 0.0.7 with WindGym's settings" table and the bounds it states.
 
 tests/data/dynamiks_row3.json holds DYNAMIKS 0.0.7's mean turbine powers with WindGym's settings (Mann
 turbulence, dt 5 s; made by tools/fixtures/gen_dynamiks_row3.py in a scratch venv, its `meta` says how) at
 wd 270, 10 m/s, TI 0.07, 300 s burn-in then 1000 s, seeds 1 and 2 averaged: greedy and yaw 20/15/0 deg
-held from t = 0. The bounds are the README's: greedy farm power within 3 %, the 20/15/0 gain within
-5 points (the grid's targets, docs/farms.md), every turbine within 11 % (measured -2.86 %, -4.37 points,
+held from t = 0. The bounds are docs/simulator.md's: greedy farm power within 3 %, the 20/15/0 gain within
+5 points (the grid's targets, docs/results/farms.md), every turbine within 11 % (measured -2.86 %, -4.37 points,
 worst turbine -10.7 %: the yawed third; ours falls short downstream in turbulence, as on the grid).
 tests/data/dynamiks_row3_steady.json is the same row made steady on both sides (no fluctuations, no
 meandering, TI still in the eddy viscosity), a diagnostic of the wake model alone: farm within 0.5 %, every
 turbine within 0.02 MW, the gain within 1 point (measured +0.25 / -0.08 %, 0.014 MW, -0.45 point).
-Both tables' figures in the README are checked against the fixture and our output to their rounding.
+Both tables' figures in docs/simulator.md are checked against the fixture and our output to their rounding.
 """
 import json
 import re
@@ -49,17 +49,17 @@ def _check_meta(meta):
     assert meta["cases"] == {"greedy": [0.0, 0.0, 0.0], "fixed": [20.0, 15.0, 0.0]}
 
 
-def _readme_rows():
-    """The README's table: {row label: ([T1, T2, T3, farm] MW, gain % or None)}."""
+def _documented_rows():
+    """docs/simulator.md's table: {row label: ([T1, T2, T3, farm] MW, gain % or None)}."""
     rows = {}
-    for line in (REPO_ROOT / "README.md").read_text().splitlines():
+    for line in (REPO_ROOT / "docs" / "simulator.md").read_text().splitlines():
         m = re.match(r"\| ((?:greedy|yaw 20/15/0), (?:DYNAMIKS|wakesteer-sim)) \|(.*)\|\s*$", line)
         if m:
             cells = [c.strip() for c in m.group(2).split("|")]
             mw = [float(c.split()[0]) for c in cells[:4]]
             gain = float(cells[4].replace("%", "").replace("+", "")) if cells[4] else None
             rows[m.group(1)] = (mw, gain)
-    assert len(rows) == 4, f"README: the DYNAMIKS table's four rows, found {sorted(rows)}"
+    assert len(rows) == 4, f"docs/simulator.md: the DYNAMIKS table's four rows, found {sorted(rows)}"
     return rows
 
 
@@ -88,8 +88,8 @@ def test_against_dynamiks(build_dir, reference):
     assert abs(gain - d_gain) <= GAIN_BOUND_POINTS
     for case in ours:
         assert np.all(np.abs(rel[case]) <= TURBINE_BOUND), (case, rel[case])
-    # The README's table, to its rounding (0.005 MW, 0.05 points).
-    rows = _readme_rows()
+    # docs/simulator.md's table, to its rounding (0.005 MW, 0.05 points).
+    rows = _documented_rows()
     for label, case in (("greedy", "greedy"), ("yaw 20/15/0", "fixed")):
         for who, p in (("DYNAMIKS", ref[case]), ("wakesteer-sim", ours[case])):
             mw, row_gain = rows[f"{label}, {who}"]

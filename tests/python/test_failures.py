@@ -3,7 +3,7 @@
 controller as LCM processes, the shipped SAC-MPC policy); the controller must flag that turbine,
 and no other, within the bound of its kind, react (turbine_fault; no farm-wide greedy for an
 embedded policy), never command beyond the 33 deg limit, and raise no alarm without a failure.
-The detection times and power figures are those of `tools/wakesteer failures` (README)."""
+The detection times and power figures are those of `tools/wakesteer failures` (docs/safety.md)."""
 import json
 import os
 
@@ -64,7 +64,7 @@ def test_each_failure_is_flagged_on_its_turbine_only(report, kind):
 def test_a_biased_vane_costs_the_checked_farm_nothing(report):
     # The policy reads the healthy vanes' median instead of T1's +10 deg. The shipped correction
     # policy's estimate comes from the free-stream vane (T0 here), so trusting T1's costs it little
-    # too (README: +0.00 % both ways; the policy shipped before it lost 0.98 point unchecked): the
+    # too (docs/safety.md: +0.00 % both ways; the policy shipped before it lost 0.98 point unchecked): the
     # checked farm is held to a bound, and cleaning must never cost more than trusting.
     row = next(r for r in report["failures"] if r["failure"]["kind"] == "vane-bias")
     assert row["power_vs_no_failure_pct"] >= -0.25, row

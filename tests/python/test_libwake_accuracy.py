@@ -1,5 +1,5 @@
 """libwake against PyWake 2.6.20: every turbine's power, effective wind speed, Ct and TI to round-off
-(README: "within 5e-12 relative of PyWake"), on the shared fixtures and on random layouts of all four
+(docs/results/performance.md: "within 5e-12 relative of PyWake"), on the shared fixtures and on random layouts of all four
 models. The old requirement was 0.1 % of PyWake; libwake is exact to round-off, so that is what is checked.
 
 Fixtures (tests/data, see each file's `meta`): pywake_row3.json and pywake_row3_niayifar_jimenez.json

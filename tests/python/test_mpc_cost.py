@@ -59,7 +59,7 @@ def test_against_independent_pywake_mpc(build_dir, test_data_dir):
 
 def test_solve_close_to_the_independent_optimum(build_dir, test_data_dir):
     """The MPC's back-to-front DIRECT (40 evaluations a turbine) against scipy's DIRECT with 2000 a
-    turbine on the PyWake implementation: within 0.2 % of its J (README, docs/results.md; measured
+    turbine on the PyWake implementation: within 0.2 % of its J (docs/results/performance.md; measured
     -0.01 ... -0.16 % on the four solves), the hold cost within the cost's 1e-8 (measured 6e-11)."""
     solves = json.loads((test_data_dir / "mpc_cost_cases.json").read_text())["solves"]
     lines = [json.dumps({"wd_deg": s["wd_deg"], "ws_mps": s["ws_mps"], "ti": s["ti"], "dt_s": s["dt_s"],

@@ -95,7 +95,7 @@ def test_wake_eval_turbines(build_dir, test_data_dir, tmp_path):
     assert out[8] == out[9] and out[8]["power_w"][0] == pytest.approx(6849310.0)
 
 
-# README: the optimum's farm power within 1e-9 relative of PyWake's, its yaws within 0.001 deg.
+# docs/results/performance.md: the optimum's farm power within 1e-9 relative of PyWake's, its yaws within 0.001 deg.
 STEADY_OPTIMUM_POWER_RTOL = 1e-9
 STEADY_OPTIMUM_YAW_DEG = 0.001
 

@@ -133,16 +133,17 @@ def test_reproduce_in_miniature(tmp_path):
         assert (root / f).stat().st_size > 10_000, f
     # Again: everything is done, so nothing is retrained; this time the evaluated policy is the one
     # of the kept evaluations at 40 and 80 steps that gains most on validation field 501 (selection.py)
-    # ... and it publishes into a docs folder: results.json, the figures, the block of results.md
+    # ... and it publishes into a docs folder: results.json, the figures, the block of results/reproduction.md
     docs = tmp_path / "docs"
-    docs.mkdir()
-    (docs / "results.md").write_text("# Results\n\nbefore\n<!-- reproduce: generated from results.json, do not edit -->\n"
+    (docs / "results").mkdir(parents=True)
+    (docs / "results" / "reproduction.md").write_text("# Results\n\nbefore\n<!-- reproduce: generated from results.json, do not edit -->\n"
                                      "old numbers\n<!-- reproduce: end -->\nafter\n")
     r2 = subprocess.run([*args, "--select-seeds", "501", "--publish", str(docs)], capture_output=True, text=True,
                         env=_env(7923), timeout=900)
     assert r2.returncode == 0 and r2.stdout.count("skipped") == 2, r2.stdout[-2000:]
-    assert json.loads((docs / "results.json").read_text()) == json.loads((root / "results.json").read_text())
-    text = (docs / "results.md").read_text()
+    published = docs / "results" / "reproduction" / "results.json"
+    assert json.loads(published.read_text()) == json.loads((root / "results.json").read_text())
+    text = (docs / "results" / "reproduction.md").read_text()
     assert "old numbers" not in text and text.startswith("# Results\n\nbefore\n") and text.endswith("after\n")
     assert "| idealised MPC |" in text and "(the policy of step" in text
     assert all((docs / "figures" / "results" / f).stat().st_size > 10_000 for f in ("power_comp.png", "v30.png"))

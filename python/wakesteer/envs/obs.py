@@ -55,7 +55,7 @@ INFLOW_RANGES = {
 }                        # range of 0.02-0.20 puts it at TI 0.11: -9.5 % of farm power at 270 deg)
 # SAC-MPC's "correction" action (farm.inflow_action): (dwd, dws, dti) on these ranges,
 # centred on 0 so that a fresh policy's middle action is the classical estimate itself. The sweep's
-# room: about +3 m/s at 270 deg (docs/results.md, estimate-sweep).
+# room: about +3 m/s at 270 deg (docs/journal.md, estimate-sweep).
 CORRECTION_RANGES = {"wd_deg": (-3.0, 3.0), "ws_mps": (-4.0, 4.0), "ti": (-0.04, 0.04)}
 CORRECTION_LIMITS = {"wd_deg": 45.0, "ws_mps": 20.0, "ti": 0.5}  # inflow_estimate_t's SOURCE_CORRECTION bounds
 R_MAX_DEG_S = 0.5  # SAC-RL: the controller's yaw-rate limit r_max

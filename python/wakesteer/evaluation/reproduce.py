@@ -92,7 +92,7 @@ def train_one(algo: str, seed: int, steps: int, root: pathlib.Path, overrides: l
 def train_parallel(jobs: list, steps: int, root: pathlib.Path, overrides: list, n_parallel: int) -> None:
     """The (algo, seed) trainings, n_parallel at a time, each its own `python -m wakesteer.rl.farm`
     (its own simulator and controller on its own LCM port; output in runs/<name>.out). On 2 cores two
-    at once made 246 transitions/s together against 190 for one alone (docs/results.md). A training
+    at once made 246 transitions/s together against 190 for one alone (docs/journal.md). A training
     that fails stops the reproduction once the others have ended (run it again: it resumes)."""
     pending = [(a, s) for a, s in jobs if not _trained(a, s, steps, root)]
     running, failed = [], []
@@ -477,7 +477,8 @@ def main(argv=None) -> int:
                     help="copy each algorithm's best seed into models/<algo>/ (--ship sac-rl: only the algorithms named)")
     ap.add_argument("--publish", metavar="DOCS", default="",
                     help="copy results.json, the figures and the results block into the docs folder DOCS "
-                         "(DOCS/results.json, DOCS/figures/results/, the generated block of DOCS/results.md)")
+                         "(DOCS/results/reproduction/results.json, DOCS/figures/results/, the generated block of "
+                         "DOCS/results/reproduction.md)")
     ap.add_argument("--select-seeds", metavar="SEEDS", default="",
                     help="evaluate, per run, the kept policy of its second half that gains most on the paper's "
                          "directions with these simulator seeds (validation fields; e.g. 501,502,503) instead of the final "
@@ -540,7 +541,9 @@ def main(argv=None) -> int:
     greedy = baseline(root, "greedy", e["wds_deg"], e["seed"], cfg0, traces=True)
     ideal = baseline(root, "mpc-ideal", e["wds_deg"], e["seed"], cfg0, traces=True)
     mw = lambda r: sum(c["mean_farm_power_w"] for c in r["cases"]) / len(r["cases"]) / 1e6  # noqa: E731
-    summary = {"command": "tools/wakesteer reproduce " + " ".join(argv), "machine": {
+    summary = {"what": "the paper's reproduction: SAC-MPC and SAC-RL trained and evaluated against greedy and the "
+                       "idealised MPC on the paper's cases and held-out seeds",
+               "command": "tools/wakesteer reproduce " + " ".join(argv), "machine": {
         "cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(), "python": platform.python_version()},
         "steps": a.steps, "seeds": seeds, "layout": cfg0["farm"]["layout"], "turbine": cfg0["farm"]["turbine"],
         "protocol": {"wds_deg": e["wds_deg"], "ws_mps": e["ws_mps"], "ti": e["ti"], "burn_in_s": e["burn_in_s"],
@@ -594,8 +597,8 @@ def main(argv=None) -> int:
     (root / "results.json").write_text(json.dumps(summary, indent=1) + "\n")
     block = results_doc.results_markdown(summary)
     (root / "results.md").write_text(block + "\n")
-    if a.ship and results_doc.splice_markdown(REPO / "docs" / "results.md", block):
-        print("docs/results.md: its generated block is this reproduction's")
+    if a.ship and results_doc.splice_markdown(REPO / "docs" / "results" / "reproduction.md", block):
+        print("docs/results/reproduction.md: its generated block is this reproduction's")
     if a.publish:
         try:
             wrote = results_doc.publish(root, pathlib.Path(a.publish))

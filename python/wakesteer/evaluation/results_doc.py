@@ -2,10 +2,11 @@
 `reproduce --publish DOCS`, which puts a reproduction into a docs folder.
 
 The block (results_markdown) holds the wall times, the table and the per-seed lines, every number
-taken from the summary; docs/results.md carries it between two markers, so a later reproduction
-replaces it and nothing in it is typed by hand. publish() copies results.json, the block and the
-figures of a results folder into DOCS (DOCS/results.json, DOCS/figures/results/*.png, the block of
-DOCS/results.md), after checking that the folder's results are whole.
+taken from the summary; docs/results/reproduction.md carries it between two markers, so a later
+reproduction replaces it and nothing in it is typed by hand. publish() copies results.json, the
+block and the figures of a results folder into DOCS (DOCS/results/reproduction/results.json,
+DOCS/figures/results/*.png, the block of DOCS/results/reproduction.md), after checking that the
+folder's results are whole.
 """
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ import shutil
 
 GENERATED_BEGIN = "<!-- reproduce: generated from results.json, do not edit -->"
 GENERATED_END = "<!-- reproduce: end -->"
-REQUIRED_KEYS = ("steps", "baselines", "algos", "figures")  # what docs/results.json must hold
+REQUIRED_KEYS = ("steps", "baselines", "algos", "figures")  # what a published results.json must hold
 
 
 def _h(s: float) -> float:
@@ -88,8 +89,9 @@ def splice_markdown(doc: pathlib.Path, block: str) -> bool:
 
 
 def check_docs(docs: pathlib.Path) -> pathlib.Path:
-    """docs/results.md, if it holds the generated block's markers; else ValueError (before any work)."""
-    doc = docs / "results.md"
+    """docs/results/reproduction.md, if it holds the generated block's markers; else ValueError
+    (before any work)."""
+    doc = docs / "results" / "reproduction.md"
     text = doc.read_text() if doc.is_file() else ""
     if GENERATED_BEGIN not in text or GENERATED_END not in text:
         raise ValueError(f"{doc}: no generated block (the lines {GENERATED_BEGIN!r} … {GENERATED_END!r}) to replace")
@@ -99,7 +101,7 @@ def check_docs(docs: pathlib.Path) -> pathlib.Path:
 def publish(root: pathlib.Path, docs: pathlib.Path) -> list:
     """Copies the reproduction in `root` into the docs folder `docs`; returns what it wrote.
     Refuses (ValueError, nothing written) a results.json without its keys or a figure, and a
-    docs/results.md without the generated block's markers."""
+    docs/results/reproduction.md without the generated block's markers."""
     summary = json.loads((root / "results.json").read_text())
     missing = [k for k in REQUIRED_KEYS if k not in summary]
     if missing or not summary["algos"]:
@@ -112,6 +114,8 @@ def publish(root: pathlib.Path, docs: pathlib.Path) -> list:
     figdir.mkdir(parents=True, exist_ok=True)
     for f in summary["figures"]:
         shutil.copy2(root / f, figdir / f)
-    shutil.copy2(root / "results.json", docs / "results.json")
+    json_out = docs / "results" / "reproduction" / "results.json"
+    json_out.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(root / "results.json", json_out)
     splice_markdown(doc, results_markdown(summary))
-    return [str(docs / "results.json"), str(doc), *(str(figdir / f) for f in summary["figures"])]
+    return [str(json_out), str(doc), *(str(figdir / f) for f in summary["figures"])]
