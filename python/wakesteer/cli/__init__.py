@@ -78,6 +78,9 @@ class Parser(argparse.ArgumentParser):
         m = re.match(r"unrecognized arguments: (.*)", message)
         if m:
             message = f"unknown option '{m.group(1)}'"
+        m = re.match(r"argument (--[\w-]+).*: expected one argument", message)
+        if m:
+            message = f"{m.group(1)} needs a value"
         m = re.match(r"argument COMMAND: invalid choice: '([^']*)'", message)
         if m:
             message = f"unknown command '{m.group(1)}'"
