@@ -92,8 +92,8 @@ class Parser(argparse.ArgumentParser):
 def build_parser() -> tuple:
     top = Parser(prog="wakesteer", formatter_class=argparse.RawDescriptionHelpFormatter,
                  description="WakeSteer: wake steering by hierarchical RL-MPC (simulator, controller, trainer over LCM).",
-                 epilog="`wakesteer COMMAND --help` lists a command's options. Set-up, builds, the fuzz, firmware "
-                        "and spy are the launcher's (tools/wakesteer in a clone).")
+                 epilog="`wakesteer COMMAND --help` lists a command's options. Set-up, builds, the fuzz and the "
+                        "firmware are the launcher's (tools/wakesteer in a clone).")
     subs = top.add_subparsers(dest="command", metavar="COMMAND", title="commands")
     parsers = {}
     for name, _needs, summary in read_table():
@@ -211,6 +211,9 @@ def main(argv=None) -> int:
         return _run_test(rest, parsers[name])
     if name == "demo":
         return _run_demo(rest, parsers[name])
+    if name == "spy":
+        from wakesteer.cli import spy
+        return spy.main(rest)
     if _help_requested(rest):
         print(f"usage: tools/wakesteer {name} [options]\n  {summary}\n(the launcher's command: tools/wakesteer in a clone)")
         return 0
