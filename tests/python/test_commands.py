@@ -92,6 +92,19 @@ def test_benchmark_on_two_scenarios(tmp_path):
     assert missing.returncode != 0 and "none.bin" in missing.stderr and not missing.stdout
     not_test = _launch("benchmark", "--first-field", "600", "--no-progress")
     assert not_test.returncode != 0 and "test ids" in not_test.stderr and not not_test.stdout
+    not_validation = _launch("benchmark", "--validation", "--first-field", "100", "--no-progress")
+    assert not_validation.returncode != 0 and "validation ids" in not_validation.stderr and not not_validation.stdout
+
+
+def test_benchmark_on_validation_fields_pairs_a_policy_with_its_base():
+    """--validation: the protocol on validation fields (design, selection), recorded as such; a
+    policy's paired difference against the controller whose estimate it corrects (vs_base)."""
+    _need_private_url()
+    rep = _one_json_line(_launch("benchmark", "--validation", "--variants", "mpc-measured,sac-mpc",
+                                 "--scenarios", "paper", "--fields", "2", "--no-progress"))
+    assert rep["protocol"]["field_role"] == "validation" and rep["protocol"]["validation_fields"] == [500, 501]
+    base = rep["scenarios"]["paper"]["paired"]["sac-mpc"]["vs_base"]
+    assert base["n"] == 2 and base["verdict"] in ("ahead", "behind", "level")
 
 
 # ------------------------------------------------------------------------------- estimate-sweep

@@ -58,6 +58,7 @@ def select(algo: str, run_dir: pathlib.Path, cache_path: pathlib.Path, cfg: dict
             r = closed_loop.run_cases(farm.POLICY_CONTROLLER[algo], farm.eval_wds(cfg), ws_mps=e["ws_mps"], ti=e["ti"],
                                       seed=s, burn_in_s=e["burn_in_s"], duration_s=e["duration_s"],
                                       model=cfg["farm"]["model"], policy=str(policy), tool="wakesteer reproduce",
+                                      controller_args=closed_loop.estimator_args_from_text(cfg["farm"]["estimator"]),
                                       **farm.farm_kwargs(cfg))
             total += farm_power_w(r)
         cache["gain_pct"][str(steps)] = 100.0 * (total / greedy_w - 1.0)
