@@ -1,8 +1,6 @@
 // The paper's MPC (see mpc.hpp).
 #include "mpc.hpp"
 
-#include <nlopt.h>
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -13,9 +11,7 @@ namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
-double objective_callback(unsigned n, const double *x, double *grad, void *data) {
-  (void)n;
-  (void)grad;  // DIRECT is derivative-free
+double objective_callback(const double *x, void *data) {
   auto *self = static_cast<std::pair<Mpc *, int *> *>(data);
   ++*self->second;
   return self->first->turbine_objective(-1, x[0], x[1]) * 1e-9;  // GJ: DIRECT's tolerances are relative
@@ -24,7 +20,7 @@ double objective_callback(unsigned n, const double *x, double *grad, void *data)
 }  // namespace
 
 Mpc::Mpc(const MpcConfig &config, const std::vector<double> &x_m, const std::vector<double> &y_m)
-    : cfg_(config) {
+    : cfg_(config), direct_(2, config.evals_per_turbine < 1 ? 1 : config.evals_per_turbine) {
   n_ = static_cast<int>(x_m.size());
   if (n_ < 1 || n_ > cfg_.max_turbines || y_m.size() != x_m.size())
     throw std::invalid_argument("MPC layout: 1 .. max_turbines turbines, x and y of equal length");
@@ -84,15 +80,9 @@ Mpc::Mpc(const MpcConfig &config, const std::vector<double> &x_m, const std::vec
   while (rising + 1 < table->n_rows && table->power_w[rising + 1] >= table->power_w[rising]) ++rising;
   power_monotone_to_mps_ =
       rising + 1 == table->n_rows ? std::numeric_limits<double>::infinity() : table->ws_mps[rising];
-  // Plain DIRECT, not DIRECT-L: with 40 evaluations DIRECT-L's local bias keeps the upstream
-  // turbine in a worse basin at wd 270 (-0.2 to -0.5 % J, measured), for +0.08 % at wd 265.
-  nlopt_opt opt = nlopt_create(NLOPT_GN_DIRECT, 2);
-  if (!opt) throw std::runtime_error("NLopt: cannot create DIRECT");
-  opt_ = opt;
 }
 
 Mpc::~Mpc() {
-  if (opt_) nlopt_destroy(static_cast<nlopt_opt>(opt_));
   lw_yaw_history_destroy(history_);
   lw_context_destroy(wake_);
 }
@@ -244,15 +234,10 @@ bool Mpc::optimise_turbine(int j, double *x, int *evaluations) {
   if (!begin_subproblem(j)) return false;
   const double hold = turbine_objective(j, x[0], x[1]);
   if (ub[0] - lb[0] > 1e-12) {
-    nlopt_opt opt = static_cast<nlopt_opt>(opt_);
     std::pair<Mpc *, int *> data{this, evaluations};
-    nlopt_set_lower_bounds(opt, lb);
-    nlopt_set_upper_bounds(opt, ub);
-    nlopt_set_max_objective(opt, objective_callback, &data);
-    nlopt_set_maxeval(opt, cfg_.evals_per_turbine);
     double best = 0.0;
-    const nlopt_result rc = nlopt_optimize(opt, x, &best);
-    if (rc < 0 || best * 1e9 < hold) {  // keep the current plan unless DIRECT found better
+    const bool searched = direct_.maximise(objective_callback, &data, lb, ub, x, &best);
+    if (!searched || best * 1e9 < hold) {  // keep the current plan unless DIRECT found better
       x[0] = start[0];
       x[1] = start[1];
     }

@@ -7,6 +7,7 @@
 
 #include <libwake/libwake.h>
 
+#include "direct.hpp"
 #include "mpc_reach.hpp"
 
 #include <string>
@@ -117,7 +118,9 @@ class Mpc {
   std::vector<unsigned char> out_of_service_;  // [turbine]: as last given to the wake model
   Inflow inflow_{};
   int current_j_ = -1;
-  void *opt_ = nullptr;             // nlopt_opt, created once
+  // Plain DIRECT, not DIRECT-L: with 40 evaluations DIRECT-L's local bias keeps the upstream
+  // turbine in a worse basin at wd 270 (-0.2 to -0.5 % J, measured), for +0.08 % at wd 265.
+  Direct direct_;                   // (o1, o2) of one turbine, its storage sized here
 
   // Turbine j's sub-problem: only j's trajectory changes between evaluations, so each affected
   // receiver's power at a step is a function of the one yaw of j it sees then. Per [receiver][step]:

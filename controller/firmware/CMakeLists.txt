@@ -13,6 +13,6 @@ endif()
 # wakesteer-fw-units: the MPC decision's units of work between the counter's markers (the worst
 # case of tools/wakesteer firmware timing is put together from them).
 add_executable(wakesteer-fw-units bound_main.cpp)
-target_link_libraries(wakesteer-fw-units PRIVATE wakesteer_ctrl_server wakesteer_policy_file NLopt::nlopt)
+target_link_libraries(wakesteer-fw-units PRIVATE wakesteer_ctrl_server wakesteer_policy_file)
 set_target_properties(wakesteer-fw-units PROPERTIES ENABLE_EXPORTS ON)  # the markers
 wakesteer_strict(wakesteer-fw-units)

@@ -8,8 +8,6 @@
 // marked measurement, "<unit> <turbine>", in the order the counter writes its lines.
 // Options: the controller's (--layout, --turbine, --model, --policy FILE: also the policy's
 // inference); --samples N (default 24); --solve-samples N: whole solves too, for comparison (2).
-#include <nlopt.h>
-
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -50,7 +48,7 @@ constexpr int kTurbinesPerSample = 8;
 
 void label(const char *unit, int turbine) { std::printf("%s %d\n", unit, turbine); }
 
-double direct_test_objective(unsigned, const double *x, double *, void *data) {
+double direct_test_objective(const double *x, void *data) {
   const double *c = static_cast<const double *>(data);
   return -((x[0] - c[0]) * (x[0] - c[0]) + (x[1] - c[1]) * (x[1] - c[1]));
 }
@@ -124,21 +122,16 @@ int main(int argc, char **argv) {
     std::printf("solve_evaluations %d\n", solved.evaluations);
   }
   // DIRECT's bookkeeping for one turbine's budget, on an objective that costs next to nothing.
-  nlopt_opt opt = nlopt_create(NLOPT_GN_DIRECT, 2);
+  ctrl::Direct direct(2, mc.evals_per_turbine);
   const double lb[2] = {0.0, 0.0}, ub[2] = {1.0, 1.0};
-  nlopt_set_lower_bounds(opt, lb);
-  nlopt_set_upper_bounds(opt, ub);
   for (int s = 0; s < samples; ++s) {
     double centre[2] = {rng.uniform(0.0, 1.0), rng.uniform(0.0, 1.0)};
     double x[2] = {rng.uniform(0.0, 1.0), rng.uniform(0.0, 1.0)}, best = 0.0;
-    nlopt_set_max_objective(opt, direct_test_objective, centre);
-    nlopt_set_maxeval(opt, mc.evals_per_turbine);
     label("direct", -1);
     wakesteer_monitor_handle_begin();
-    nlopt_optimize(opt, x, &best);
+    direct.maximise(direct_test_objective, centre, lb, ub, x, &best);
     wakesteer_monitor_handle_end_decision();
   }
-  nlopt_destroy(opt);
   // The policy of mpc-policy (--policy FILE), evaluated at every solve: fixed layer sizes.
   if (!options.policy_path.empty()) {
     static policy_storage_t storage;

@@ -14,12 +14,16 @@ if(NOT WAKESTEER_SANITIZE)  # it interposes the allocator
   target_link_libraries(test_ctrl_control PRIVATE wakesteer_ctrl_core wakesteer_policy_random)
   wakesteer_strict(test_ctrl_control)
   add_test(NAME ctrl_control COMMAND test_ctrl_control)
-  # The solve's own allocations at 80 turbines; NLopt's are counted apart through --wrap.
+  # A whole solve's allocations at 80 turbines, DIRECT's included.
   add_executable(test_ctrl_mpc_alloc test_mpc_alloc.cpp)
   target_link_libraries(test_ctrl_mpc_alloc PRIVATE wakesteer_ctrl_core)
-  target_link_options(test_ctrl_mpc_alloc PRIVATE -Wl,--wrap=nlopt_optimize -Wl,--wrap=nlopt_set_max_objective)
   wakesteer_strict(test_ctrl_mpc_alloc)
   add_test(NAME ctrl_mpc_alloc COMMAND test_ctrl_mpc_alloc)
+  # The MPC's DIRECT against NLopt's, the reference it follows (NLopt: linked by this test only).
+  add_executable(test_ctrl_direct test_direct.cpp)
+  target_link_libraries(test_ctrl_direct PRIVATE wakesteer_ctrl_core NLopt::nlopt)
+  wakesteer_strict(test_ctrl_direct)
+  add_test(NAME ctrl_direct COMMAND test_ctrl_direct)
 endif()
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/policy.cmake)

@@ -1,9 +1,5 @@
-// The MPC allocates nothing in a solve at 80 turbines (Horns Rev 1, V80): everything is
-// sized by the constructor. NLopt's DIRECT allocates its work arrays inside nlopt_optimize (counted
-// apart); the linker's --wrap routes the core's calls to NLopt through the wrappers below, which stop
-// the count inside NLopt but count again inside the objective, the MPC's own code.
-#include <nlopt.h>
-
+// The MPC allocates nothing in a solve at 80 turbines (Horns Rev 1, V80), DIRECT's search
+// included: everything is sized by the constructor.
 #include <cstdio>
 #include <random>
 #include <vector>
@@ -11,36 +7,6 @@
 #include "alloc_counter.h"
 #include "mpc.hpp"
 #include "test_check.h"
-
-extern "C" {
-nlopt_result __real_nlopt_optimize(nlopt_opt opt, double *x, double *opt_f);
-nlopt_result __real_nlopt_set_max_objective(nlopt_opt opt, nlopt_func f, void *f_data);
-
-static nlopt_func g_objective = nullptr;
-static void *g_objective_data = nullptr;
-
-static double counted_objective(unsigned n, const double *x, double *grad, void *) {
-  const int outside = g_counting;
-  g_counting = 1;  // the MPC's objective: counted
-  const double value = g_objective(n, x, grad, g_objective_data);
-  g_counting = outside;
-  return value;
-}
-
-nlopt_result __wrap_nlopt_set_max_objective(nlopt_opt opt, nlopt_func f, void *f_data) {
-  g_objective = f;
-  g_objective_data = f_data;
-  return __real_nlopt_set_max_objective(opt, counted_objective, nullptr);
-}
-
-nlopt_result __wrap_nlopt_optimize(nlopt_opt opt, double *x, double *opt_f) {
-  const int outside = g_counting;
-  g_counting = 0;  // NLopt's own work arrays (the objective inside counts again)
-  const nlopt_result rc = __real_nlopt_optimize(opt, x, opt_f);
-  g_counting = outside;
-  return rc;
-}
-}
 
 namespace {
 
@@ -71,15 +37,14 @@ void test_no_allocation_in_a_solve_at_80_turbines() {
     evaluations += r.evaluations;
     ++solves;
   }
-  // The counter and the wrappers are in effect (else the zero below would prove nothing).
+  // The counter is in effect (else the zero below would prove nothing).
   g_allocations = 0;
   g_counting = 1;
   std::vector<double> *probe = new std::vector<double>(8);
   g_counting = 0;
   delete probe;
-  CHECK(g_allocations >= 1 && g_objective != nullptr);
-  std::printf("80 turbines: %d solves, %d objective evaluations, %ld allocations by the MPC (NLopt's apart)\n", solves,
-              evaluations, allocations);
+  CHECK(g_allocations >= 1);
+  std::printf("80 turbines: %d solves, %d objective evaluations, %ld allocations\n", solves, evaluations, allocations);
   CHECK(evaluations > 0);
   CHECK(allocations == 0);
 }
