@@ -1,6 +1,6 @@
 // The paper's model-predictive controller (§2.3): yaw trajectories from two basis-function
 // parameters per turbine, a pseudo-dynamic wake model (libwake with advection delays) over a 500 s
-// horizon, a yaw penalty, and back-to-front sequential optimisation with NLopt's DIRECT.
+// horizon, a yaw penalty, and back-to-front sequential optimisation with DIRECT (direct.hpp).
 // Pure C++: no LCM, no clock. Everything is allocated by the constructor.
 #ifndef WAKESTEER_CTRL_MPC_HPP
 #define WAKESTEER_CTRL_MPC_HPP

@@ -67,14 +67,16 @@ def test_greedy_in_the_loop_is_bit_for_bit(firmware, tmp_path):
     assert r["replay_of_native_log"]["commands_identical"] == 41
 
 
-def test_mpc_in_the_loop_within_the_stated_bound(firmware, tmp_path):
+def test_mpc_in_the_loop_is_bit_for_bit(firmware, tmp_path):
+    """The MPC's search is the project's own DIRECT, built with -ffp-contract=off for both targets:
+    the aarch64 controller's every command and status equal the native one's."""
     _need_namespace()
     hil = _firmware_hil()
     r = hil.run_mode("mpc-ideal", [265.0], 300.0, 300.0, tmp_path, 300.0)
-    assert r["within_bound"], r
+    assert r["bit_identical"], r
     loop = r["in_the_loop"]
-    assert loop["commands_native"] == loop["commands_aarch64"] == 121 and loop["differing_in_other_fields"] == 0
-    assert loop["max_abs_yaw_difference_deg"] <= hil.YAW_BOUND_DEG
+    assert loop["identical"] == loop["commands_native"] == loop["commands_aarch64"] == 121
+    assert loop["max_abs_yaw_difference_deg"] == 0.0
     # every status (plan costs, flags, evaluations) is the native one's
     assert r["replay_of_native_log"]["statuses"] == r["replay_of_native_log"]["statuses_identical"] == 121
 

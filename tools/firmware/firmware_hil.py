@@ -32,15 +32,11 @@ from firmware_common import MODES, PAPER_WDS, REPO, mode_policy, provenance, und
 from wakesteer.jsonreport import emit  # noqa: E402
 
 
-# The bound on a yaw set point's difference between the aarch64 and the native controller. The
-# only arithmetic that differs is Debian's arm64 NLopt (libnlopt.so.0 of libnlopt-dev:arm64),
-# compiled with GCC's default fused multiply-adds on aarch64 (-ffp-contract=fast; hundreds of
-# fmadd/fmsub in it, none in the x86-64 build): DIRECT's rectangle centres, and so the plan's
-# (o1, o2), can come out an ulp or so apart, which the basis function (paper Eq. 3-4, at most
-# 2 r_max t_ah = 100 deg per unit of o1) carries into the set point as ~1e-14 deg; in the loop the
-# farm's state then differs in its last bits too (measured: at most 6.7e-12 deg over the paper's
-# cases and the four modes). The bound is 100 times the largest measured difference, 1e8 below any
-# yaw actuator's resolution; a decision that went another way (DIRECT choosing another
+# The aarch64 and the native controller compute the same numbers: every part of a decision is the
+# project's own code built with -ffp-contract=off (the MPC's DIRECT included), and glibc's libm
+# agreed on every input measured, so every mode is bit for bit (bit_identical). within_bound is
+# the looser check for a target whose libm rounds otherwise: a set point within 1e-9 deg, 1e8
+# below any yaw actuator's resolution; a decision that went another way (DIRECT choosing another
 # rectangle) would differ by tenths of a degree or more and fail it.
 YAW_BOUND_DEG = 1e-9
 POWER_REL_BOUND = 1e-12  # the farm's mean power over a case, relative
