@@ -2,7 +2,9 @@
 to a scripted peer that plays the simulator with good and bad measurements."""
 import json
 import os
+import pathlib
 import select
+import shutil
 import subprocess
 import sys
 import time
@@ -14,6 +16,9 @@ from wakesteer_msgs import (channels, controller_status_t, farm_measurements_t, 
                             inflow_estimate_t, inflow_truth_t, yaw_command_t, yaw_rate_action_t)
 
 from conftest import REPO_ROOT  # noqa: E402
+
+
+FIRMWARE_DIR = pathlib.Path(os.environ.get("WAKESTEER_FIRMWARE_BUILD_DIR", REPO_ROOT / "build-aarch64")).resolve()
 
 
 def _need_namespace():
@@ -100,8 +105,25 @@ def test_eval_solve_budget_reaches_the_controller(build_dir):
     assert "solver" not in ample["cases"][0]["fallbacks"]
 
 
+def _controller_command(build_dir, target):
+    """The native controller, or the aarch64 firmware build's under qemu-aarch64 (docs/firmware.md)."""
+    if target == "native":
+        return [str(build_dir / "controller" / "process" / "wakesteer-controller")]
+    program, qemu = FIRMWARE_DIR / "controller" / "process" / "wakesteer-controller", shutil.which("qemu-aarch64")
+    if not (qemu and program.is_file()):
+        pytest.skip("the aarch64 cross build is absent: `tools/wakesteer firmware build` makes it "
+                    "(with CI=true `tools/wakesteer test` does)")
+    return [qemu, "-L", "/", str(program)]
+
+
+@pytest.fixture(params=["native", "aarch64"])
+def target(request):
+    """Every scripted-peer test runs against the native controller and against the firmware."""
+    return request.param
+
+
 @pytest.fixture
-def controller(build_dir, request):
+def controller(build_dir, request, target):
     _need_namespace()
     mode = getattr(request, "param", ["--mode", "mpc-ideal"])
     url = "udpm://239.255.76.67:7904?ttl=0"
@@ -109,10 +131,9 @@ def controller(build_dir, request):
     got = {"cmd": [], "status": []}
     lc.subscribe(channels.YAW_CMD, lambda c, d: got["cmd"].append(yaw_command_t.decode(d)))
     lc.subscribe(channels.CTRL_STATUS, lambda c, d: got["status"].append(controller_status_t.decode(d)))
-    proc = subprocess.Popen([str(build_dir / "controller" / "process" / "wakesteer-controller"), *mode,
-                             "--run-id", "77"], env=dict(os.environ, LCM_DEFAULT_URL=url),
-                            stderr=subprocess.PIPE, text=True)
-    time.sleep(0.5)
+    proc = subprocess.Popen([*_controller_command(build_dir, target), *mode, "--run-id", "77"],
+                            env=dict(os.environ, LCM_DEFAULT_URL=url), stderr=subprocess.PIPE, text=True)
+    time.sleep(0.5 if target == "native" else 3.0)  # subscribed before the first message (QEMU starts slowly)
 
     def pump(until, timeout=10.0):
         end = time.time() + timeout
@@ -201,6 +222,21 @@ def test_controller_answers_every_measurement_safely(controller):
     proc.wait(timeout=10)
     log = proc.stderr.read()
     assert "of run 5" in log and "undecodable" in log
+
+
+@pytest.mark.parametrize("controller", [["--mode", "mpc-ideal", "--solve-budget-ms", "0.01"]], indirect=True)
+def test_a_solve_over_its_budget_is_flagged_and_answered_safely(controller):
+    """A solve that overruns its budget (0.01 ms: every one does) is flagged, and the measurement
+    is still answered, within the yaw limits; the controller lives on."""
+    lc, got, pump, proc = controller
+    lc.publish(channels.TRUTH, _truth(1).encode())
+    lc.publish(channels.MEAS, _meas(1).encode())
+    assert pump(lambda: len(got["cmd"]) == 1 and len(got["status"]) == 1)
+    s, c = got["status"][0], got["cmd"][0]
+    assert s.fallback_flags & controller_status_t.FALLBACK_SOLVER
+    # the turbines the solve reached before its budget ran out, the rest at their hold plan
+    assert c.meas_seq == 1 and c.mode == yaw_command_t.MODE_MPC and list(c.valid[:3]) == [1, 1, 1]
+    assert all(abs(y) <= 33.0 for y in c.yaw_offset_deg[:3]) and proc.poll() is None
 
 
 @pytest.mark.parametrize("controller", [["--mode", "mpc-estimate", "--input-timeout", "0.5"]], indirect=True)

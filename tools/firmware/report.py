@@ -26,8 +26,7 @@ from wakesteer.jsonreport import emit  # noqa: E402
 FARMS = ("row3", "grid4x4", "hornsrev1")
 NAMED = (".text", ".rodata", ".data", ".bss")
 # the libraries the firmware loads, as the aarch64 loader finds them
-TARGET_LIBS = {"libnlopt": "/usr/lib/aarch64-linux-gnu/libnlopt.so.0",
-               "liblcm": "sysroot/usr/lib/aarch64-linux-gnu/liblcm.so.1"}
+TARGET_LIBS = {"liblcm": "sysroot/usr/lib/aarch64-linux-gnu/liblcm.so.1"}
 
 
 def sections(path: pathlib.Path, size_tool: str) -> dict:
