@@ -278,7 +278,7 @@ def test_bench_sim():
 
 def test_bench_mpc():
     """One solve of each size. README: 120 and 640 evaluations a solve (40 a turbine), the loop
-    allocating nothing (loop_heap_allocs 0), NLopt about 235 blocks a 3-turbine solve."""
+    and the solves allocating nothing (loop_heap_allocs 0, heap_allocs_per_solve 0)."""
     report = _one_json_line(_launch("bench", "mpc", "--solves", "1", "1"))
     _assert_all_finite(report)
     assert report["bench"] == "mpc" and report["solves_3wt"] == 1 and report["solves_16wt"] == 1
@@ -286,7 +286,7 @@ def test_bench_mpc():
     assert report["evals_per_turbine"] == 40
     assert report["evals_per_solve_3wt"] == 3 * 40 and report["evals_per_solve_16wt"] == 16 * 40
     assert report["loop_steps"] > 0 and report["loop_heap_allocs"] == 0
-    assert report["nlopt_heap_allocs_per_solve_3wt"] == pytest.approx(235, rel=0.1)
+    assert report["heap_allocs_per_solve_3wt"] == report["heap_allocs_per_solve_16wt"] == 0.0
 
 
 def test_bench_mpc_farm():

@@ -2,9 +2,9 @@
 // line. Without --layout: the paper's row (3 turbines, wd 260-280) and the 4 x 4 grid; with
 // --layout L [--turbine T]: that farm, at inflows spread over the whole wind rose. Times are wall
 // clock (solve_ms_*) and the solving thread's CPU time (cpu_ms_*: what a loaded machine does not
-// inflate). Heap allocations are counted by interposing the allocator: NLopt's DIRECT allocates its
-// work arrays inside nlopt_optimize (reported per solve, freed before it returns); the controller's
-// loop outside the solves allocates nothing (loop_heap_allocs over 12 x N3 control steps of the
+// inflate). Heap allocations are counted by interposing the allocator: a solve allocates nothing,
+// DIRECT's search included (heap_allocs_per_solve); the controller's loop outside the solves
+// allocates nothing (loop_heap_allocs over 12 x N3 control steps of the
 // idealised MPC, with its RSS growth after warm-up).
 #include <algorithm>
 #include <chrono>
@@ -132,7 +132,7 @@ int run_farm(const std::string &layout, const std::string &turbine_spec, int sol
   std::printf("{\"bench\":\"mpc\",\"layout\":\"%s\",\"turbine\":\"%s\",\"n_turbines\":%zu,\"solves\":%d,"
               "\"solve_ms_median\":%.3f,\"solve_ms_p99\":%.3f,\"solve_ms_max\":%.3f,"
               "\"cpu_ms_median\":%.3f,\"cpu_ms_p99\":%.3f,\"cpu_ms_max\":%.3f,\"evals_per_solve\":%.1f,"
-              "\"nlopt_heap_allocs_per_solve\":%.1f,\"wd_deg\":\"0-360\",\"ws_mps\":\"7-12\",\"dt_s\":5,"
+              "\"heap_allocs_per_solve\":%.1f,\"wd_deg\":\"0-360\",\"ws_mps\":\"7-12\",\"dt_s\":5,"
               "\"horizon_s\":500,\"evals_per_turbine\":%d%s}\n",
               layout.c_str(), turbine_spec.empty() ? wakesteer::cli::kDefaultTurbine : turbine_spec.c_str(), x.size(),
               solves, s.median_ms, s.p99_ms, s.max_ms, s.cpu_median_ms, s.cpu_p99_ms, s.cpu_max_ms, s.evals,
@@ -264,7 +264,7 @@ int main(int argc, char **argv) {
   std::printf("{\"bench\":\"mpc\",\"solves_3wt\":%d,\"solve_ms_median_3wt\":%.3f,\"solve_ms_p99_3wt\":%.3f,"
               "\"solve_ms_max_3wt\":%.3f,\"evals_per_solve_3wt\":%.1f,\"solves_16wt\":%d,\"solve_ms_median_16wt\":%.2f,"
               "\"solve_ms_p99_16wt\":%.2f,\"solve_ms_max_16wt\":%.2f,\"evals_per_solve_16wt\":%.1f,"
-              "\"nlopt_heap_allocs_per_solve_3wt\":%.1f,\"nlopt_heap_allocs_per_solve_16wt\":%.1f,"
+              "\"heap_allocs_per_solve_3wt\":%.1f,\"heap_allocs_per_solve_16wt\":%.1f,"
               "\"loop_steps\":%d,\"loop_heap_allocs\":%ld,\"loop_rss_growth_kb\":%ld,"
               "\"dt_s\":5,\"horizon_s\":500,\"evals_per_turbine\":%d}\n",
               solves3, s3.median_ms, s3.p99_ms, s3.max_ms, s3.evals, solves16, s16.median_ms, s16.p99_ms, s16.max_ms,
