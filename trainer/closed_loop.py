@@ -23,7 +23,9 @@ the controller's plausibility checks first flagged each fault (controller_status
 and when each fallback first acted. Resets are repeated (a new episode each) until the controller answers the
 t = 0 measurement, so a controller that subscribed late costs a reset, not the run. The result
 names the commands sent again (`lcm_retransmits`) and the bad messages dropped per channel
-(`lcm_bad_messages`: malformed, wrong fingerprint, another run's).
+(`lcm_bad_messages`: malformed, wrong fingerprint, another run's; signed runs also no signature, bad
+MAC, replayed, unknown sender). key_file (default WAKESTEER_KEY_FILE): the run's key; every process
+and the evaluation's client sign and verify with it (wakesteer.signing); `signed` says whether.
 """
 from __future__ import annotations
 
@@ -197,7 +199,8 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
               on_ready: Optional[Callable[[], None]] = None, tool: str = "wakesteer eval",
               failures: Sequence[dict] = (), controller_args: Sequence[str] = (),
               scenario: str = "", lut: Optional[str] = None, layout: str = "", turbine: str = "",
-              field: Optional[int] = None, fields: Optional[Sequence[int]] = None) -> dict:
+              field: Optional[int] = None, fields: Optional[Sequence[int]] = None,
+              key_file: Optional[str] = None) -> dict:
     """Evaluate `controller` at each wind direction (one simulator env each, the same seed).
     field: the turbulence field of every case (None: the seed's own, field = seed). fields: one
     case per (field, wd), each with that field and seed = its field id (a test set: fields.py), all
@@ -261,7 +264,7 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
     n_steps = int(round((burn_in_s + duration_s) / DT_S))
     for attempt in range(3):  # a port another socket holds: the next one (our own port only)
         try:
-            bus = SimBus(url, run_id, timeout_s, tool)
+            bus = SimBus(url, run_id, timeout_s, tool, key_file)
             break
         except RuntimeError as e:
             if attach is not None or share_url or attempt == 2:
@@ -417,7 +420,7 @@ def run_cases(controller: str, wds_deg: Sequence[float], *, ws_mps: float = 10.0
             "fields": sorted({c["field"] for c in cases}), "burn_in_s": burn_in_s, "run_id": run_id,
             "scenario": scenario or "constant", **farm_named,
             **extra,
-            "lcm_retransmits": bus.n_retransmits, "lcm_bad_messages": bus.bad.as_dict(),
+            "lcm_retransmits": bus.n_retransmits, "lcm_bad_messages": bus.bad.as_dict(), "signed": bus.signing.signing,
             "duration_s": duration_s, "policy": str(policy) if policy else None,
             "wall_s": round(time.time() - t_wall, 2), "cases": cases}
 

@@ -123,7 +123,7 @@ class WakeFarmVecEnv(VectorEnv):
                  inflow_ranges: Optional[dict] = None, wd_action: str = "absolute", wd_relative_deg: float = 5.0,
                  inflow_action: str = "estimate", correction_ranges: Optional[dict] = None,
                  reward_offset: float = 0.0, share_url: bool = False, layout: str = "", turbine: str = "",
-                 training_fields=fieldsmod.DEFAULT_TRAINING, estimator: str = ""):
+                 training_fields=fieldsmod.DEFAULT_TRAINING, estimator: str = "", key_file: Optional[str] = None):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {sorted(MODES)}")
         self.scenario_mix = scenarios.parse_mix(scenario)  # ValueError: a clear one-line reason
@@ -220,7 +220,8 @@ class WakeFarmVecEnv(VectorEnv):
             self.url = private_lcm_url(lcm_url, own_port=not share_url, make_namespace=True)
             self.run_id = int.from_bytes(os.urandom(4), "little") + 1
         # The protocol: commands, replies, retransmission, the handshake, bad messages (protocol.py)
-        self._bus = ProtocolClient(self.url, self.run_id, self.timeout_s, "wakesteer env")
+        # key_file (default WAKESTEER_KEY_FILE): every message signed and verified (wakesteer.signing)
+        self._bus = ProtocolClient(self.url, self.run_id, self.timeout_s, "wakesteer env", key_file)
         self._slots = [_EnvSlot(self.obs_window_steps) for _ in range(self.num_envs)]
         if self.attached:
             for slot in self._slots:
@@ -235,6 +236,8 @@ class WakeFarmVecEnv(VectorEnv):
 
         self._logdir = tempfile.TemporaryDirectory(prefix="wakesteer-env-")
         penv = dict(os.environ, LCM_DEFAULT_URL=self.url)
+        if self._bus.signing.key_file:  # the processes sign with the env's key
+            penv["WAKESTEER_KEY_FILE"] = os.path.abspath(self._bus.signing.key_file)
         if not self.attached:
             # The env reads the truth at its decisions only and the controller's status only in
             # the handshake: the processes leave the other 5 s samples' out.
@@ -383,7 +386,7 @@ class WakeFarmVecEnv(VectorEnv):
                                        f"after its last step\n" + self._log_tail())
                 decision = self._slots[e].decision
                 if inputs and e in inputs and decision and int(r.meas_seq) == decision[0]:
-                    self._bus.lc.publish(*inputs[e])
+                    self._bus.publish(*inputs[e])
                 self.n_step_resumes += 1
                 print(f"wakesteer env: {what} of env {e} refused by the simulator at t = {r.header.t_s:.0f} s (a "
                       f"lost datagram: no yaw command came); resuming its {left} steps left "
@@ -569,7 +572,7 @@ class WakeFarmVecEnv(VectorEnv):
                 a.yaw_rate_deg_per_s = list(rates) + [0.0] * (128 - n)
                 inputs[e] = (M["channels"].YAW_RATE, a.encode())
                 sent[e] = {"yaw_rate_deg_s": rates}
-            self._bus.lc.publish(*inputs[e])
+            self._bus.publish(*inputs[e])
             seqs[e] = self._control(e, M["sim_control_t"].CMD_STEP, n_steps=self.steps_per_action)
         t_end = {e: self._slots[e].decision[1] + self.steps_per_action * DT_S for e in seqs}
         replies = self._await_steps(seqs, "step", t_end, inputs)

@@ -34,6 +34,7 @@ from . import fields as fieldsmod
 from . import scenarios
 from . import obs as obsmod
 from . import procstat
+from wakesteer import signing
 
 FARM_DEFAULTS = {
     "farm": {
@@ -408,7 +409,9 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override, e.g. run.total_steps=50000")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     ap.add_argument("--no-resume", action="store_true", help="ignore the run folder's checkpoints")
+    signing.add_key_argument(ap)
     a = ap.parse_args(argv)
+    signing.use_key_argument(ap, a)
     from .sac import run_training  # after the arguments: --help answers without loading torch
     try:
         cfg = load_config(a.config, a.set)

@@ -13,10 +13,12 @@ channel in `BadMessages`, what is
   * "malformed": shorter or longer than its type's fixed size, or undecodable;
   * "wrong_fingerprint": of another type (or random bytes);
   * "foreign_run": well formed, of another run id (another experiment on the URL, or a forgery).
-Nothing a sender puts on the wire raises into the caller's loop.
+With a key (key_file, or WAKESTEER_KEY_FILE: wakesteer.signing) every message is signed and every
+one received is verified first, dropped and counted as "no_signature", "bad_mac", "replayed" or
+"unknown_sender" when it fails. Nothing a sender puts on the wire raises into the caller's loop.
 
-The protocol has no checksum: a same-length copy of a real message with a payload bit flipped is
-a well-formed message and is taken as one (the processes' plausibility checks see it as well).
+Unsigned (no key), the protocol has no checksum: a same-length copy of a real message with a payload
+bit flipped is a well-formed message and is taken as one (the processes' plausibility checks see it).
 """
 from __future__ import annotations
 
@@ -27,10 +29,12 @@ import subprocess
 import time
 from typing import Callable, Dict, Iterable, List, Optional
 
+from wakesteer import signing
+
 LCM_QUEUE_CAPACITY = 4096  # messages LCM holds a subscription (its default, 30, drops bursts of 30+ envs)
 RETRANSMIT_S = 3.0         # a command unanswered this long is sent again (the simulator answers repeats)
 HANDSHAKE_TRIES = 20       # resets (a new episode each) until the controller answers the t = 0 measurement
-BAD_KINDS = ("malformed", "wrong_fingerprint", "foreign_run")
+BAD_KINDS = ("malformed", "wrong_fingerprint", "foreign_run", *signing.VERDICTS)
 
 # Every WakeSteer message starts with its type's 8-byte fingerprint and header_t (run_id first).
 FINGERPRINT_AND_RUN_ID = struct.Struct(">Qq")
@@ -107,14 +111,17 @@ class ProcessExited(RuntimeError):
 
 class ProtocolClient:
     """One run's side of the protocol on `url`: see the module docstring.
-    run_id None: no run filter (a listener of every run on the URL)."""
+    run_id None: no run filter (a listener of every run on the URL). key_file: the run's key
+    (default WAKESTEER_KEY_FILE; neither: unsigned); a refused one raises signing.KeyFileError."""
 
-    def __init__(self, url: str, run_id: Optional[int], timeout_s: float = 120.0, what: str = "wakesteer"):
+    def __init__(self, url: str, run_id: Optional[int], timeout_s: float = 120.0, what: str = "wakesteer",
+                 key_file: Optional[str] = None):
         import lcm
         from wakesteer_msgs import channels, controller_status_t, header_t, sim_control_t, sim_state_t
         self._channels, self._header_t, self._sim_control_t = channels, header_t, sim_control_t
         self._sim_state_t, self._controller_status_t = sim_state_t, controller_status_t
         self.url, self.run_id, self.timeout_s, self.what = url, run_id, float(timeout_s), what
+        self.signing = signing.Signing(key_file, what)
         self.lc = lcm.LCM(url)
         self.bad = BadMessages()
         self.watched: List[tuple] = []   # (name, subprocess.Popen, log path or None)
@@ -142,6 +149,9 @@ class ProtocolClient:
             def on_message(_channel, data, check=check, handlers=handlers):
                 if not handlers:  # unsubscribed: the LCM subscription stays (below), nothing is decoded
                     return
+                data = self.verified(channel, data)
+                if data is None:
+                    return
                 bad = check.check(data, self.run_id)
                 msg = check.decode(data) if bad is None else None
                 if msg is None:
@@ -161,13 +171,27 @@ class ProtocolClient:
         """handler(data) reads the bytes itself (the env's hot path: one struct call a message)
         and returns None when it took the message, else the BAD_KINDS name it was dropped as."""
         def on_message(_channel, data):
-            bad = handler(data)
-            if bad is not None:
+            data = self.verified(channel, data)
+            bad = "" if data is None else handler(data)
+            if bad:
                 self.bad.count(channel, bad)
         sub = self.lc.subscribe(channel, on_message)
         sub.set_queue_capacity(LCM_QUEUE_CAPACITY)
         self._subs[channel] = (sub, [handler])
         return handler
+
+    def verified(self, channel: str, data: bytes) -> Optional[bytes]:
+        """The message without its signature when it passes (unsigned: data itself), else None,
+        counted under its verdict. Every handler runs this first: nothing unverified is decoded."""
+        payload, verdict = self.signing.verify(channel, data)
+        if verdict is not None:
+            self.bad.count(channel, verdict)
+        return payload
+
+    def publish(self, channel: str, data: bytes) -> None:
+        """Publish encoded bytes, signed when the client has a key (a repeat is signed anew: a
+        copy of the first would be a replay)."""
+        self.lc.publish(channel, self.signing.sign(channel, data))
 
     def unsubscribe(self, channel: str, handler: Callable) -> None:
         """Remove one handler. The channel's LCM subscription stays for the client's life, with
@@ -259,7 +283,7 @@ class ProtocolClient:
         for k, v in fields.items():
             setattr(c, k, v)
         data = c.encode()
-        self.lc.publish(self._channels.SIM_CTRL, data)
+        self.publish(self._channels.SIM_CTRL, data)
         if env >= 0:  # a CLOSE of the whole simulator is not answered by every env
             self._sent[c.header.seq] = (data, time.monotonic())
         return c.header.seq
@@ -271,7 +295,7 @@ class ProtocolClient:
         for q in seqs:
             if q in self._sent and q not in self.replies_by_seq and now - self._sent[q][1] > retransmit_s:
                 self.n_retransmits += 1
-                self.lc.publish(self._channels.SIM_CTRL, self._sent[q][0])
+                self.publish(self._channels.SIM_CTRL, self._sent[q][0])
                 self._sent[q] = (self._sent[q][0], now)
 
     def reply_to(self, seq: int):

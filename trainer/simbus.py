@@ -103,14 +103,25 @@ class SimBus(ProtocolClient):
     evaluation, hil, soak): a process that exited, a timeout or a refused reset is a SystemExit
     naming the tool. Processes it starts inherit stdout and stderr."""
 
-    def __init__(self, url: str, run_id: int, timeout_s: float, tool: str):
-        super().__init__(url, run_id, timeout_s, tool)
+    def __init__(self, url: str, run_id: int, timeout_s: float, tool: str, key_file: Optional[str] = None):
+        from wakesteer.signing import KeyFileError
+        try:
+            super().__init__(url, run_id, timeout_s, tool, key_file)
+        except KeyFileError as e:
+            raise SystemExit(f"{tool}: --key: {e}") from None
         self.tool = tool
         self._deadline = time.monotonic() + timeout_s  # the tool's whole run, not each wait
 
     def start(self, *argv: str, name: Optional[str] = None) -> subprocess.Popen:
-        proc = subprocess.Popen(list(argv), preexec_fn=die_with_parent, env=dict(os.environ, LCM_DEFAULT_URL=self.url))
+        proc = subprocess.Popen(list(argv), preexec_fn=die_with_parent, env=self.process_env())
         return self.watch(proc, name or pathlib.Path(argv[0]).name)
+
+    def process_env(self) -> dict:
+        """The environment of the processes it starts: the run's URL and its key."""
+        env = dict(os.environ, LCM_DEFAULT_URL=self.url)
+        if self.signing.key_file:
+            env["WAKESTEER_KEY_FILE"] = os.path.abspath(self.signing.key_file)
+        return env
 
     def start_processes(self, n_envs: int, sim_args=(), ctrl_args=(), sim_workers: int = 1) -> None:
         """The simulator (or its workers) and the controller of this run; waits for every env's

@@ -7,6 +7,7 @@
 #include "server.hpp"
 #include "wakesteer/cli_parse.hpp"
 #include "wakesteer/farm_spec.hpp"
+#include "wakesteer/signed_lcm.hpp"
 
 namespace ctrl {
 
@@ -40,6 +41,9 @@ const char *controller_usage() {
          "                    S (60) how far ahead a trending wd is read\n"
          "  --estimate-correction  mpc-estimate: the trainer's inflow_estimate_t (SOURCE_CORRECTION) is a\n"
          "                    correction (dws, dwd, dti) to that classical estimate, not the estimate\n"
+         "  --key FILE        sign every message and take only those signed with this key (32 random\n"
+         "                    bytes, mode 0600; tools/wakesteer keygen FILE); default WAKESTEER_KEY_FILE,\n"
+         "                    unset: unsigned\n"
          "  --policy FILE     policy file (WSPOLICY) for mpc-policy / rl-policy; default: the compiled-in one\n"
          "  --envs N          envs served (default 1)      --run-id ID   run id (default 0)\n"
          "  --turbine T       dtu10mw (default) | v80 | PATH:D=<m>:hub=<m> (a CSV ws_mps,power_w,ct): the\n"
@@ -69,6 +73,7 @@ bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::
   std::string turbine_spec, layout_spec;  // resolved after the loop: the layout needs the turbine's D
   bool estimate_wd_given = false;         // the adaptive modes read every vane unless told otherwise
   bool period_given = false;              // lut-adaptive decides every 20 s unless told otherwise
+  o->key_path = wakesteer::default_key_path();
   while (args.next()) {
     const std::string &arg = args.arg();
     auto value = [&](std::string *v) { return args.value(v); };
@@ -84,6 +89,8 @@ bool parse_controller_options(int argc, char **argv, ControllerOptions *o, std::
         *error = "--mode: '" + o->mode + "' is not a mode";
         return false;
       }
+    } else if (arg == "--key") {
+      if (!value(&o->key_path)) return false;
     } else if (arg == "--policy") {
       if (!value(&o->policy_path)) return false;
     } else if (arg == "--lut") {

@@ -14,6 +14,7 @@
 #include "policy_file.h"
 #include "wakesteer/cli_parse.hpp"
 #include "wakesteer/farm_spec.hpp"
+#include "wakesteer/signed_lcm.hpp"
 #include "wakesteer_msgs/channels.h"
 #include "wakesteer_msgs/check.hpp"
 #include "wakesteer_msgs/controller_status_t.hpp"
@@ -84,7 +85,9 @@ struct EnvState {
 class Controller {
  public:
   Controller(const ControllerOptions &o, const ControlConfig &cc, lcm::LCM &lcm)
-      : o_(o), cc_(cc), lcm_(lcm), envs_(o.n_envs) {
+      : o_(o), cc_(cc), lcm_(lcm), bus_(lcm, "wakesteer-controller"), envs_(o.n_envs) {
+    std::string why;
+    if (!bus_.use_key(o.key_path, &why)) key_error_ = "--key: " + why;
     const int n = static_cast<int>(cc.x_m.size());
     for (EnvState &e : envs_) {  // everything is allocated here, before the loop
       e.core = std::make_unique<ControlCore>(cc);
@@ -97,14 +100,18 @@ class Controller {
       e.status.assign(n, 0);
       e.pending_bytes.reserve(8192);
     }
-    lcm_.subscribe(WAKESTEER_CHANNEL_MEAS, &Controller::on_measurement, this)->setQueueCapacity(kLcmQueueCapacity);
-    lcm_.subscribe(WAKESTEER_CHANNEL_TRUTH, &Controller::on_truth, this)->setQueueCapacity(kLcmQueueCapacity);
-    lcm_.subscribe(WAKESTEER_CHANNEL_INFLOW_EST, &Controller::on_estimate, this)->setQueueCapacity(kLcmQueueCapacity);
-    lcm_.subscribe(WAKESTEER_CHANNEL_YAW_RATE, &Controller::on_rates, this)->setQueueCapacity(kLcmQueueCapacity);
-    lcm_.subscribe(WAKESTEER_CHANNEL_SIM_STATE, &Controller::on_sim_state, this)->setQueueCapacity(kLcmQueueCapacity);
+    bus_.subscribe(WAKESTEER_CHANNEL_MEAS, &Controller::on_measurement, this)->setQueueCapacity(kLcmQueueCapacity);
+    bus_.subscribe(WAKESTEER_CHANNEL_TRUTH, &Controller::on_truth, this)->setQueueCapacity(kLcmQueueCapacity);
+    bus_.subscribe(WAKESTEER_CHANNEL_INFLOW_EST, &Controller::on_estimate, this)->setQueueCapacity(kLcmQueueCapacity);
+    bus_.subscribe(WAKESTEER_CHANNEL_YAW_RATE, &Controller::on_rates, this)->setQueueCapacity(kLcmQueueCapacity);
+    bus_.subscribe(WAKESTEER_CHANNEL_SIM_STATE, &Controller::on_sim_state, this)->setQueueCapacity(kLcmQueueCapacity);
   }
 
   int run() {
+    if (!key_error_.empty()) {
+      std::fprintf(stderr, "wakesteer-controller: %s\n", key_error_.c_str());
+      return 2;
+    }
     while (!g_stop && !closing_) {
       if (lcm_.handleTimeout(20) < 0) {
         if (g_stop) break;  // SIGINT/SIGTERM interrupted the wait: not an LCM error
@@ -114,6 +121,7 @@ class Controller {
       expire_pending(false);
       watch_measurements();
     }
+    bus_.report();
     return 0;
   }
 
@@ -168,6 +176,8 @@ class Controller {
   const ControllerOptions &o_;
   const ControlConfig &cc_;
   lcm::LCM &lcm_;
+  wakesteer::SignedLcm bus_;  // every message in and out: signed and verified when there is a key
+  std::string key_error_;     // a refused --key: run() says it and exits 2
   std::vector<EnvState> envs_;
   bool closing_ = false;
   long n_logged_ = 0;
@@ -306,7 +316,7 @@ class Controller {
       c.yaw_offset_deg[i] = valid ? yaw[i] : 0.0;
       c.valid[i] = valid ? 1 : 0;
     }
-    lcm_.publish(WAKESTEER_CHANNEL_YAW_CMD, &c);
+    bus_.publish(WAKESTEER_CHANNEL_YAW_CMD, &c);
     e.last_cmd = c;  // fixed-size arrays: a copy, no allocation
     e.have_last_cmd = true;
   }
@@ -322,7 +332,7 @@ class Controller {
     if (e.pending) return true;
     if (!e.have_last_cmd || e.last_cmd.meas_seq != m.header.seq || e.last_cmd.header.episode != m.header.episode)
       return false;
-    lcm_.publish(WAKESTEER_CHANNEL_YAW_CMD, &e.last_cmd);
+    bus_.publish(WAKESTEER_CHANNEL_YAW_CMD, &e.last_cmd);
     if (++e.n_repeats_answered <= 20 || e.n_repeats_answered % 1000 == 0)
       std::fprintf(stderr, "wakesteer-controller: env %d: measurement %lld came again (its answer was lost): "
                    "the same command sent again (%lld so far)\n", id, static_cast<long long>(m.header.seq),
@@ -363,7 +373,7 @@ class Controller {
     e.status_mode = mode;
     e.status_flags = flags;
     e.status_episode = s.header.episode;
-    lcm_.publish(WAKESTEER_CHANNEL_CTRL_STATUS, &s);
+    bus_.publish(WAKESTEER_CHANNEL_CTRL_STATUS, &s);
   }
 
   // The measured values the core sees. A sensor flagged faulty (status) may carry anything, NaN

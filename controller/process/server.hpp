@@ -50,6 +50,7 @@ struct ControllerOptions {
   double solve_budget_ms = 1000.0;
   bool status_every_step = true;  // --status events: a status only when something happened
   std::string policy_path;
+  std::string key_path;  // --key FILE (default WAKESTEER_KEY_FILE); "": unsigned
   InflowEstimatorConfig estimator;  // mpc-measured, lut: --estimate-* (windows, EMA weight, vanes)
   bool estimate_correction = false; // mpc-estimate: --estimate-correction
   double lut_hysteresis_deg = 1.0;

@@ -21,6 +21,7 @@
 #include "wakesteer_msgs/sim_state_t.hpp"
 #include "wakesteer_msgs/yaw_command_t.hpp"
 #include "wakesteer/farm_spec.hpp"
+#include "wakesteer/signed_lcm.hpp"
 
 // --layout's limit is the messages' array size.
 static_assert(wakesteer::cli::kMaxTurbines == wakesteer_msgs::farm_measurements_t::MAX_TURBINES, "--layout limit");
@@ -78,7 +79,9 @@ struct Env {
 
 class Server {
  public:
-  Server(const SimOptions &o, lcm::LCM &lcm) : o_(o), lcm_(lcm), envs_(o.n_envs) {
+  Server(const SimOptions &o, lcm::LCM &lcm) : o_(o), lcm_(lcm), bus_(lcm, "wakesteer-sim"), envs_(o.n_envs) {
+    std::string why;
+    if (!bus_.use_key(o.key_path, &why)) key_error_ = "--key: " + why;
     for (Env &e : envs_) {
       e.farm = std::make_unique<Farm>(o.farm);
       for (const Failure &f : o.failures) e.farm->add_failure(f, nullptr);  // validated with the options
@@ -86,8 +89,8 @@ class Server {
       e.cmd_valid.assign(e.farm->n_turbines(), 0);
     }
     for (const Failure &f : o.failures) std::fprintf(stderr, "wakesteer-sim: every env: failure %s\n", describe_failure(f).c_str());
-    lcm_.subscribe(WAKESTEER_CHANNEL_SIM_CTRL, &Server::on_control, this)->setQueueCapacity(kLcmQueueCapacity);
-    lcm_.subscribe(WAKESTEER_CHANNEL_YAW_CMD, &Server::on_yaw, this)->setQueueCapacity(kLcmQueueCapacity);
+    bus_.subscribe(WAKESTEER_CHANNEL_SIM_CTRL, &Server::on_control, this)->setQueueCapacity(kLcmQueueCapacity);
+    bus_.subscribe(WAKESTEER_CHANNEL_YAW_CMD, &Server::on_yaw, this)->setQueueCapacity(kLcmQueueCapacity);
   }
 
   void announce() {
@@ -96,6 +99,10 @@ class Server {
   }
 
   int run() {
+    if (!key_error_.empty()) {
+      std::fprintf(stderr, "wakesteer-sim: %s\n", key_error_.c_str());
+      return 2;
+    }
     announce();
     while (!closing_) {
       const int wait_ms = next_wait_ms();
@@ -109,6 +116,7 @@ class Server {
     if (o_.worker)
       std::fprintf(stderr, "wakesteer-sim: envs %d-%d: ignored %ld messages for other workers' envs\n", o_.env_offset,
                    o_.env_offset + static_cast<int>(envs_.size()) - 1, n_others_);
+    bus_.report();
     return 0;
   }
 
@@ -122,6 +130,8 @@ class Server {
  private:
   const SimOptions &o_;
   lcm::LCM &lcm_;
+  wakesteer::SignedLcm bus_;  // every message in and out: signed and verified when there is a key
+  std::string key_error_;     // a refused --key: run() says it and exits 2
   std::vector<Env> envs_;
   bool closing_ = false;
   long n_logged_ = 0;
@@ -182,7 +192,7 @@ class Server {
     s.n_turbines = e ? e->farm->n_turbines() : static_cast<int32_t>(o_.farm.x_m.size());
     s.n_late_cmds = e ? e->n_late : 0;
     s.n_rejected_cmds = e ? e->n_rejected : 0;
-    lcm_.publish(WAKESTEER_CHANNEL_SIM_STATE, &s);
+    bus_.publish(WAKESTEER_CHANNEL_SIM_STATE, &s);
     if (e) {
       e->last_reply = s;
       e->have_last_reply = true;
@@ -199,7 +209,7 @@ class Server {
     truth.wd_deg = in.wd_deg;
     truth.ti = in.ti;
     with_truth = with_truth || o_.truth_every_step || paced();
-    if (with_truth) lcm_.publish(WAKESTEER_CHANNEL_TRUTH, &truth);
+    if (with_truth) bus_.publish(WAKESTEER_CHANNEL_TRUTH, &truth);
     e.last_truth_sent = with_truth;
     const int n = e.farm->n_turbines();
     std::vector<TurbineMeasurement> m(n);
@@ -224,7 +234,7 @@ class Server {
       if (!std::isfinite(m[i].power_w)) status |= M::STATUS_POWER_FAULT;
       meas.status[i] = status;
     }
-    lcm_.publish(WAKESTEER_CHANNEL_MEAS, &meas);
+    bus_.publish(WAKESTEER_CHANNEL_MEAS, &meas);
     e.last_truth = truth;
     e.last_meas = meas;
   }
@@ -259,7 +269,7 @@ class Server {
       }
     e.farm->flow_field(f.nx * f.ny, px.data(), py.data(), f.ws_mps);
     for (int k = 0; k < f.nx * f.ny; ++k) f.ws_mps[k] = std::clamp(f.ws_mps[k], -20.0, 100.0);
-    lcm_.publish(WAKESTEER_CHANNEL_FLOW, &f);
+    bus_.publish(WAKESTEER_CHANNEL_FLOW, &f);
   }
 
   bool episode_over(const Env &e) const { return e.duration_s > 0.0 && e.farm->t_s() >= e.duration_s - 1e-9; }
@@ -342,8 +352,8 @@ class Server {
         e.steps_remaining = 0;
         reply(id, e.ctrl_seq, msg::sim_control_t::CMD_STEP, msg::sim_state_t::STATE_ERROR,
               msg::sim_state_t::ERR_TIMEOUT);
-        if (e.last_truth_sent) lcm_.publish(WAKESTEER_CHANNEL_TRUTH, &e.last_truth);
-        lcm_.publish(WAKESTEER_CHANNEL_MEAS, &e.last_meas);
+        if (e.last_truth_sent) bus_.publish(WAKESTEER_CHANNEL_TRUTH, &e.last_truth);
+        bus_.publish(WAKESTEER_CHANNEL_MEAS, &e.last_meas);
       }
     }
   }
@@ -391,7 +401,7 @@ class Server {
           e.last_reply.ack_seq == c.header.seq) {
         msg::sim_state_t again = e.last_reply;
         again.header.seq = ++e.state_seq;
-        lcm_.publish(WAKESTEER_CHANNEL_SIM_STATE, &again);
+        bus_.publish(WAKESTEER_CHANNEL_SIM_STATE, &again);
       } else {
         ++e.n_rejected;
         log_reject("sim_control_t " + std::to_string(c.header.seq) + " for env " + std::to_string(env_id) +

@@ -4,6 +4,7 @@
 
 #include "wakesteer/cli_parse.hpp"
 #include "wakesteer/farm_spec.hpp"
+#include "wakesteer/signed_lcm.hpp"
 
 namespace sim {
 using wakesteer::cli::to_double;
@@ -43,6 +44,9 @@ const char *sim_usage() {
          "  --trace FILE      per-step CSV trace   --flow FILE  final hub-height flow field CSV\n"
          "LCM:\n"
          "  --envs N          farms served (default 1)   --run-id ID   run id of the messages (0)\n"
+         "  --key FILE        sign every message and take only those signed with this key (32 random\n"
+         "                    bytes, mode 0600; tools/wakesteer keygen FILE); default WAKESTEER_KEY_FILE,\n"
+         "                    unset: unsigned\n"
          "  --env-ids A-B     serve only the env ids A..B (one worker of several; others' ids are ignored)\n"
          "  --mode lockstep|paced   --pace K   paced: K simulated seconds per wall second\n"
          "  --lockstep-timeout S   lockstep: wall time a step waits for its yaw command (10); then the\n"
@@ -58,6 +62,7 @@ bool parse_sim_options(int argc, char **argv, SimOptions *o, std::string *error)
   wakesteer::cli::ArgReader args(argc, argv, error);
   int envs_given = 0;  // --envs N, applied after the loop: --env-ids sets the count too
   std::string turbine_spec, layout_spec;  // resolved after the loop: the layout needs the turbine's D
+  o->key_path = wakesteer::default_key_path();
   while (args.next()) {
     const std::string &arg = args.arg();
     auto value = [&](std::string *v) { return args.value(v); };
@@ -152,6 +157,8 @@ bool parse_sim_options(int argc, char **argv, SimOptions *o, std::string *error)
       o->worker = true;
       o->env_offset = static_cast<int>(lo);
       o->n_envs = static_cast<int>(hi - lo) + 1;
+    } else if (arg == "--key") {
+      if (!value(&o->key_path)) return false;
     } else if (arg == "--run-id") {
       if (!args.integer(&o->run_id, -9000000000000000, 9000000000000000)) return false;
     } else if (arg == "--mode") {

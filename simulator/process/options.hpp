@@ -34,6 +34,7 @@ struct SimOptions {
   int env_offset = 0;
   bool worker = false;
   int64_t run_id = 0;
+  std::string key_path;  // --key FILE (default WAKESTEER_KEY_FILE); "": unsigned
   std::string mode = "lockstep";  // or "paced"
   double pace = 1.0;              // paced: simulated seconds per wall second
   double lockstep_timeout_s = 10.0;

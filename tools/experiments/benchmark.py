@@ -25,6 +25,7 @@ import sys
 import time
 
 from wakesteer.jsonreport import emit, provenance
+from wakesteer import signing
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 BURN_IN_S, DURATION_S = 300.0, 1000.0
@@ -269,7 +270,9 @@ def main(argv=None) -> int:
     ap.add_argument("--render", metavar="JSON", help="run nothing: write --markdown / --readme from this report")
     ap.add_argument("--timeout", type=float, default=1800.0, help="wall seconds an evaluation may take")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    signing.add_key_argument(ap)
     a = ap.parse_args(argv)
+    signing.use_key_argument(ap, a)
     if a.render:
         import json
         report = json.loads(pathlib.Path(a.render).read_text())

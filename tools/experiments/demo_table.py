@@ -17,6 +17,7 @@ import json
 import pathlib
 import sys
 import time
+from wakesteer import signing
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
@@ -149,7 +150,9 @@ def main(argv=None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default=str(REPO / "results" / "demo"), help="output folder (default results/demo)")
     closed_loop.add_farm_arguments(ap)
+    signing.add_key_argument(ap)
     a = ap.parse_args(argv)
+    signing.use_key_argument(ap, a)
     n_turbines = closed_loop.farm_arguments_or_exit(ap, a)
     farm = (a.layout or "row3", a.turbine or "dtu10mw")
     paper_farm = same_farm(farm, ("row3", "dtu10mw"))

@@ -22,6 +22,7 @@ import pathlib
 import sys
 
 from wakesteer.jsonreport import emit
+from wakesteer import signing
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 SHIPPED = {"mpc-policy": "sac-mpc", "rl-policy": "sac-rl"}
@@ -75,7 +76,9 @@ def main(argv=None) -> int:
                     help="use LCM_DEFAULT_URL's port as it is (other experiments may share it)")
     ap.add_argument("--attach", type=int, metavar="RUN_ID",
                     help="drive the simulator and controller of this run id instead of starting them")
+    signing.add_key_argument(ap)
     args = ap.parse_args(argv)
+    signing.use_key_argument(ap, args)
     if args.controller == "fixed" and not args.yaw:
         ap.error("--controller fixed needs --yaw")
     if not (0 < args.ws <= 50 and 0 <= args.ti <= 0.5 and args.burn_in >= 0 and args.duration > 0):

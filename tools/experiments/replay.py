@@ -9,6 +9,9 @@ recorded yaw command waits for the controller's own answer to that measurement, 
 up or is dropped. Then every yaw_command_t must equal the recorded one byte for byte, and every
 controller_status_t too apart from its wall-clock solve times. Prints one JSON line; exit 0 when all
 are identical, 1 when some differ, 2 when the log cannot be replayed (lost messages, no run).
+With a key (--key FILE or WAKESTEER_KEY_FILE) the log's messages are verified with it first: what
+fails (no signature, a bad MAC) is not replayed, and the JSON counts it (log_verification); the
+replay's own messages to the controller are signed with it. A signed log needs its key.
 Must run in an LCM namespace (`tools/wakesteer replay` makes one).
 """
 from __future__ import annotations
@@ -23,25 +26,47 @@ import sys
 import threading
 import time
 
+from wakesteer import signing
 from wakesteer.jsonreport import emit
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 WALL_CLOCK_FIELDS = ("last_solve_time_ms", "max_solve_time_ms")  # controller_status_t, diagnostic only
 
 
-def load(path, lcm, msgs):
-    """(channel, data, decoded or None) of the log's events, and the LOG_INFO annotation."""
+class UnverifiedLog(ValueError):
+    """A signed log without its key."""
+
+
+def looks_signed(data: bytes) -> bool:
+    n = len(data)
+    return n >= signing.TRAILER_BYTES and data[n - signing.TRAILER_BYTES:n - signing.TRAILER_BYTES + 4] == signing.MAGIC
+
+
+def load(path, lcm, msgs, sig=None):
+    """(channel, data, decoded or None) of the log's events, the LOG_INFO annotation and the
+    verification's counts. With sig (signing.Signing) every message's MAC is checked and its
+    signature taken off; one that fails is left out, as a controller would have dropped it."""
     from wakesteer.trainer.lcmlog import LOG_INFO
     from wakesteer.trainer.protocol import MessageCheck
     checks = {ch: MessageCheck(getattr(msgs, name)) for name, ch in msgs.channels.BY_TYPE.items()}
-    events, info = [], None
+    events, info, verdicts = [], None, {"ok": 0, "no_signature": 0, "bad_mac": 0}
     for ev in lcm.EventLog(str(path), "r"):
+        data = ev.data
         if ev.channel == LOG_INFO and info is None:
-            info = json.loads(ev.data)
-        elif ev.channel in checks:  # a malformed message (None) is still sent, as the controller got it
-            check = checks[ev.channel]
-            events.append((ev.channel, ev.data, check.decode(ev.data) if check.check(ev.data, None) is None else None))
-    return events, info
+            info = json.loads(data)
+            continue
+        if ev.channel not in checks:
+            continue
+        if sig is not None and sig.signing:
+            data, verdict = sig.check_recorded(ev.channel, data)
+            verdicts[verdict or "ok"] += 1
+            if data is None:
+                continue
+        elif looks_signed(data) and len(data) == checks[ev.channel].size + signing.TRAILER_BYTES:
+            raise UnverifiedLog(f"{path}: its messages are signed: give its key (--key FILE or {signing.KEY_ENV})")
+        check = checks[ev.channel]  # a malformed message (None) is still sent, as the controller got it
+        events.append((ev.channel, data, check.decode(data) if check.check(data, None) is None else None))
+    return events, info, verdicts
 
 
 def gaps(events, channel, run_id):
@@ -76,9 +101,20 @@ def main(argv=None) -> int:
     ap.add_argument("--controller-command", metavar="CMD",
                     help="the controller to replay into, as a command line (default: the build's wakesteer-controller), "
                          "e.g. 'qemu-aarch64 -L / build-aarch64/controller/process/wakesteer-controller'")
+    signing.add_key_argument(ap)
     args, ctrl_args = ap.parse_known_args(argv)
+    signing.use_key_argument(ap, args)
     ctrl_args = [a for a in ctrl_args if a != "--"]
-    events, info = load(args.log, lcm, msgs)
+    sig = signing.Signing(None, "wakesteer replay")
+    try:
+        events, info, verdicts = load(args.log, lcm, msgs, sig)
+    except UnverifiedLog as e:
+        print(f"wakesteer replay: {e}", file=sys.stderr)
+        return 2
+    if sig.signing and not verdicts["ok"]:
+        print(f"wakesteer replay: no message of {args.log} verifies with the key {sig.key_file} {verdicts}",
+              file=sys.stderr)
+        return 2
     run_id = args.run_id if args.run_id is not None else (info or {}).get("run_id")
     if run_id is None:
         runs = {m.header.run_id for ch, _, m in events if ch == channels.YAW_CMD and m is not None}
@@ -108,7 +144,6 @@ def main(argv=None) -> int:
 
     url = private_lcm_url()
     bus = ProtocolClient(url, run_id, what="wakesteer replay")  # the replayed controller's answers, bad ones dropped
-    lc = bus.lc
     got = {channels.YAW_CMD: {}, channels.CTRL_STATUS: {}}
     answered = set()  # (env, meas_seq) the controller answered
 
@@ -141,7 +176,7 @@ def main(argv=None) -> int:
         return until()
     try:
         for _ in range(80):  # until the controller is subscribed to everything
-            lc.publish(channels.MEAS, b"wakesteer replay probe")
+            bus.publish(channels.MEAS, b"wakesteer replay probe")
             if subscribed.wait(0.25) or proc.poll() is not None:
                 break
         if not subscribed.is_set():
@@ -150,7 +185,7 @@ def main(argv=None) -> int:
         stuck = None
         for ch, data, m in events:
             if ch in inputs and (m is None or mine(m)):
-                lc.publish(ch, data)
+                bus.publish(ch, data)
             elif ch == channels.YAW_CMD and mine(m):
                 key = (m.header.env_id, m.meas_seq)
                 if not pump(lambda: key in answered, args.answer_timeout):
@@ -174,7 +209,7 @@ def main(argv=None) -> int:
             setattr(m, f, 0.0)
         return m.encode()
     result = {"log": str(args.log), "run_id": run_id, "controller": controller, "controller_args": ctrl_args,
-              "stuck_at": stuck}
+              "stuck_at": stuck, "signed": sig.signing, "log_verification": verdicts if sig.signing else None}
     first = None
     for ch, key in ((channels.YAW_CMD, "commands"), (channels.CTRL_STATUS, "statuses")):
         want, have = recorded[ch], got[ch]

@@ -47,6 +47,7 @@ from wakesteer.trainer.simbus import die_with_parent
 
 import results_doc  # noqa: E402  (tools/experiments/results_doc.py, beside this script)
 import selection  # noqa: E402  (tools/experiments/selection.py, beside this script)
+from wakesteer import signing
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
@@ -483,7 +484,9 @@ def main(argv=None) -> int:
                     help="trainings at once, each in its own process (default 1: one after the other, in this one)")
     from wakesteer.trainer import closed_loop
     closed_loop.add_farm_arguments(ap, solve_budget=False)
+    signing.add_key_argument(ap)
     a = ap.parse_args(argv)
+    signing.use_key_argument(ap, a)
     if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
         ap.error("no private LCM URL: run it as `tools/wakesteer reproduce`")
     try:

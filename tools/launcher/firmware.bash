@@ -17,6 +17,7 @@ FIRMWARE_REQUIREMENTS=(
   "libglib2.0-dev:arm64 file:/usr/lib/aarch64-linux-gnu/pkgconfig/glib-2.0.pc file:/usr/lib/aarch64-linux-gnu/pkgconfig/gthread-2.0.pc"
   "libc6-dev:arm64 file:/lib/ld-linux-aarch64.so.1 file:/usr/lib/aarch64-linux-gnu/libc.so"
   "libstdc++6:arm64 file:/usr/lib/aarch64-linux-gnu/libstdc++.so.6"   # at run time, under qemu-aarch64 -L /
+  "libsodium-dev:arm64 file:/usr/lib/aarch64-linux-gnu/pkgconfig/libsodium.pc"   # the messages' signatures
 )
 
 firmware_toolchain_present() {

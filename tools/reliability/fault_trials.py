@@ -44,6 +44,7 @@ import time
 
 from wakesteer import paths
 from wakesteer_msgs import controller_status_t, yaw_command_t
+from wakesteer import signing
 
 HOLD = yaw_command_t.MODE_HOLD                          # the controller's safe hold (all valid = 0)
 INFLOW_STALE = controller_status_t.FALLBACK_INFLOW_STALE  # decided without a fresh inflow estimate
@@ -630,7 +631,9 @@ def main(argv=None) -> int:
     ap.add_argument("--trial-seed", type=int, default=1, help=argparse.SUPPRESS)
     ap.add_argument("--env-client", type=int, metavar="RUN_ID", help=argparse.SUPPRESS)
     ap.add_argument("--steps", type=int, default=1, help=argparse.SUPPRESS)
+    signing.add_key_argument(ap)
     a = ap.parse_args(argv)
+    signing.use_key_argument(ap, a)
     if a.env_client is not None:
         return env_client(a.env_client, a.steps, a.trial_seed)
     if a.one:

@@ -18,6 +18,7 @@ import sys
 import time
 
 from wakesteer.jsonreport import emit
+from wakesteer import signing
 
 
 
@@ -107,7 +108,9 @@ def main(argv=None) -> int:
     ap.add_argument("--wd", type=float, default=270.0, help="wind direction [deg] (default 270)")
     ap.add_argument("--find-max", action="store_true", help="double the pace until a deadline is missed")
     ap.add_argument("--json", help="write the report here (it is printed as well)")
+    signing.add_key_argument(ap)
     args = ap.parse_args(argv)
+    signing.use_key_argument(ap, args)
     if not (0.1 <= args.pace <= 1e5 and 1 <= args.steps <= 10 ** 6):
         ap.error("--pace in [0.1, 1e5], --steps in [1, 1e6]")
     url = os.environ.get("LCM_DEFAULT_URL", "")

@@ -30,6 +30,7 @@ import time
 import hil
 
 from wakesteer.jsonreport import emit
+from wakesteer import signing
 
 DEFAULT_BOUNDS = {"max_rss_growth_kb": 1024.0, "max_latency_drift_ms": 1.0, "max_p99_drift_ms": 2.0,
                   "max_clock_drift_ms": 5.0}
@@ -162,7 +163,9 @@ def main(argv=None) -> int:
         ap.add_argument("--" + key.replace("_", "-"), type=float, default=DEFAULT_BOUNDS[key],
                         help=f"{what} (default {DEFAULT_BOUNDS[key]:g})")
     ap.add_argument("--json", help="write the report here (it is printed as well)")
+    signing.add_key_argument(ap)
     a = ap.parse_args(argv)
+    signing.use_key_argument(ap, a)
     if not 10 <= a.cycles <= 10 ** 7:
         ap.error("--cycles must be in [10, 1e7]")
     if a.pace is not None and not 0.1 <= a.pace <= 1e5:
