@@ -29,3 +29,7 @@ endif()
 add_library(wakesteer-qemu-insn MODULE firmware/insn_count.c)
 set_target_properties(wakesteer-qemu-insn PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
 wakesteer_strict(wakesteer-qemu-insn)
+
+add_executable(wakesteer-bench-sign bench/bench_sign.cpp)
+target_link_libraries(wakesteer-bench-sign PRIVATE wakesteer_signing wakesteer_lcm_cpp)
+wakesteer_strict(wakesteer-bench-sign)

@@ -26,6 +26,7 @@ _BUILD_TREE_PATHS = {
     "wakesteer-bench-wake": "tools/wakesteer-bench-wake",
     "wakesteer-bench-sim": "tools/wakesteer-bench-sim",
     "wakesteer-bench-mpc": "tools/wakesteer-bench-mpc",
+    "wakesteer-bench-sign": "tools/wakesteer-bench-sign",
     "wakesteer-mpc-cost": "tools/wakesteer-mpc-cost",
     "wakesteer-steady-yaw": "tools/wakesteer-steady-yaw",
 }

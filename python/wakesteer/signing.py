@@ -219,8 +219,8 @@ def main(argv=None) -> int:
     import argparse
     ap = argparse.ArgumentParser(prog="wakesteer keygen", description="Write a new signing key (32 random "
                                  "bytes, mode 0600) to FILE; an existing FILE is left alone.")
-    ap.add_argument("command", choices=["keygen"])
-    ap.add_argument("file")
+    ap.add_argument("command", choices=["keygen"], help="keygen: write a new key")
+    ap.add_argument("file", help="the key file to write (mode 0600)")
     a = ap.parse_args(argv)
     try:
         keygen(a.file)
