@@ -93,8 +93,8 @@ int main(int argc, char **argv) {
     ty.cost = measure(ty.channel, ty.bytes, n);
     if (t < 4) cycle_us += ty.cost.sign_us + ty.cost.verify_us;  // the cycle's four messages
     char line[256];
-    std::snprintf(line, sizeof line, "%s\"%s\": {\"bytes\": %d, \"sign_us\": %.3f, \"verify_us\": %.3f}",
-                  t ? ", " : "", ty.name, ty.bytes, ty.cost.sign_us, ty.cost.verify_us);
+    std::snprintf(line, sizeof line, "%s\"%s\": {\"bytes\": %d, \"sign_us\": %.3f, \"verify_us\": %.3f}", t ? ", " : "",
+                  ty.name, ty.bytes, ty.cost.sign_us, ty.cost.verify_us);
     out += line;
   }
   char tail[256];
