@@ -16,6 +16,8 @@ its own port (derived from the pid and an instance counter; share_url=True: lcm_
 random run id, so envs in parallel never cross-talk, and passes that URL to the processes it starts.
 The protocol (commands, replies, retransmission, handshake) is protocol.ProtocolClient's; a
 malformed, wrong-fingerprint or other run's message is counted in env.bad_messages and dropped.
+key_file (default WAKESTEER_KEY_FILE; wakesteer.signing): every message of the env and of the
+processes it starts is signed with it and verified first; what fails is counted there too.
 
 One agent step (all envs batched: every env's input and STEP command first, then all replies):
   * the decision measurement is the last measurement of the previous step (after reset: the last
