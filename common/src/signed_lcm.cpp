@@ -26,8 +26,11 @@ SignedLcm::~SignedLcm() = default;
 
 bool SignedLcm::use_key(const std::string &path, std::string *why) {
   if (path.empty()) {
-    std::fprintf(stderr, "%s: unsigned: no --key or WAKESTEER_KEY_FILE, messages are neither signed nor verified\n",
-                 who_);
+    static bool said = false;  // once a process, however many buses it makes (the fuzz rig makes many)
+    if (!said)
+      std::fprintf(stderr, "%s: unsigned: no --key or WAKESTEER_KEY_FILE, messages are neither signed nor verified\n",
+                   who_);
+    said = true;
     signing_ = false;
     return true;
   }
