@@ -5,6 +5,7 @@ import os
 import stat
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -124,3 +125,68 @@ def test_unsigned_is_said_once():
                           env={k: v for k, v in os.environ.items() if k != signing.KEY_ENV})
     assert proc.stderr.strip().splitlines() == [
         "a: unsigned: no --key or WAKESTEER_KEY_FILE, messages are neither signed nor verified"]
+
+
+def _estimate(meas_seq: int, wd_deg: float, seq: int):
+    from wakesteer_msgs import header_t, inflow_estimate_t
+    e = inflow_estimate_t()
+    e.header = header_t()
+    e.header.run_id, e.header.env_id, e.header.episode, e.header.seq, e.header.t_s = 77, 0, 1, seq, 5.0 * meas_seq
+    e.meas_seq, e.source, e.ws_mps, e.wd_deg, e.ti = meas_seq, inflow_estimate_t.SOURCE_TRAINER, 10.0, wd_deg, 0.07
+    return e.encode()
+
+
+def test_a_signed_controller_never_acts_on_a_forged_estimate(tmp_path):
+    """mpc-estimate waits for the trainer's estimate of a decision's measurement. Estimates signed
+    with another key, unsigned ones and a replay of a real one are dropped before decoding: the
+    decision goes ahead without them after --input-timeout (flagged, as for a dead trainer), and the
+    real estimate of the next decision is taken."""
+    if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
+        pytest.skip("needs the private LCM namespace of `tools/wakesteer test`")
+    import select
+
+    import lcm
+    from test_controller_lcm import _meas
+    from wakesteer_msgs import channels, controller_status_t
+    key = _key(tmp_path)
+    url = "udpm://239.255.76.67:7931?ttl=0"
+    ours, forger = signing.Signing(str(key)), signing.Signer(os.urandom(32))
+    lc, statuses = lcm.LCM(url), []
+
+    def on_status(_channel, data):
+        payload, verdict = ours.verify(channels.CTRL_STATUS, data)
+        if verdict is None:
+            statuses.append(controller_status_t.decode(payload))
+    lc.subscribe(channels.CTRL_STATUS, on_status)
+    proc = subprocess.Popen([str(BUILD_DIR / "controller" / "process" / "wakesteer-controller"), "--mode",
+                             "mpc-estimate", "--run-id", "77", "--input-timeout", "0.5", "--key", str(key)],
+                            env=dict(os.environ, LCM_DEFAULT_URL=url), stderr=subprocess.PIPE, text=True)
+
+    def pump(until, timeout_s=10.0):
+        end = time.time() + timeout_s
+        while time.time() < end and not until():
+            if select.select([lc.fileno()], [], [], 0.05)[0]:
+                lc.handle()
+        return until()
+    try:
+        time.sleep(0.5)
+        lc.publish(channels.MEAS, ours.sign(channels.MEAS, _meas(1).encode()))
+        real = ours.sign(channels.INFLOW_EST, _estimate(1, 250.0, 1))
+        lc.publish(channels.INFLOW_EST, forger.sign(channels.INFLOW_EST, _estimate(1, 200.0, 1)))
+        lc.publish(channels.INFLOW_EST, _estimate(1, 210.0, 2))
+        assert pump(lambda: statuses)  # decided without them, after the input timeout
+        first = statuses[-1]
+        assert first.fallback_flags & controller_status_t.FALLBACK_INFLOW_STALE and first.n_rejected_inflow == 0
+        assert first.mpc_wd_deg not in (200.0, 210.0)
+        for seq in range(2, 13):  # no decision due: answered without an estimate
+            lc.publish(channels.MEAS, ours.sign(channels.MEAS, _meas(seq).encode()))
+        lc.publish(channels.INFLOW_EST, ours.sign(channels.INFLOW_EST, _estimate(13, 262.0, 3)))
+        lc.publish(channels.INFLOW_EST, real)  # signed with the key before that one: a replay now
+        lc.publish(channels.MEAS, ours.sign(channels.MEAS, _meas(13).encode()))  # t = 65 s: the next decision
+        assert pump(lambda: any(s.mpc_wd_deg == 262.0 for s in statuses))
+    finally:
+        proc.terminate()
+        _, err = proc.communicate(timeout=10)
+    checks = [ln for ln in err.splitlines() if "signature checks" in ln]
+    assert checks and '"WAKESTEER_INFLOW_EST": {"ok": 1, "no_signature": 1, "bad_mac": 1, "replayed": 1' in checks[-1], \
+        err[-2000:]

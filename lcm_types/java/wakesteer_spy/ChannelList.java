@@ -25,7 +25,7 @@ import lcm.spy.LCMTypeDatabase;
  */
 public final class ChannelList implements LCMSubscriber {
     private static final class Channel {
-        long messages, decoded, failed, fingerprint;
+        long messages, decoded, failed, fingerprint, signed;
         String type;      // null: no class on the CLASSPATH has this fingerprint
         String lastError;
     }
@@ -35,12 +35,25 @@ public final class ChannelList implements LCMSubscriber {
 
     private ChannelList(LCMTypeDatabase types) { this.types = types; }
 
+    // A signed message ends in the 32-byte trailer of wakesteer/signing.h ("WSG1", sender, stamp,
+    // MAC): the listing has no key, so it counts and takes off the trailer, and decodes the rest.
+    private static final int TRAILER_BYTES = 32;
+
+    private static boolean signed(byte[] b) {
+        int t = b.length - TRAILER_BYTES;
+        return t >= 8 && b[t] == 'W' && b[t + 1] == 'S' && b[t + 2] == 'G' && b[t + 3] == '1';
+    }
+
     @Override
     public synchronized void messageReceived(LCM lcm, String name, LCMDataInputStream ins) {
         Channel c = channels.computeIfAbsent(name, k -> new Channel());
         c.messages++;
         byte[] bytes = Arrays.copyOfRange(ins.getBuffer(), ins.getBufferOffset(),
                                           ins.getBufferOffset() + ins.available());
+        if (signed(bytes)) {
+            c.signed++;
+            bytes = Arrays.copyOf(bytes, bytes.length - TRAILER_BYTES);
+        }
         if (bytes.length < 8) { c.failed++; c.lastError = "shorter than a fingerprint"; return; }
         c.fingerprint = ByteBuffer.wrap(bytes).getLong();  // big-endian, as LCM writes it
         Class<?> cls = types.getClassByFingerprint(c.fingerprint);
@@ -79,8 +92,8 @@ public final class ChannelList implements LCMSubscriber {
         for (Map.Entry<String, Channel> e : channels.entrySet()) {
             Channel c = e.getValue();
             out.printf("{\"channel\": %s, \"messages\": %d, \"type\": %s, \"fingerprint\": \"%016x\", "
-                       + "\"decoded\": %d, \"failed\": %d, \"error\": %s}%n", quote(e.getKey()), c.messages,
-                       quote(c.type), c.fingerprint, c.decoded, c.failed, quote(c.lastError));
+                       + "\"decoded\": %d, \"failed\": %d, \"signed\": %d, \"error\": %s}%n", quote(e.getKey()),
+                       c.messages, quote(c.type), c.fingerprint, c.decoded, c.failed, c.signed, quote(c.lastError));
         }
         out.flush();
         return !channels.isEmpty();
