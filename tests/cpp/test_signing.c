@@ -1,7 +1,8 @@
 /* common/include/wakesteer/signing.h: a signed message passes once and only once, on its own
  * channel, with its own key; a changed byte, another key, no trailer, a repeat, an older stamp and a
- * recording older than the receiver are each refused and counted under their verdict; the key file
- * rules; and signing and verifying allocate nothing. */
+ * recording older than the receiver are each refused and counted under their verdict; 10^5 random
+ * byte strings and bit flips never pass; the key file rules; and signing and verifying allocate
+ * nothing. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -84,6 +85,35 @@ static void test_recordings_and_many_senders(void) {
   CHECK(taken_again == 0); /* forgotten senders' old messages stay refused */
 }
 
+/* 10^5 random byte strings and single-bit flips of a signed message: none passes. */
+static void test_garbage_never_passes(void) {
+  const ws_sign_key_t key = key_of(5);
+  ws_signer_t signer;
+  ws_signer_init(&signer, &key);
+  ws_sign_guard_t guard;
+  ws_sign_guard_init(&guard, ws_sign_now_us());
+  uint8_t good[256], buf[256];
+  const size_t n = signed_message(&signer, "C", good, sizeof good);
+  uint32_t state = 12345u;
+  size_t payload = 0;
+  int passed = 0;
+  for (int i = 0; i < 100000; ++i) {
+    state = state * 1664525u + 1013904223u; /* a plain LCG: reproducible inputs */
+    size_t len;
+    if (i % 2) {
+      len = state % sizeof buf;
+      for (size_t k = 0; k < len; ++k) buf[k] = (uint8_t)((state >> (k % 24)) ^ (uint32_t)(k * 131u));
+    } else {
+      memcpy(buf, good, n);
+      len = n;
+      buf[(state >> 8) % n] ^= (uint8_t)(1u << (state % 8));
+    }
+    passed += ws_verify(&key, &guard, "C", buf, len, &payload) == WS_SIGN_OK;
+  }
+  CHECK(passed == 0);
+  CHECK(guard.counts[WS_SIGN_OK] == 0);
+}
+
 static void test_no_allocation(void) {
   const ws_sign_key_t key = key_of(4);
   ws_signer_t signer;
@@ -145,6 +175,7 @@ static void test_key_files(void) {
 int main(void) {
   test_verdicts();
   test_recordings_and_many_senders();
+  test_garbage_never_passes();
   test_no_allocation();
   test_key_files();
   return TEST_RESULT();
