@@ -144,14 +144,15 @@ class ProtocolClient:
         for all handlers of the channel; the rest is counted and dropped. Returns the handler,
         the token unsubscribe() takes."""
         if channel not in self._subs:
-            check, handlers = MessageCheck(msg_type), []
+            check, handlers, signed = MessageCheck(msg_type), [], self.signing.signing
 
             def on_message(_channel, data, check=check, handlers=handlers):
                 if not handlers:  # unsubscribed: the LCM subscription stays (below), nothing is decoded
                     return
-                data = self.verified(channel, data)
-                if data is None:
-                    return
+                if signed:
+                    data = self.verified(channel, data)
+                    if data is None:
+                        return
                 bad = check.check(data, self.run_id)
                 msg = check.decode(data) if bad is None else None
                 if msg is None:
@@ -170,8 +171,11 @@ class ProtocolClient:
     def subscribe_raw(self, channel: str, handler: Callable) -> Callable:
         """handler(data) reads the bytes itself (the env's hot path: one struct call a message)
         and returns None when it took the message, else the BAD_KINDS name it was dropped as."""
+        signed = self.signing.signing  # unsigned: the hot path as it was
+
         def on_message(_channel, data):
-            data = self.verified(channel, data)
+            if signed:
+                data = self.verified(channel, data)
             bad = "" if data is None else handler(data)
             if bad:
                 self.bad.count(channel, bad)

@@ -190,3 +190,31 @@ def test_a_signed_controller_never_acts_on_a_forged_estimate(tmp_path):
     checks = [ln for ln in err.splitlines() if "signature checks" in ln]
     assert checks and '"WAKESTEER_INFLOW_EST": {"ok": 1, "no_signature": 1, "bad_mac": 1, "replayed": 1' in checks[-1], \
         err[-2000:]
+
+
+def test_the_env_signs_with_its_key_file(tmp_path):
+    """WakeFarmVecEnv(key_file=...): the env's client and the processes it starts sign and verify
+    with it; the same random agent's steps give the unsigned env's rewards bit for bit."""
+    if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
+        pytest.skip("needs the private LCM namespace of `tools/wakesteer test`")
+    import numpy as np
+
+    from wakesteer.trainer.env import WakeFarmVecEnv
+    key = _key(tmp_path)
+    rewards = {}
+    for name, key_file in (("unsigned", None), ("signed", str(key))):
+        env = WakeFarmVecEnv(1, "sac-mpc", reset_options={"sim_seed": 4}, input_timeout_s=3.0, timeout_s=60.0,
+                             key_file=key_file)
+        try:
+            assert env._bus.signing.signing == (key_file is not None)
+            env.reset(seed=7)
+            env.action_space.seed(3)
+            rewards[name] = [env.step(env.action_space.sample())[1].tolist() for _ in range(2)]
+            # nothing the processes sent failed the client's check: they signed with the env's key
+            assert not env.bad_messages.dropped(), env.bad_messages.as_dict()
+            for _, proc, _ in env._procs:
+                environ = open(f"/proc/{proc.pid}/environ", "rb").read().split(b"\0")
+                assert (f"WAKESTEER_KEY_FILE={key}".encode() in environ) == (key_file is not None)
+        finally:
+            env.close()
+    assert np.array_equal(rewards["signed"], rewards["unsigned"])
