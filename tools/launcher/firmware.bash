@@ -121,6 +121,7 @@ cmd_firmware() {
       firmware_build >&2
       python_env
       export WAKESTEER_FIRMWARE_BUILD_DIR="$FIRMWARE_DIR"
+      [ "$sub" != hil ] || with_run_key  # signed, as the native hil (the aarch64 controller verifies too)
       run_in_netns "$VENV_DIR/bin/python" "$REPO_ROOT/tools/firmware/$(firmware_script "$sub")" "$@" ;;
     fault-trials)
       case "${1:-}" in
