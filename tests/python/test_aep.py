@@ -123,7 +123,8 @@ def test_the_help_names_every_flag():
     assert proc.returncode == 0
     for flag in ("--mode", "--layout", "--turbine", "--wind-rose", "--model", "--ti", "--lut", "--lut-out",
                  "--no-optimal", "--bound", "--min-gain", "--above-rated", "--sectors", "--workers", "--progress", "--json",
-                 "--controllers", "--speeds", "--seeds", "--burn-in", "--duration", "--out", "--stop-after", "--no-progress"):
+                 "--controllers", "--speeds", "--seeds", "--burn-in", "--duration", "--out", "--stop-after", "--no-progress",
+                 "--engine", "--ray-address", "--ray-cpus", "--sectors-per-task", "--ray-retries"):
         assert flag in proc.stdout, flag
 
 

@@ -18,7 +18,7 @@ def _dispatched_commands():
 
 
 COMMANDS = _dispatched_commands()
-BENCHMARKS = ["wake", "sim", "mpc", "train"]
+BENCHMARKS = ["wake", "sim", "mpc", "train", "aep-ray"]
 
 
 def run(*args, env=None, timeout=300):

@@ -16,7 +16,8 @@ date). A bad rose, farm, table or flag is one line naming it, exit 2.
 
 --mode dynamic: each controller in closed loop over a sampling of the rose and turbulence fields,
 resumable, with 95 % intervals (aep_dynamic.py; its flags: the group "--mode dynamic"). Runs in an LCM namespace
-(tools/wakesteer aep makes one).
+(tools/wakesteer aep makes one). With --engine ray (or --ray-address) each run is a Ray task, on a
+local Ray or a cluster, in a namespace of its own on the node that runs it (aep_ray.py).
 """
 from __future__ import annotations
 
@@ -86,6 +87,23 @@ def parse(argv):
                    help="the campaign's folder: runs.jsonl (resumed from), result.json, uplift_polar.png")
     d.add_argument("--stop-after", type=int, default=None, help="stop after this many new runs (a resume test)")
     d.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r = ap.add_argument_group("--mode dynamic on Ray (pip install '.[cluster]')")
+    r.add_argument("--engine", choices=["serial", "ray"], default=None,
+                   help="serial (default): the runs one after another in this process; ray: each run a Ray task "
+                        "with its own simulator and controller in a network namespace of its own, on whichever "
+                        "node takes it; the result is the same bit for bit (aep_ray.py)")
+    r.add_argument("--ray-address", metavar="ADDR",
+                   help="join the Ray cluster whose head is at ADDR (HOST:PORT of `ray start --head --port=PORT`, "
+                        "ray://HOST:PORT, or auto); implies --engine ray; default: a local Ray of --ray-cpus CPUs")
+    r.add_argument("--ray-cpus", type=int, metavar="N",
+                   help="the CPUs of the local Ray (runs at once; default: the CPUs this process may use); "
+                        "not with --ray-address, whose nodes say their own (ray start --num-cpus)")
+    r.add_argument("--sectors-per-task", type=int, metavar="K",
+                   help="split each run into tasks of K sectors, each its own simulator and controller (more "
+                        "tasks than runs for a large cluster; the same result); default: a run is one task")
+    r.add_argument("--ray-retries", type=int, default=3, metavar="N",
+                   help="a run whose worker died (killed, node lost) is run again up to N times (3); a run "
+                        "that fails by itself (a refused farm, a timeout) is not")
     a = ap.parse_args(argv)
     if a.mode == "dynamic":
         try:
@@ -97,6 +115,7 @@ def parse(argv):
         if not (a.controllers and a.speeds and a.seeds and all(v > 0 for v in a.speeds) and a.duration > 0
                 and a.burn_in >= 0 and len(set(a.seeds)) == len(a.seeds)):
             ap.error("--mode dynamic: controllers, positive --speeds, distinct --seeds, --duration > 0, --burn-in >= 0")
+    check_engine(ap, a)
     if a.workers is not None and not 1 <= a.workers <= 64:
         ap.error("--workers must be in [1, 64]")
     if not 1 <= a.sectors <= 360:
@@ -108,6 +127,24 @@ def parse(argv):
     if a.lut and a.lut_out:
         ap.error("--lut-out writes the table built without --lut; give one of them")
     return a
+
+
+def check_engine(ap, a) -> None:
+    """--engine and the --ray-* flags: Ray for the dynamic campaign only, its flags consistent."""
+    if a.engine is None:
+        a.engine = "ray" if a.ray_address else "serial"
+    if a.engine == "ray" and a.mode != "dynamic":
+        ap.error("--engine ray / --ray-address: --mode dynamic only (the steady AEP takes seconds: --workers)")
+    if a.engine == "serial" and (a.ray_address or a.ray_cpus is not None):
+        ap.error("--ray-address / --ray-cpus need --engine ray")
+    if a.ray_address is not None and a.ray_cpus is not None:
+        ap.error("--ray-cpus sizes a local Ray; a cluster's nodes give their own (ray start --num-cpus)")
+    if a.sectors_per_task is not None and (a.engine != "ray" or not 1 <= a.sectors_per_task <= a.sectors):
+        ap.error("--sectors-per-task: --engine ray only, in [1, --sectors]")
+    if a.ray_cpus is not None and not 1 <= a.ray_cpus <= 1024:
+        ap.error("--ray-cpus must be in [1, 1024]")
+    if not 0 <= a.ray_retries <= 100:
+        ap.error("--ray-retries must be in [0, 100]")
 
 
 def load_inputs(a):

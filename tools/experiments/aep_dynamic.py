@@ -117,14 +117,23 @@ def policy_of(controller: str):
     return str(lut_tool.REPO / "models" / SHIPPED_POLICIES[controller] / "policy.bin")
 
 
-def run_one(a, controller, ws, seed, wds, ti):
-    from wakesteer.trainer import closed_loop
-    r = closed_loop.run_cases(controller, wds, ws_mps=ws, ti=ti, seed=seed, burn_in_s=a.burn_in,
-                              duration_s=a.duration, model=a.model, layout=a.layout, turbine=a.turbine,
-                              lut=a.lut if controller == "lut" else None, policy=policy_of(controller),
-                              tool="wakesteer aep")
+def run_kwargs(a, controller, ws, seed, wds, ti) -> dict:
+    """run_cases' arguments of one run: the same whichever engine runs it."""
+    return {"controller": controller, "wds_deg": list(wds), "ws_mps": ws, "ti": ti, "seed": seed,
+            "burn_in_s": a.burn_in, "duration_s": a.duration, "model": a.model, "layout": a.layout,
+            "turbine": a.turbine, "lut": a.lut if controller == "lut" else None, "policy": policy_of(controller),
+            "tool": "wakesteer aep"}
+
+
+def run_record(controller, ws, seed, r) -> dict:
+    """A line of runs.jsonl from run_cases' result."""
     return {"controller": controller, "ws_mps": ws, "seed": seed,
             "farm_power_w": [c["mean_farm_power_w"] for c in r["cases"]], "wall_s": r["wall_s"]}
+
+
+def run_one(a, controller, ws, seed, wds, ti):
+    from wakesteer.trainer import closed_loop
+    return run_record(controller, ws, seed, closed_loop.run_cases(**run_kwargs(a, controller, ws, seed, wds, ti)))
 
 
 def summarise(a, done, prob, wds, speeds):
@@ -213,14 +222,22 @@ def run(a) -> dict:
     todo = [(c, ws, s) for s in a.seeds for ws in speeds for c in a.controllers if (c, ws, s) not in done]
     t0 = time.perf_counter()
     with tqdm(total=len(todo), desc="aep dynamic", unit="run", file=sys.stderr, disable=a.no_progress) as bar:
-        for n, (c, ws, s) in enumerate(todo):
-            if a.stop_after is not None and n >= a.stop_after:
-                raise SystemExit(f"aep: stopped after {n} runs (--stop-after); run again to resume")
-            r = run_one(a, c, ws, s, wds, ti)
+        def record(key, r):  # appended as it finishes: what a resume starts from
             with runs_path.open("a") as f:
                 f.write(json.dumps(r) + "\n")
-            done[(c, ws, s)] = r
+            done[key] = r
             bar.update(1)
+        if a.engine == "ray":
+            import aep_ray
+            engine = aep_ray.run(a, todo, wds, ti, record)
+        else:
+            engine = {"engine": "serial"}
+            for n, (c, ws, s) in enumerate(todo):
+                if a.stop_after is not None and n >= a.stop_after:
+                    break
+                record((c, ws, s), run_one(a, c, ws, s, wds, ti))
+        if a.stop_after is not None and len(todo) > a.stop_after:
+            raise SystemExit(f"aep: stopped after {a.stop_after} runs (--stop-after); run again to resume")
     summary = summarise(a, done, prob, wds, speeds)
     polar_figure(out_dir / "uplift_polar.png", wds, summary)
     result = {
@@ -231,6 +248,7 @@ def run(a) -> dict:
                      "sampling_error_note": "in the steady model (libwake): the sampled cells against the full rose"},
         "ti": ti, "seeds": a.seeds, "burn_in_s": a.burn_in, "duration_s": a.duration, "lut": a.lut,
         "controllers": summary, "runs": len(done), "wall_s_this_invocation": round(time.perf_counter() - t0, 1),
+        "engine": engine,
         "run_wall_s_total": round(sum(r["wall_s"] for r in done.values()), 1),
         "provenance": {"command": "tools/wakesteer aep " + " ".join(a.argv), "git_revision": a.git_revision,
                        "cpu_model": lut_tool.cpu_model(),
