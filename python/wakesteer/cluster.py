@@ -11,9 +11,13 @@ from __future__ import annotations
 
 import os
 import socket
+import sys
+import threading
 from typing import Callable, Iterable, Mapping, Optional
 
 ADDRESS_PROBE_TIMEOUT_S = 5.0
+# ray.init waits for ever on a port where something other than Ray answers
+CONNECT_TIMEOUT_S = float(os.environ.get("WAKESTEER_RAY_CONNECT_TIMEOUT_S", "60"))
 TASK_CPUS = 1  # a run's driver, simulator and controller take turns (lockstep): one CPU between them
 
 
@@ -49,21 +53,36 @@ def check_address(address: str) -> None:
                            "for a local Ray") from None
 
 
-def start(address: Optional[str] = None, num_cpus: Optional[int] = None) -> dict:
+def _exit_unless_joined(joined: threading.Event, address: str, tool: str) -> None:
+    """A watchdog: one line and exit 2 when ray.init has not joined within CONNECT_TIMEOUT_S
+    (it cannot be interrupted from Python)."""
+    if not joined.wait(CONNECT_TIMEOUT_S):
+        sys.stderr.write(f"{tool}: --ray-address {address}: no Ray cluster joined within {CONNECT_TIMEOUT_S:g} s "
+                         "(is it a Ray head's port, `ray start --head --port`? the same Ray version?)\n")
+        sys.stderr.flush()
+        os._exit(2)
+
+
+def start(address: Optional[str] = None, num_cpus: Optional[int] = None, tool: str = "wakesteer") -> dict:
     """Joins the cluster at `address`, or starts a local Ray with num_cpus CPUs (on 127.0.0.1);
-    the cluster's description {"address", "nodes", "cpus"}. ClusterError on failure."""
+    the cluster's description {"address", "nodes", "cpus"}. ClusterError on failure; an address
+    where no Ray answers exits with one line after CONNECT_TIMEOUT_S."""
     ray = import_ray()
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # Ray's usage report would leave the machine
     if address is not None:
         check_address(address)
     settings = {"include_dashboard": False, "logging_level": "ERROR", "log_to_driver": False}
+    joined = threading.Event()
     try:
         if address is None:
             ray.init(num_cpus=num_cpus, _node_ip_address="127.0.0.1", **settings)
         else:
+            threading.Thread(target=_exit_unless_joined, args=(joined, address, tool), daemon=True).start()
             ray.init(address=address, **settings)
     except (ConnectionError, RuntimeError, ValueError, TimeoutError) as e:
         raise ClusterError(f"--ray-address {address}: Ray could not join it: {str(e).splitlines()[0]}") from None
+    finally:
+        joined.set()
     nodes = [n for n in ray.nodes() if n.get("Alive")]
     cpus = int(ray.cluster_resources().get("CPU", 0))
     if cpus < TASK_CPUS:
@@ -93,10 +112,11 @@ def closed_loop_run(kwargs: Mapping, files: Mapping[str, bytes]) -> dict:
 
 
 def run_all(runs: Iterable[tuple], on_done: Callable[[object, dict], None], retries: int = 3,
-            stop_after: Optional[int] = None) -> int:
+            stop_after: Optional[int] = None, name_of: Callable[[object], str] = str) -> int:
     """Submits every (key, kwargs, files) of `runs` and calls on_done(key, result) as each
     finishes, in the order they finish; the number finished. stop_after: cancel the rest after
-    that many. A run that failed in its child is ClusterError with the child's line."""
+    that many. A failed run is ClusterError naming it (name_of(key)): the child's line, or its
+    worker's death once the retries are spent."""
     ray = import_ray()
     task = ray.remote(num_cpus=TASK_CPUS, max_retries=retries, retry_exceptions=False)(closed_loop_run)
     pending = {task.remote(kwargs, files): key for key, kwargs, files in runs}
@@ -105,7 +125,7 @@ def run_all(runs: Iterable[tuple], on_done: Callable[[object, dict], None], retr
         while pending and (stop_after is None or finished < stop_after):
             ready, _ = ray.wait(list(pending), num_returns=1)
             key = pending.pop(ready[0])
-            on_done(key, _result(ray, ready[0], key))
+            on_done(key, _result(ray, ready[0], name_of(key), retries))
             finished += 1
     finally:
         for ref in pending:  # stopped early or failed: the rest need not run
@@ -113,11 +133,13 @@ def run_all(runs: Iterable[tuple], on_done: Callable[[object, dict], None], retr
     return finished
 
 
-def _result(ray, ref, key) -> dict:
+def _result(ray, ref, name: str, retries: int) -> dict:
     try:
         return ray.get(ref)
-    except ray.exceptions.RayTaskError as e:
-        cause = e.as_instanceof_cause()
-        raise ClusterError(f"run {key}: {str(cause.args[0] if cause.args else cause).splitlines()[-1]}") from None
-    except ray.exceptions.RayError as e:  # the worker died more often than the retries
-        raise ClusterError(f"run {key}: {type(e).__name__}: {str(e).strip().splitlines()[0]}") from None
+    except ray.exceptions.RayTaskError as e:  # the run itself failed: its child's line
+        cause = getattr(e, "cause", None)
+        text = str(cause) if cause is not None else str(e)
+        raise ClusterError(f"run {name}: {text.strip().splitlines()[-1] if text.strip() else type(e).__name__}") from None
+    except ray.exceptions.RayError as e:  # its worker or node died more often than the retries
+        raise ClusterError(f"run {name}: its worker died {retries + 1} time(s) ({type(e).__name__}; "
+                           "--ray-retries N runs it again N times)") from None

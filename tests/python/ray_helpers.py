@@ -28,12 +28,14 @@ def _processes():
             continue
         try:
             with open(f"/proc/{entry}/stat") as f:
-                ppid = int(f.read().rsplit(")", 1)[1].split()[1])
+                state, ppid = f.read().rsplit(")", 1)[1].split()[:2]
+            if state == "Z":
+                continue  # exited, waiting for a parent that may never reap it
             with open(f"/proc/{entry}/cmdline", "rb") as f:
                 cmdline = f.read().replace(b"\0", b" ").decode(errors="replace").strip()
         except (OSError, IndexError, ValueError):
             continue  # gone meanwhile
-        out[int(entry)] = (ppid, cmdline)
+        out[int(entry)] = (int(ppid), cmdline)
     return out
 
 
@@ -51,17 +53,31 @@ def children_of(root_pid: int, recursive: bool = True, table=None):
     return found
 
 
-def _cluster_pids(temp_dirs):
-    table = _processes()
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def cluster_processes(temp_dirs, table=None):
+    """[(pid, command line)] of the cluster of these temp dirs: the processes that name one of
+    them and their descendants (the workers, titled ray::...)."""
+    table = _processes() if table is None else table
     roots = [pid for pid, (_, cmdline) in table.items() if any(d in cmdline for d in temp_dirs)]
-    pids = set(roots)
+    found = {pid: table[pid][1] for pid in roots}
     for root in roots:
-        pids.update(pid for pid, _ in children_of(root, table=table))
-    pids.discard(os.getpid())
-    return pids
+        found.update(children_of(root, table=table))
+    found.pop(os.getpid(), None)
+    return sorted(found.items())
 
 
-def stop_cluster(temp_dirs, grace_s: float = 10.0) -> None:
+def _cluster_pids(temp_dirs):
+    return {pid for pid, _ in cluster_processes(temp_dirs)}
+
+
+def stop_cluster(temp_dirs, grace_s: float = 2.0) -> None:
     """SIGTERM, then SIGKILL after grace_s, to every process of the cluster of these temp dirs."""
     pids = _cluster_pids(temp_dirs)
     for sig in (signal.SIGTERM, signal.SIGKILL):
@@ -71,9 +87,9 @@ def stop_cluster(temp_dirs, grace_s: float = 10.0) -> None:
             except ProcessLookupError:
                 pass
         deadline = time.monotonic() + grace_s
-        while time.monotonic() < deadline and any(os.path.exists(f"/proc/{p}") for p in pids):
+        while time.monotonic() < deadline and any(_alive(p) for p in pids):
             time.sleep(0.2)
-        pids = {p for p in pids if os.path.exists(f"/proc/{p}")} | _cluster_pids(temp_dirs)
+        pids = {p for p in pids if _alive(p)} | _cluster_pids(temp_dirs)
         if not pids:
             return
 
@@ -93,9 +109,14 @@ def _ray_start(*args):
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
 
 
+class Cluster:
+    def __init__(self, address: str, temp_dirs):
+        self.address, self.temp_dirs = address, temp_dirs
+
+
 @pytest.fixture(scope="module")
 def two_node_cluster():
-    """The head's address HOST:PORT; the cluster stopped afterwards whatever happened."""
+    """The cluster (its head's address HOST:PORT, its temp dirs); stopped afterwards whatever happened."""
     pytest.importorskip("ray")
     # short paths: Ray's unix sockets live under the temp dir (108 bytes at most)
     temp_dirs = [tempfile.mkdtemp(prefix="wsray", dir="/tmp") for _ in range(2)]
@@ -103,7 +124,7 @@ def two_node_cluster():
     try:
         _ray_start("--head", f"--port={port}", f"--temp-dir={temp_dirs[0]}", "--include-dashboard=false")
         _ray_start(f"--address=127.0.0.1:{port}", f"--temp-dir={temp_dirs[1]}", '--resources={"second_node": 1}')
-        yield f"127.0.0.1:{port}"
+        yield Cluster(f"127.0.0.1:{port}", temp_dirs)
     finally:
         stop_cluster(temp_dirs)
         for d in temp_dirs:

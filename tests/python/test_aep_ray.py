@@ -5,6 +5,7 @@ Every Ray process a test starts is stopped in a finally (ray_helpers), by proces
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -12,12 +13,12 @@ import time
 import pytest
 
 from conftest import REPO_ROOT
-from ray_helpers import children_of, local_ray_env, two_node_cluster  # noqa: F401  (fixtures)
+from ray_helpers import children_of, cluster_processes, local_ray_env, two_node_cluster  # noqa: F401  (fixtures)
 
 AEP_TOOL = REPO_ROOT / "tools" / "experiments" / "aep.py"
-# 4 runs (2 controllers x 2 fields) of 4 sectors (two along the row: the table steers); a run of
+# 2 runs (2 controllers, 1 field) of 4 sectors (two along the row: the table steers); a run of
 # about 2 s, long enough for a kill to land mid-run
-SMALL = ["--mode", "dynamic", "--sectors", "4", "--speeds", "10", "--seeds", "4,5", "--controllers", "greedy,lut",
+SMALL = ["--mode", "dynamic", "--sectors", "4", "--speeds", "10", "--seeds", "4", "--controllers", "greedy,lut",
          "--burn-in", "0", "--duration", "300", "--no-progress"]
 TASK_TITLE = "ray::closed_loop_run"  # a Ray worker's process title while it runs the task
 
@@ -53,34 +54,36 @@ def test_serial_local_ray_and_two_node_cluster_agree_bit_for_bit(serial, two_nod
                                                                   tmp_path):
     local = _run(*SMALL, "--engine", "ray", "--ray-cpus", "2", "--out", str(tmp_path / "local"), env=local_ray_env)
     assert local.returncode == 0, local.stderr
-    joined = _run(*SMALL, "--ray-address", two_node_cluster, "--sectors-per-task", "2", "--out", str(tmp_path / "cluster"))
+    joined = _run(*SMALL, "--ray-address", two_node_cluster.address, "--sectors-per-task", "2", "--out", str(tmp_path / "cluster"))
     assert joined.returncode == 0, joined.stderr
     for name in ("local", "cluster"):
         result, runs = _campaign(tmp_path / name)
-        assert runs == serial[1] and len(runs) == 4, name  # every run's powers, to the last bit
+        assert runs == serial[1] and len(runs) == 2, name  # every run's powers, to the last bit
         assert result["controllers"] == serial[0]["controllers"], name
         assert result["engine"]["engine"] == "ray"
+    steered = serial[0]["controllers"]
+    assert steered["lut"]["aep_gwh"]["mean"] > steered["greedy"]["aep_gwh"]["mean"]  # the table travelled
     cluster = json.loads((tmp_path / "cluster" / "result.json").read_text())["engine"]
     assert cluster["nodes"] == 2 and cluster["cpus"] == 2 and len(cluster["tasks_per_node"]) == 2, cluster
 
 
-def _worker_running_a_task(root_pid):
-    """A Ray worker under root_pid that runs the task and has started its run's child, or None."""
-    for pid, title in children_of(root_pid):
+def _worker_running_a_task(cluster):
+    """A worker of the cluster that runs the task and has started its run's child, or None."""
+    for pid, title in cluster_processes(cluster.temp_dirs):
         if title.startswith(TASK_TITLE) and children_of(pid, recursive=False):
             return pid
     return None
 
 
-def test_a_worker_killed_mid_run_is_retried_and_the_result_is_unchanged(serial, local_ray_env, tmp_path):  # noqa: F811
-    out = tmp_path / "killed"
-    driver = subprocess.Popen([sys.executable, str(AEP_TOOL), *SMALL, "--engine", "ray", "--ray-cpus", "1",
-                               "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                              env=local_ray_env)
+def _kill_a_worker_mid_run(cluster, *args):
+    """Runs the campaign on the cluster and kills one worker with -9 while it runs a task: (the
+    campaign's exit status, its stderr, the killed pid)."""
+    driver = subprocess.Popen([sys.executable, str(AEP_TOOL), *SMALL, "--ray-address", cluster.address, *args],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline, victim = time.monotonic() + 120, None
         while victim is None and time.monotonic() < deadline and driver.poll() is None:
-            victim = _worker_running_a_task(driver.pid)
+            victim = _worker_running_a_task(cluster)
             time.sleep(0.05)
         assert victim is not None, "no worker ran a task"
         time.sleep(0.3)  # the run's simulator and controller are up: mid-run
@@ -90,10 +93,19 @@ def test_a_worker_killed_mid_run_is_retried_and_the_result_is_unchanged(serial, 
         if driver.poll() is None:
             driver.kill()
             driver.wait()
-    assert driver.returncode == 0, stderr
-    result, runs = _campaign(out)
+    return driver.returncode, stderr, victim
+
+
+def test_a_worker_killed_mid_run_is_retried_and_the_result_is_unchanged(serial, two_node_cluster, tmp_path):  # noqa: F811
+    status, stderr, victim = _kill_a_worker_mid_run(two_node_cluster, "--out", str(tmp_path / "killed"))
+    assert status == 0, stderr
+    result, runs = _campaign(tmp_path / "killed")
     assert runs == serial[1] and result["controllers"] == serial[0]["controllers"]
-    assert not os.path.exists(f"/proc/{victim}")
+    assert victim not in dict(cluster_processes(two_node_cluster.temp_dirs))
+    # without retries the same kill fails the campaign, in one line: the kill did hit a running task
+    status, stderr, _ = _kill_a_worker_mid_run(two_node_cluster, "--ray-retries", "0", "--out", str(tmp_path / "once"))
+    assert status == 2 and "aep: run greedy at 10 m/s" in stderr and "died" in stderr, stderr
+    assert "Traceback" not in stderr and len(stderr.strip().splitlines()) == 1, stderr
 
 
 def test_a_wrong_ray_address_is_one_line(tmp_path):
@@ -101,6 +113,14 @@ def test_a_wrong_ray_address_is_one_line(tmp_path):
     for address, says in (("nohost", "not HOST:PORT"), ("127.0.0.1:1", "no Ray cluster answers there")):
         proc = _run(*SMALL, "--ray-address", address, "--out", str(tmp_path / "c"))
         assert proc.returncode == 2 and says in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    with socket.socket() as other:  # a port where something else than Ray listens
+        other.bind(("127.0.0.1", 0))
+        other.listen()
+        env = dict(os.environ, WAKESTEER_RAY_CONNECT_TIMEOUT_S="5")
+        proc = _run(*SMALL, "--ray-address", "127.0.0.1:%d" % other.getsockname()[1], "--out", str(tmp_path / "c"),
+                    env=env)
+    assert proc.returncode == 2 and "no Ray cluster joined within 5 s" in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
     steady = _run("--mode", "steady", "--engine", "ray")
     assert steady.returncode == 2 and "--mode dynamic only" in steady.stderr
 

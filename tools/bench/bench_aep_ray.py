@@ -4,13 +4,13 @@
 Measured: one small campaign (the paper's row by default, --sectors x --speeds x --seeds x
 --controllers) run serially (in a private namespace, as `aep --mode dynamic`), on a local Ray of 1
 worker and of 2 workers; the wall time of each, the speed-up and the Ray start-up, and that the
-three give the same runs bit for bit. Then one Horns Rev 1 run (80 V80, greedy, --hr1-sectors
-envs, the same burn-in and duration) gives the per-env cost of its simulator and controller.
+three give the same runs bit for bit. Then two Horns Rev 1 runs (80 V80, greedy, 1 and
+--hr1-sectors envs, the same burn-in and duration) give a task's fixed cost and each env's.
 
 Projected: Horns Rev 1's campaign, 360 sectors x the rose's speeds from cut-in to rated
 (--project-speeds) x --project-fields fields x --project-controllers, on 1, 8 and 64 nodes of
 --cpus-per-node CPUs each, with the parallel efficiency measured here (2-worker speed-up / 2) and
-the per-env cost of the Horns Rev 1 run: waves of tasks, ceil(tasks / CPUs) x the task's time /
+the Horns Rev 1 costs: waves of tasks, ceil(tasks / CPUs) x (fixed + sectors x per env) /
 efficiency, for a run as one task of 360 sectors and split by --sectors-per-task.
 Prints one JSON line (--json OUT writes it too) with provenance and each command.
 """
@@ -41,7 +41,8 @@ def parse(argv):
     ap.add_argument("--controllers", default="greedy,lut", help="its controllers (greedy,lut)")
     ap.add_argument("--burn-in", type=float, default=300.0, help="[s] (300, the campaign's)")
     ap.add_argument("--duration", type=float, default=1000.0, help="[s] (1000, the campaign's)")
-    ap.add_argument("--hr1-sectors", type=int, default=2, help="envs of the Horns Rev 1 cost run (2; 0: none)")
+    ap.add_argument("--hr1-sectors", type=int, default=4,
+                    help="envs of the larger Horns Rev 1 cost run (4; with a run of 1: the per-env cost; 0: none)")
     ap.add_argument("--project-speeds", default="4,5,6,7,8,9,10,11,12,13,14",
                     help="Horns Rev 1's speeds of the projection: the V80's cut-in to rated, 1 m/s bins")
     ap.add_argument("--project-fields", type=int, default=3, help="fields of the projection (3)")
@@ -100,24 +101,31 @@ def measure(a, tmp) -> dict:
 
 
 def hr1_cost(a, tmp) -> dict:
-    """One Horns Rev 1 greedy run of --hr1-sectors envs: the seconds an env of 1300 s costs."""
-    argv = campaign_args(a, "hornsrev1", "v80", a.hr1_sectors, "8", "4", "greedy", tmp / "hr1")
-    r = timed(argv, "hornsrev1")
-    return {"command": r["command"], "envs": a.hr1_sectors, "wall_s": r["wall_s"],
-            "run_wall_s": r["run_wall_s_total"], "per_env_s": round(r["run_wall_s_total"] / a.hr1_sectors, 3)}
+    """Horns Rev 1 greedy runs of 1 and --hr1-sectors envs: a task's fixed cost (the processes'
+    start, the handshake) and what each env of burn-in + duration adds."""
+    walls = {}
+    for envs in (1, a.hr1_sectors):
+        argv = campaign_args(a, "hornsrev1", "v80", envs, "8", "4", "greedy", tmp / f"hr1-{envs}")
+        r = timed(argv, f"hornsrev1, {envs} envs")
+        walls[envs] = {"command": r["command"], "run_wall_s": r["run_wall_s_total"]}
+    per_env = (walls[a.hr1_sectors]["run_wall_s"] - walls[1]["run_wall_s"]) / (a.hr1_sectors - 1)
+    return {"runs": walls, "per_env_s": round(per_env, 3), "fixed_s": round(walls[1]["run_wall_s"] - per_env, 3)}
 
 
-def project(a, per_env_s, efficiency) -> dict:
+def project(a, cost, efficiency) -> dict:
+    """Hours of Horns Rev 1's campaign on each cluster size: waves of tasks, each task the fixed
+    cost plus its sectors' envs, slowed by the parallel efficiency measured here."""
     speeds = [v for v in a.project_speeds.split(",") if v]
     runs = len(speeds) * a.project_fields * a.project_controllers
     out = {"sectors": 360, "speeds_mps": speeds, "fields": a.project_fields, "controllers": a.project_controllers,
-           "runs": runs, "env_runs": runs * 360, "per_env_s": per_env_s, "parallel_efficiency": efficiency,
-           "cpus_per_node": a.cpus_per_node, "cpu_h": round(runs * 360 * per_env_s / 3600, 1), "hours": {}}
+           "runs": runs, "env_runs": runs * 360, "per_env_s": cost["per_env_s"], "fixed_s_a_task": cost["fixed_s"],
+           "parallel_efficiency": efficiency, "cpus_per_node": a.cpus_per_node,
+           "cpu_h_one_task_a_run": round(runs * (cost["fixed_s"] + 360 * cost["per_env_s"]) / 3600, 2), "hours": {}}
     for label, per_task in (("one_task_a_run", 360), (f"{a.sectors_per_task}_sectors_a_task", a.sectors_per_task)):
         tasks = runs * math.ceil(360 / per_task)
-        task_s = per_task * per_env_s
+        task_s = cost["fixed_s"] + per_task * cost["per_env_s"]
         out["hours"][label] = {"tasks": tasks, "task_s": round(task_s, 1), "by_nodes": {
-            n: round(math.ceil(tasks / (int(n) * a.cpus_per_node)) * task_s / efficiency / 3600, 2)
+            n: round(math.ceil(tasks / (int(n) * a.cpus_per_node)) * task_s / efficiency / 3600, 3)
             for n in a.project_nodes.split(",")}}
     return out
 
@@ -130,9 +138,9 @@ def main(argv=None) -> int:
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="bench-aep-ray-") as tmp:
         scaling = measure(a, pathlib.Path(tmp))
-        hr1 = hr1_cost(a, pathlib.Path(tmp)) if a.hr1_sectors > 0 else None
+        hr1 = hr1_cost(a, pathlib.Path(tmp)) if a.hr1_sectors > 1 else None
     report = {"bench": "aep-ray", "scaling": scaling, "hornsrev1_run": hr1,
-              "projection_hornsrev1": project(a, hr1["per_env_s"], scaling["parallel_efficiency"]) if hr1 else None,
+              "projection_hornsrev1": project(a, hr1, scaling["parallel_efficiency"]) if hr1 else None,
               "load_average_before_after": [round(load_before[0], 2), round(os.getloadavg()[0], 2)],
               "cpus": os.cpu_count(), "provenance": prov}
     emit(report, a.json)

@@ -16,6 +16,11 @@ def chunks(n_sectors: int, per_task) -> list:
     return [(k, min(k + size, n_sectors)) for k in range(0, n_sectors, size)]
 
 
+def task_name(task_key) -> str:
+    (controller, ws, seed), first = task_key
+    return f"{controller} at {ws:g} m/s, seed {seed}" + (f", sectors from {first}" if first else "")
+
+
 def run(a, todo, wds, ti, record) -> dict:
     """Runs every (controller, ws, seed) of `todo` on Ray, record(key, line) as each finishes;
     the engine's description for the result. A run of --sectors-per-task K is ceil(sectors / K)
@@ -27,7 +32,7 @@ def run(a, todo, wds, ti, record) -> dict:
     t0 = time.perf_counter()
     parts = chunks(len(wds), a.sectors_per_task)
     try:
-        info = cluster.start(a.ray_address, a.ray_cpus)
+        info = cluster.start(a.ray_address, a.ray_cpus, tool="aep")
         t_started = time.perf_counter()
         tasks = []
         for key in todo:
@@ -46,7 +51,7 @@ def run(a, todo, wds, ti, record) -> dict:
                           "wall_s": round(sum(g["wall_s"] for g in got.values()), 2)}
                 record(key, aep_dynamic.run_record(*key, joined))
         stop = None if a.stop_after is None else a.stop_after * len(parts)
-        cluster.run_all(tasks, done, retries=a.ray_retries, stop_after=stop)
+        cluster.run_all(tasks, done, retries=a.ray_retries, stop_after=stop, name_of=task_name)
     except cluster.ClusterError as e:
         raise SystemExit(f"aep: {e}") from None
     finally:
