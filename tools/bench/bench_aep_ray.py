@@ -67,8 +67,9 @@ def timed(argv, name) -> dict:
     serial = "--engine" not in argv
     cmd = [sys.executable, str(AEP), *argv]
     t0 = time.perf_counter()
+    from wakesteer.trainer.simbus import die_with_parent  # a killed bench leaves no campaign behind
     proc = subprocess.run(in_private_namespace(cmd) if serial else cmd, capture_output=True, text=True,
-                          env=dict(os.environ, RAY_USAGE_STATS_ENABLED="0"))
+                          env=dict(os.environ, RAY_USAGE_STATS_ENABLED="0"), preexec_fn=die_with_parent)
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         raise SystemExit(f"bench aep-ray: {name} failed: {proc.stderr.strip().splitlines()[-1:]}")
@@ -124,9 +125,11 @@ def project(a, cost, efficiency) -> dict:
     for label, per_task in (("one_task_a_run", 360), (f"{a.sectors_per_task}_sectors_a_task", a.sectors_per_task)):
         tasks = runs * math.ceil(360 / per_task)
         task_s = cost["fixed_s"] + per_task * cost["per_env_s"]
-        out["hours"][label] = {"tasks": tasks, "task_s": round(task_s, 1), "by_nodes": {
-            n: round(math.ceil(tasks / (int(n) * a.cpus_per_node)) * task_s / efficiency / 3600, 3)
-            for n in a.project_nodes.split(",")}}
+        out["hours"][label] = {"tasks": tasks, "task_s": round(task_s, 1)}
+        # as measured on this shared machine, and on nodes whose CPUs are the campaign's alone
+        for key, eff in (("by_nodes", efficiency), ("by_nodes_dedicated", 1.0)):
+            out["hours"][label][key] = {n: round(math.ceil(tasks / (int(n) * a.cpus_per_node)) * task_s / eff / 3600, 3)
+                                        for n in a.project_nodes.split(",")}
     return out
 
 
