@@ -115,8 +115,8 @@ def run_all(runs: Iterable[tuple], on_done: Callable[[object, dict], None], retr
             stop_after: Optional[int] = None, name_of: Callable[[object], str] = str) -> int:
     """Submits every (key, kwargs, files) of `runs` and calls on_done(key, result) as each
     finishes, in the order they finish; the number finished. stop_after: cancel the rest after
-    that many. A failed run is ClusterError naming it (name_of(key)): the child's line, or its
-    worker's death once the retries are spent."""
+    that many (or raise from on_done). A failed run is ClusterError naming it (name_of(key)):
+    the child's line, or its worker's death once the retries are spent."""
     ray = import_ray()
     task = ray.remote(num_cpus=TASK_CPUS, max_retries=retries, retry_exceptions=False)(closed_loop_run)
     pending = {task.remote(kwargs, files): key for key, kwargs, files in runs}

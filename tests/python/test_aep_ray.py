@@ -52,7 +52,10 @@ def serial(tmp_path_factory):
 
 def test_serial_local_ray_and_two_node_cluster_agree_bit_for_bit(serial, two_node_cluster, local_ray_env,  # noqa: F811
                                                                   tmp_path):
-    local = _run(*SMALL, "--engine", "ray", "--ray-cpus", "2", "--out", str(tmp_path / "local"), env=local_ray_env)
+    local_args = [*SMALL, "--engine", "ray", "--ray-cpus", "2", "--out", str(tmp_path / "local")]
+    stopped = _run(*local_args, "--stop-after", "1", env=local_ray_env)  # and resumed: the same too
+    assert stopped.returncode == 2 and "run again to resume" in stopped.stderr, stopped.stderr
+    local = _run(*local_args, env=local_ray_env)
     assert local.returncode == 0, local.stderr
     joined = _run(*SMALL, "--ray-address", two_node_cluster.address, "--sectors-per-task", "2", "--out", str(tmp_path / "cluster"))
     assert joined.returncode == 0, joined.stderr

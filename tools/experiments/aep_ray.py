@@ -16,6 +16,10 @@ def chunks(n_sectors: int, per_task) -> list:
     return [(k, min(k + size, n_sectors)) for k in range(0, n_sectors, size)]
 
 
+class Stopped(Exception):
+    """--stop-after's count of runs is reached."""
+
+
 def task_name(task_key) -> str:
     (controller, ws, seed), first = task_key
     return f"{controller} at {ws:g} m/s, seed {seed}" + (f", sectors from {first}" if first else "")
@@ -50,8 +54,14 @@ def run(a, todo, wds, ti, record) -> dict:
                 joined = {"cases": [c for f, _ in parts for c in got[f]["cases"]],
                           "wall_s": round(sum(g["wall_s"] for g in got.values()), 2)}
                 record(key, aep_dynamic.run_record(*key, joined))
-        stop = None if a.stop_after is None else a.stop_after * len(parts)
-        cluster.run_all(tasks, done, retries=a.ray_retries, stop_after=stop, name_of=task_name)
+                recorded.append(key)
+                if a.stop_after is not None and len(recorded) >= a.stop_after:
+                    raise Stopped  # run_all cancels the rest
+        recorded = []
+        try:
+            cluster.run_all(tasks, done, retries=a.ray_retries, name_of=task_name)
+        except Stopped:
+            pass
     except cluster.ClusterError as e:
         raise SystemExit(f"aep: {e}") from None
     finally:
