@@ -11,7 +11,8 @@ Projected: Horns Rev 1's campaign, 360 sectors x the rose's speeds from cut-in t
 (--project-speeds) x --project-fields fields x --project-controllers, on 1, 8 and 64 nodes of
 --cpus-per-node CPUs each, with the parallel efficiency measured here (2-worker speed-up / 2) and
 the Horns Rev 1 costs: waves of tasks, ceil(tasks / CPUs) x (fixed + sectors x per env) /
-efficiency, for a run as one task of 360 sectors and split by --sectors-per-task.
+efficiency, for a run as one task of 360 sectors and split by --sectors-per-task; and for
+dedicated nodes from the CPU time of a task (its driver, simulator and controller) instead.
 Prints one JSON line (--json OUT writes it too) with provenance and each command.
 """
 from __future__ import annotations
@@ -61,22 +62,31 @@ def campaign_args(a, layout, turbine, sectors, speeds, seeds, controllers, out) 
             "--duration", repr(a.duration), "--no-progress", "--out", str(out)]
 
 
+def _children_cpu_s() -> float:
+    """CPU seconds of the waited-for descendants: a serial campaign's driver, simulators and
+    controllers (not a Ray campaign's workers, which its raylet starts)."""
+    import resource
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def timed(argv, name) -> dict:
     """Runs a campaign; its wall time, its result and its runs."""
     from wakesteer.isolated import in_private_namespace
     serial = "--engine" not in argv
     cmd = [sys.executable, str(AEP), *argv]
-    t0 = time.perf_counter()
     from wakesteer.trainer.simbus import die_with_parent  # a killed bench leaves no campaign behind
+    t0, cpu0 = time.perf_counter(), _children_cpu_s()
     proc = subprocess.run(in_private_namespace(cmd) if serial else cmd, capture_output=True, text=True,
                           env=dict(os.environ, RAY_USAGE_STATS_ENABLED="0"), preexec_fn=die_with_parent)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, _children_cpu_s() - cpu0
     if proc.returncode != 0:
         raise SystemExit(f"bench aep-ray: {name} failed: {proc.stderr.strip().splitlines()[-1:]}")
     out = pathlib.Path(argv[argv.index("--out") + 1])
     result = json.loads((out / "result.json").read_text())
     runs = [json.loads(x) for x in (out / "runs.jsonl").read_text().splitlines()[1:]]
     return {"name": name, "command": "tools/wakesteer aep " + shlex.join(argv), "wall_s": round(wall, 2),
+            "cpu_s": round(cpu, 2) if serial else None,
             "engine": result["engine"], "runs": len(runs), "run_wall_s_total": result["run_wall_s_total"],
             "_runs": {(r["controller"], r["ws_mps"], r["seed"]): r["farm_power_w"] for r in runs},
             "_controllers": result["controllers"]}
@@ -103,14 +113,17 @@ def measure(a, tmp) -> dict:
 
 def hr1_cost(a, tmp) -> dict:
     """Horns Rev 1 greedy runs of 1 and --hr1-sectors envs: a task's fixed cost (the processes'
-    start, the handshake) and what each env of burn-in + duration adds."""
+    start, the handshake) and what each env of burn-in + duration adds, in wall and CPU seconds."""
     walls = {}
     for envs in (1, a.hr1_sectors):
         argv = campaign_args(a, "hornsrev1", "v80", envs, "8", "4", "greedy", tmp / f"hr1-{envs}")
         r = timed(argv, f"hornsrev1, {envs} envs")
-        walls[envs] = {"command": r["command"], "run_wall_s": r["run_wall_s_total"]}
-    per_env = (walls[a.hr1_sectors]["run_wall_s"] - walls[1]["run_wall_s"]) / (a.hr1_sectors - 1)
-    return {"runs": walls, "per_env_s": round(per_env, 3), "fixed_s": round(walls[1]["run_wall_s"] - per_env, 3)}
+        walls[envs] = {"command": r["command"], "run_wall_s": r["run_wall_s_total"], "cpu_s": r["cpu_s"]}
+    extra = a.hr1_sectors - 1
+    per_env = (walls[a.hr1_sectors]["run_wall_s"] - walls[1]["run_wall_s"]) / extra
+    per_env_cpu = (walls[a.hr1_sectors]["cpu_s"] - walls[1]["cpu_s"]) / extra
+    return {"runs": walls, "per_env_s": round(per_env, 3), "fixed_s": round(walls[1]["run_wall_s"] - per_env, 3),
+            "per_env_cpu_s": round(per_env_cpu, 3), "fixed_cpu_s": round(walls[1]["cpu_s"] - per_env_cpu, 3)}
 
 
 def project(a, cost, efficiency) -> dict:
@@ -120,15 +133,18 @@ def project(a, cost, efficiency) -> dict:
     runs = len(speeds) * a.project_fields * a.project_controllers
     out = {"sectors": 360, "speeds_mps": speeds, "fields": a.project_fields, "controllers": a.project_controllers,
            "runs": runs, "env_runs": runs * 360, "per_env_s": cost["per_env_s"], "fixed_s_a_task": cost["fixed_s"],
+           "per_env_cpu_s": cost["per_env_cpu_s"], "fixed_cpu_s_a_task": cost["fixed_cpu_s"],
            "parallel_efficiency": efficiency, "cpus_per_node": a.cpus_per_node,
            "cpu_h_one_task_a_run": round(runs * (cost["fixed_s"] + 360 * cost["per_env_s"]) / 3600, 2), "hours": {}}
     for label, per_task in (("one_task_a_run", 360), (f"{a.sectors_per_task}_sectors_a_task", a.sectors_per_task)):
         tasks = runs * math.ceil(360 / per_task)
         task_s = cost["fixed_s"] + per_task * cost["per_env_s"]
-        out["hours"][label] = {"tasks": tasks, "task_s": round(task_s, 1)}
-        # as measured on this shared machine, and on nodes whose CPUs are the campaign's alone
-        for key, eff in (("by_nodes", efficiency), ("by_nodes_dedicated", 1.0)):
-            out["hours"][label][key] = {n: round(math.ceil(tasks / (int(n) * a.cpus_per_node)) * task_s / eff / 3600, 3)
+        task_cpu_s = cost["fixed_cpu_s"] + per_task * cost["per_env_cpu_s"]
+        out["hours"][label] = {"tasks": tasks, "task_s": round(task_s, 1), "task_cpu_s": round(task_cpu_s, 1)}
+        # as measured on this shared machine (wall, its efficiency), and on nodes whose CPUs are
+        # the campaign's alone (a task's CPU time on a CPU of its own: a lower bound)
+        for key, t_s, eff in (("by_nodes", task_s, efficiency), ("by_nodes_dedicated", task_cpu_s, 1.0)):
+            out["hours"][label][key] = {n: round(math.ceil(tasks / (int(n) * a.cpus_per_node)) * t_s / eff / 3600, 3)
                                         for n in a.project_nodes.split(",")}
     return out
 
