@@ -135,7 +135,8 @@ def project(a, cost, efficiency) -> dict:
            "runs": runs, "env_runs": runs * 360, "per_env_s": cost["per_env_s"], "fixed_s_a_task": cost["fixed_s"],
            "per_env_cpu_s": cost["per_env_cpu_s"], "fixed_cpu_s_a_task": cost["fixed_cpu_s"],
            "parallel_efficiency": efficiency, "cpus_per_node": a.cpus_per_node,
-           "cpu_h_one_task_a_run": round(runs * (cost["fixed_s"] + 360 * cost["per_env_s"]) / 3600, 2), "hours": {}}
+           "worker_h_wall": round(runs * (cost["fixed_s"] + 360 * cost["per_env_s"]) / 3600, 2),
+           "cpu_h": round(runs * (cost["fixed_cpu_s"] + 360 * cost["per_env_cpu_s"]) / 3600, 2), "hours": {}}
     for label, per_task in (("one_task_a_run", 360), (f"{a.sectors_per_task}_sectors_a_task", a.sectors_per_task)):
         tasks = runs * math.ceil(360 / per_task)
         task_s = cost["fixed_s"] + per_task * cost["per_env_s"]
