@@ -34,18 +34,28 @@ def import_ray():
     return ray
 
 
-def check_address(address: str) -> None:
-    """ClusterError unless `address` is "auto" or host:port (ray://host:port) with something
-    listening: a wrong address fails in seconds, not after Ray's minute of retries."""
+def parse_address(address: str) -> Optional[tuple]:
+    """(host, port) of HOST:PORT or ray://HOST:PORT, None for "auto"; ClusterError for anything
+    else (no Ray needed: a typo is refused before anything starts)."""
     if address == "auto":
-        return
+        return None
     hostport = address[len("ray://"):] if address.startswith("ray://") else address
     host, sep, port = hostport.rpartition(":")
     if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
         raise ClusterError(f"--ray-address {address!r}: not HOST:PORT (the head's `ray start --head --port`), "
                            "ray://HOST:PORT or auto")
+    return host, int(port)
+
+
+def check_address(address: str) -> None:
+    """ClusterError unless `address` is "auto" or host:port (ray://host:port) with something
+    listening: a wrong address fails in seconds, not after Ray's minute of retries."""
+    parsed = parse_address(address)
+    if parsed is None:
+        return
+    host, port = parsed
     try:
-        with socket.create_connection((host.strip("[]"), int(port)), timeout=ADDRESS_PROBE_TIMEOUT_S):
+        with socket.create_connection((host.strip("[]"), port), timeout=ADDRESS_PROBE_TIMEOUT_S):
             pass
     except OSError as e:
         raise ClusterError(f"--ray-address {address}: no Ray cluster answers there ({e.strerror or e}); "

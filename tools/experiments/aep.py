@@ -137,6 +137,12 @@ def check_engine(ap, a) -> None:
         ap.error("--engine ray / --ray-address: --mode dynamic only (the steady AEP takes seconds: --workers)")
     if a.engine == "serial" and (a.ray_address or a.ray_cpus is not None):
         ap.error("--ray-address / --ray-cpus need --engine ray")
+    if a.ray_address is not None:
+        from wakesteer.cluster import ClusterError, parse_address
+        try:
+            parse_address(a.ray_address)
+        except ClusterError as e:
+            ap.error(str(e))
     if a.ray_address is not None and a.ray_cpus is not None:
         ap.error("--ray-cpus sizes a local Ray; a cluster's nodes give their own (ray start --num-cpus)")
     if a.sectors_per_task is not None and (a.engine != "ray" or not 1 <= a.sectors_per_task <= a.sectors):
