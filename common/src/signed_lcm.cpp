@@ -1,5 +1,7 @@
 #include "wakesteer/signed_lcm.hpp"
 
+#include <stdexcept>
+
 #include <cstdio>
 #include <cstdlib>
 
@@ -13,7 +15,14 @@ struct SignedLcm::Route {
   std::string channel;
   Handler handler;
   ws_sign_guard_t guard;
-  void on_message(const lcm::ReceiveBuffer *rb, const std::string &ch) { bus->on_raw(this, rb, ch); }
+  static void on_message(const lcm_recv_buf_t *rbuf, const char *, void *self) {
+    lcm::ReceiveBuffer rb;
+    rb.data = rbuf->data;
+    rb.data_size = rbuf->data_size;
+    rb.recv_utime = rbuf->recv_utime;
+    auto *route = static_cast<Route *>(self);
+    route->bus->on_raw(route, &rb);
+  }
 };
 
 std::string default_key_path() {
@@ -50,17 +59,20 @@ int SignedLcm::publish_bytes(const char *channel, size_t n) {
   return lcm_publish(lcm_.getUnderlyingLCM(), channel, buf_.data(), static_cast<unsigned int>(n));
 }
 
-lcm::Subscription *SignedLcm::subscribe(const char *channel, Handler handler) {
+void SignedLcm::subscribe(const char *channel, Handler handler, int queue_capacity) {
   routes_.push_back(std::make_unique<Route>());
   Route *r = routes_.back().get();
   r->bus = this;
   r->channel = channel;
   r->handler = std::move(handler);
   ws_sign_guard_init(&r->guard, ws_sign_now_us());
-  return lcm_.subscribe(channel, &Route::on_message, r);
+  lcm_subscription_t *sub = lcm_subscribe(lcm_.getUnderlyingLCM(), channel, &Route::on_message, r);
+  if (!sub || lcm_subscription_set_queue_capacity(sub, queue_capacity) != 0)
+    throw std::runtime_error(std::string("LCM: cannot subscribe to ") + channel);
 }
 
-void SignedLcm::on_raw(Route *route, const lcm::ReceiveBuffer *rbuf, const std::string &channel) {
+void SignedLcm::on_raw(Route *route, const lcm::ReceiveBuffer *rbuf) {
+  const std::string &channel = route->channel;  // subscribed by its exact name
   if (!signing_) return route->handler(rbuf, channel);
   size_t payload = 0;
   const int verdict = ws_verify(&key_, &route->guard, route->channel.c_str(), static_cast<const uint8_t *>(rbuf->data),

@@ -9,6 +9,8 @@
 #include <cstdlib>
 #include <memory>
 #include <sstream>
+#include <stdexcept>
+#include <string>
 
 #include "control.hpp"
 #include "policy_file.h"
@@ -100,11 +102,11 @@ class Controller {
       e.status.assign(n, 0);
       e.pending_bytes.reserve(8192);
     }
-    bus_.subscribe(WAKESTEER_CHANNEL_MEAS, &Controller::on_measurement, this)->setQueueCapacity(kLcmQueueCapacity);
-    bus_.subscribe(WAKESTEER_CHANNEL_TRUTH, &Controller::on_truth, this)->setQueueCapacity(kLcmQueueCapacity);
-    bus_.subscribe(WAKESTEER_CHANNEL_INFLOW_EST, &Controller::on_estimate, this)->setQueueCapacity(kLcmQueueCapacity);
-    bus_.subscribe(WAKESTEER_CHANNEL_YAW_RATE, &Controller::on_rates, this)->setQueueCapacity(kLcmQueueCapacity);
-    bus_.subscribe(WAKESTEER_CHANNEL_SIM_STATE, &Controller::on_sim_state, this)->setQueueCapacity(kLcmQueueCapacity);
+    bus_.subscribe(WAKESTEER_CHANNEL_MEAS, &Controller::on_measurement, this, kLcmQueueCapacity);
+    bus_.subscribe(WAKESTEER_CHANNEL_TRUTH, &Controller::on_truth, this, kLcmQueueCapacity);
+    bus_.subscribe(WAKESTEER_CHANNEL_INFLOW_EST, &Controller::on_estimate, this, kLcmQueueCapacity);
+    bus_.subscribe(WAKESTEER_CHANNEL_YAW_RATE, &Controller::on_rates, this, kLcmQueueCapacity);
+    bus_.subscribe(WAKESTEER_CHANNEL_SIM_STATE, &Controller::on_sim_state, this, kLcmQueueCapacity);
   }
 
   int run() {

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <memory>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -89,8 +90,8 @@ class Server {
       e.cmd_valid.assign(e.farm->n_turbines(), 0);
     }
     for (const Failure &f : o.failures) std::fprintf(stderr, "wakesteer-sim: every env: failure %s\n", describe_failure(f).c_str());
-    bus_.subscribe(WAKESTEER_CHANNEL_SIM_CTRL, &Server::on_control, this)->setQueueCapacity(kLcmQueueCapacity);
-    bus_.subscribe(WAKESTEER_CHANNEL_YAW_CMD, &Server::on_yaw, this)->setQueueCapacity(kLcmQueueCapacity);
+    bus_.subscribe(WAKESTEER_CHANNEL_SIM_CTRL, &Server::on_control, this, kLcmQueueCapacity);
+    bus_.subscribe(WAKESTEER_CHANNEL_YAW_CMD, &Server::on_yaw, this, kLcmQueueCapacity);
   }
 
   void announce() {

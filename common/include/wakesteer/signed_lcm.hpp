@@ -47,12 +47,15 @@ class SignedLcm {
   }
 
   // handler gets the messages of channel that pass, without their trailer (a ReceiveBuffer of the
-  // message's own bytes), as it got them from LCM before.
-  lcm::Subscription *subscribe(const char *channel, Handler handler);
+  // message's own bytes), as it got them from LCM before; at most queue_capacity wait unhandled.
+  // Subscribed through LCM's C core: a message costs no allocation (the C++ API builds a
+  // std::string of the channel's name for each). Throws std::runtime_error when LCM refuses it.
+  void subscribe(const char *channel, Handler handler, int queue_capacity);
   template <class H>
-  lcm::Subscription *subscribe(const char *channel, void (H::*fn)(const lcm::ReceiveBuffer *, const std::string &),
-                               H *h) {
-    return subscribe(channel, [h, fn](const lcm::ReceiveBuffer *rb, const std::string &ch) { (h->*fn)(rb, ch); });
+  void subscribe(const char *channel, void (H::*fn)(const lcm::ReceiveBuffer *, const std::string &), H *h,
+                 int queue_capacity) {
+    subscribe(
+        channel, [h, fn](const lcm::ReceiveBuffer *rb, const std::string &ch) { (h->*fn)(rb, ch); }, queue_capacity);
   }
 
   // Messages dropped, all channels and verdicts.
@@ -65,7 +68,7 @@ class SignedLcm {
  private:
   struct Route;
   int publish_bytes(const char *channel, size_t n);
-  void on_raw(Route *route, const lcm::ReceiveBuffer *rbuf, const std::string &channel);
+  void on_raw(Route *route, const lcm::ReceiveBuffer *rbuf);
 
   lcm::LCM &lcm_;
   const char *who_;
