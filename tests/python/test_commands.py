@@ -92,6 +92,19 @@ def test_benchmark_on_two_scenarios(tmp_path):
     assert missing.returncode != 0 and "none.bin" in missing.stderr and not missing.stdout
     not_test = _launch("benchmark", "--first-field", "600", "--no-progress")
     assert not_test.returncode != 0 and "test ids" in not_test.stderr and not not_test.stdout
+    not_validation = _launch("benchmark", "--validation", "--first-field", "100", "--no-progress")
+    assert not_validation.returncode != 0 and "validation ids" in not_validation.stderr and not not_validation.stdout
+
+
+def test_benchmark_on_validation_fields_pairs_a_policy_with_its_base():
+    """--validation: the protocol on validation fields (design, selection), recorded as such; a
+    policy's paired difference against the controller whose estimate it corrects (vs_base)."""
+    _need_private_url()
+    rep = _one_json_line(_launch("benchmark", "--validation", "--variants", "mpc-measured,sac-mpc",
+                                 "--scenarios", "paper", "--fields", "2", "--no-progress"))
+    assert rep["protocol"]["field_role"] == "validation" and rep["protocol"]["validation_fields"] == [500, 501]
+    base = rep["scenarios"]["paper"]["paired"]["sac-mpc"]["vs_base"]
+    assert base["n"] == 2 and base["verdict"] in ("ahead", "behind", "level")
 
 
 # ------------------------------------------------------------------------------- estimate-sweep
@@ -265,7 +278,7 @@ def test_bench_sim():
 
 def test_bench_mpc():
     """One solve of each size. docs/results/performance.md: 120 and 640 evaluations a solve (40 a turbine), the loop
-    allocating nothing (loop_heap_allocs 0), NLopt about 235 blocks a 3-turbine solve."""
+    and the solves allocating nothing (loop_heap_allocs 0, heap_allocs_per_solve 0)."""
     report = _one_json_line(_launch("bench", "mpc", "--solves", "1", "1"))
     _assert_all_finite(report)
     assert report["bench"] == "mpc" and report["solves_3wt"] == 1 and report["solves_16wt"] == 1
@@ -273,7 +286,7 @@ def test_bench_mpc():
     assert report["evals_per_turbine"] == 40
     assert report["evals_per_solve_3wt"] == 3 * 40 and report["evals_per_solve_16wt"] == 16 * 40
     assert report["loop_steps"] > 0 and report["loop_heap_allocs"] == 0
-    assert report["nlopt_heap_allocs_per_solve_3wt"] == pytest.approx(235, rel=0.1)
+    assert report["heap_allocs_per_solve_3wt"] == report["heap_allocs_per_solve_16wt"] == 0.0
 
 
 def test_bench_mpc_farm():

@@ -19,7 +19,7 @@ def _table_commands():
 
 
 COMMANDS = _table_commands()
-BENCHMARKS = ["wake", "sim", "mpc", "train"]
+BENCHMARKS = ["wake", "sim", "mpc", "train", "sign", "aep-ray"]
 
 
 def run(*args, env=None, timeout=300):

@@ -67,7 +67,7 @@ def sha256(path) -> str:
 def provenance(policies=()) -> dict:
     """command, git revision, CPU model, date, the toolchain and the sha256 of every policy used."""
     from wakesteer.rl.config import git_revision
-    return {"command": " ".join(["tools/wakesteer", "firmware", pathlib.Path(sys.argv[0]).stem, *sys.argv[1:]]),
+    return {"command": " ".join(["tools/wakesteer", "firmware", pathlib.Path(sys.argv[0]).stem.removeprefix("firmware_"), *sys.argv[1:]]),
             "git_revision": git_revision(REPO), "cpu_model": cpu_model(), "host_cores": os.cpu_count(),
             "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
             "qemu": _first_line([qemu(), "--version"]),

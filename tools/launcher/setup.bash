@@ -18,6 +18,7 @@ APT_REQUIREMENTS=(
   "libsundials-dev file:/usr/lib/*-linux-gnu*/cmake/sundials/SUNDIALSConfig.cmake file:/usr/include/cvode/cvode.h"
   "libglib2.0-dev pc:glib-2.0 pc:gthread-2.0"
   "nlohmann-json3-dev file:/usr/share/cmake/nlohmann_json/nlohmann_jsonConfig.cmake file:/usr/include/nlohmann/json.hpp"
+  "libsodium-dev pc:libsodium file:/usr/include/sodium.h"   # the messages' HMAC-SHA-256 (common/src/signing.c)
   "python3 cmd:python3"
   "python3-venv py:venv py:ensurepip"
   "python3-pip py:pip"
@@ -110,11 +111,11 @@ cmd_setup() {
   local stamp
   stamp="$(requirements_stamp)"
   if [ "$(cat "$VENV_DIR/.wakesteer-requirements" 2>/dev/null)" != "$stamp" ]; then
-    note "installing the wakesteer package editable (pip install -e .[test]; it builds $BUILD_DIR; torch is large: a few minutes the first time)"
+    note "installing the wakesteer package editable (pip install -e .[test,cluster]; it builds $BUILD_DIR; torch is large: a few minutes the first time)"
     "$VENV_DIR/bin/python" -m pip install -q --upgrade pip
     # The build tree is the launcher's (tools/wakesteer build rebuilds it; wakesteer.common.paths finds
     # it), with the C/C++ tests and warnings as errors, as `tools/wakesteer build` configures it.
-    CMAKE_BUILD_PARALLEL_LEVEL="$JOBS" "$VENV_DIR/bin/python" -m pip install -q -e "$REPO_ROOT[test]" \
+    CMAKE_BUILD_PARALLEL_LEVEL="$JOBS" "$VENV_DIR/bin/python" -m pip install -q -e "$REPO_ROOT[test,cluster]" \
       -Cbuild-dir="$BUILD_DIR" -Ccmake.define.WAKESTEER_BUILD_TESTS=ON -Ccmake.define.WAKESTEER_WERROR=ON
     echo "$stamp" > "$VENV_DIR/.wakesteer-requirements"
   fi

@@ -34,6 +34,8 @@ MODULES = {
     "wake-eval": ("wakesteer.evaluation.wake_eval", False),
     "sim-figures": ("wakesteer.figures.sim_figures", False),
 }
+# Commands that sign by default: without --key or WAKESTEER_KEY_FILE a key is made for the run.
+SIGNED_BY_DEFAULT = {"demo", "hil", "fault-trials"}
 HELP_WITHOUT_ARGS = {"lut", "replay"}  # nothing to do without arguments: their usage
 # Commands that are a built binary: (binary, runs in a private LCM namespace).
 BINARIES = {"sim": ("wakesteer-sim", True), "controller": ("wakesteer-controller", True),
@@ -41,24 +43,32 @@ BINARIES = {"sim": ("wakesteer-sim", True), "controller": ("wakesteer-controller
 # bench KIND: a module (with the binary it times, if any) or a binary.
 BENCH_MODULES = {"wake": ("wakesteer.bench.wake", "wakesteer-bench-wake", False),
                  "train": ("wakesteer.bench.train", None, True),
-                 "aep": ("wakesteer.bench.aep", None, False)}
+                 "aep": ("wakesteer.bench.aep", None, False),
+                 "sign": ("wakesteer.bench.sign", None, True),
+                 "aep-ray": ("wakesteer.bench.aep_ray", None, False)}
 BENCH_BINARIES = {"sim": "wakesteer-bench-sim", "mpc": "wakesteer-bench-mpc"}
 BENCH_USAGE = """usage: wakesteer bench wake [--repeats N] [--model NAME] [--pywake-python PATH]
        wakesteer bench sim [--sim-seconds S]
        wakesteer bench mpc [--solves N3 N16 | --layout L [--turbine T] [--solves N]]
        wakesteer bench train [--envs N] [--warmup N] [--learn N] [--modes sac-mpc,sac-rl] [--sim-workers 1,2 [--repeat R]]
        wakesteer bench aep [--models A,B] [--repeats N] [--pywake-python PATH] [--json OUT]
+       wakesteer bench sign [--messages N] [--steps N] [--rounds R] [--skip paced|train] [--json OUT]
+       wakesteer bench aep-ray [--sectors N] [--hr1-sectors N] [--project-nodes 1,8,64] [--json OUT]
 Each prints one JSON line: libwake's timings (and PyWake's with ratios when PyWake is
 importable); the simulator's real-time factors, 30-env throughput and peak memory; the MPC's
 solve times; the trainer's env steps/s, updates/s and the projected 500 k-step wall time;
-Horns Rev 1's steady AEP over its wind rose, libwake against PyWake in the same run (ratio)."""
+Horns Rev 1's steady AEP over its wind rose, libwake against PyWake in the same run (ratio);
+the message signatures' cost: MAC us a message and a cycle, the paced controller's p99 and the
+trainer's throughput, unsigned and signed in the same run; the dynamic AEP campaign serially
+and on Ray (1, 2 workers), projected to Horns Rev 1 on a cluster."""
 DEMO_EPILOG = """The simulator and the controller run as LCM processes in a private namespace (3 x DTU 10 MW,
 5 D, 10 m/s, TI 7 %, wd 265/270/275, 300 s burn-in, 1000 s): greedy, the idealised MPC, the table
 and the MPC on the adaptive estimate, SAC-MPC (the controller running models/sac-mpc/policy.bin in
 C) and SAC-RL. Prints the table (gain, V30, max |yaw|), writes results/demo/, then libwake's
 benchmark and the steady yaw optimum. With --layout / --turbine: greedy and the idealised MPC on
 that farm; a shipped policy trained for another farm is left out with a line saying why, and so is
-the steady yaw optimum of the paper's row."""
+the steady yaw optimum of the paper's row. Its messages are signed: --key FILE, else
+WAKESTEER_KEY_FILE, else a key made for the run."""
 
 
 def read_table(path: pathlib.Path = TABLE) -> list:
@@ -104,6 +114,8 @@ def build_parser() -> tuple:
     demo.add_argument("--layout", help="the farm's layout, as eval takes it (row3, grid4x4, hornsrev1, 'x,y;...' [m], a CSV)")
     demo.add_argument("--turbine", help="the turbine, as eval takes it (dtu10mw, v80, a CSV)")
     demo.add_argument("--solve-budget-ms", help="the controller's per-solve budget (Horns Rev 1: 10000)")
+    demo.add_argument("--key", metavar="FILE", help="the key its messages are signed with (default WAKESTEER_KEY_FILE, "
+                                                    "else one made for the run)")
     test = parsers["test"]
     test.usage = "wakesteer test [-- PYTEST_ARGS...]"
     test.description = "Runs ctest (the build tree) and pytest (tests/python) inside a private network namespace."
@@ -122,11 +134,18 @@ def _namespace_needed(name: str, args: list, in_namespace: bool) -> bool:
     return in_namespace
 
 
-def _run_module(module: str, args: list, namespace: bool) -> int:
+def _run_module(module: str, args: list, namespace: bool, run_key: bool = False) -> int:
+    """module's main(args), in a private namespace when asked; with run_key (a command signed by
+    default) under a key made for the run unless it is given one."""
     from wakesteer.cli import processes
-    if namespace and not _help_requested(args):
-        processes.exec_argv(processes.namespaced(processes.module_argv(module, args)))
-    return int(importlib.import_module(module).main(args) or 0)
+    if _help_requested(args) or not run_key:
+        if namespace and not _help_requested(args):
+            processes.exec_argv(processes.namespaced(processes.module_argv(module, args)))
+        return int(importlib.import_module(module).main(args) or 0)
+    with processes.run_key(args):  # the key's folder is removed after the run: no exec
+        if namespace:
+            return processes.run_argv(processes.namespaced(processes.module_argv(module, args)))
+        return int(importlib.import_module(module).main(args) or 0)
 
 
 def _run_binary(name: str, binary: str, args: list, namespace: bool, summary: str) -> int:
@@ -146,7 +165,7 @@ def _run_bench(args: list, parser: Parser) -> int:
     if kind in BENCH_BINARIES:
         return _run_binary(f"bench {kind}", BENCH_BINARIES[kind], rest, False, "a benchmark that prints one JSON line")
     if kind not in BENCH_MODULES:
-        parser.error(f"unknown benchmark '{kind}' (known: wake, sim, mpc, train, aep)")
+        parser.error(f"unknown benchmark '{kind}' (known: wake, sim, mpc, train, aep, sign, aep-ray)")
     module, timed, namespace = BENCH_MODULES[kind]
     if timed and not _help_requested(rest):
         rest = ["--binary", str(processes.binary_or_exit(timed)), *rest]
@@ -177,7 +196,11 @@ def _run_demo(args: list, parser: Parser) -> int:
     a = parser.parse_args(args)
     farm = [x for flag, v in (("--layout", a.layout), ("--turbine", a.turbine), ("--solve-budget-ms", a.solve_budget_ms))
             if v is not None for x in (flag, v)]
-    return processes.run_demo(farm, a.layout is not None or a.turbine is not None)
+    if a.key is not None:
+        import os
+        os.environ["WAKESTEER_KEY_FILE"] = a.key
+    with processes.run_key([]):
+        return processes.run_demo(farm, a.layout is not None or a.turbine is not None)
 
 
 def main(argv=None) -> int:
@@ -199,7 +222,7 @@ def main(argv=None) -> int:
             rest = ["--binary", str(processes.binary_or_exit("wakesteer-sim")), *rest]
         elif name == "sim-figures":
             rest = ["--binary", "wakesteer-sim", *rest]
-        return _run_module(module, rest, _namespace_needed(name, rest, namespace))
+        return _run_module(module, rest, _namespace_needed(name, rest, namespace), name in SIGNED_BY_DEFAULT)
     if name in BINARIES:
         binary, namespace = BINARIES[name]
         return _run_binary(name, binary, rest, _namespace_needed(name, rest, namespace), summary)
@@ -214,6 +237,13 @@ def main(argv=None) -> int:
     if name == "spy":
         from wakesteer.cli import spy
         return spy.main(rest)
+    if name == "keygen":  # the launcher runs it without the venv; the same module here
+        from wakesteer.bus import signing
+        if not rest or _help_requested(rest):
+            print("usage: wakesteer keygen FILE   (32 random bytes, mode 0600; an existing FILE is left alone)\n"
+                  "Every process and tool takes it as --key FILE, or as WAKESTEER_KEY_FILE.")
+            return 0
+        return signing.main(["keygen", *rest])
     if _help_requested(rest):
         print(f"usage: tools/wakesteer {name} [options]\n  {summary}\n(the launcher's command: tools/wakesteer in a clone)")
         return 0

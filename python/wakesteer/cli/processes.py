@@ -3,10 +3,13 @@ binaries, the demo's sequence and the test runners. Every function here runs or 
 process; nothing is imported that a command's --help would wait for."""
 from __future__ import annotations
 
+import contextlib
 import os
 import pathlib
+import shutil
 import subprocess
 import sys
+import tempfile
 
 from wakesteer.common import paths
 
@@ -33,6 +36,36 @@ def exec_argv(argv: list) -> "None":
         os.execvp(argv[0], argv)
     except FileNotFoundError:
         raise SystemExit(f"wakesteer: {argv[0]} not found")
+
+
+def run_argv(argv: list) -> int:
+    """Runs argv to its end; its exit status."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    try:
+        return subprocess.run(argv).returncode
+    except FileNotFoundError:
+        raise SystemExit(f"wakesteer: {argv[0]} not found")
+
+
+@contextlib.contextmanager
+def run_key(args: list):
+    """The demo, hil and the fault trials sign by default: unless args has --key or
+    WAKESTEER_KEY_FILE is set, a key made for the run (a private temporary folder, removed after
+    it) is WAKESTEER_KEY_FILE inside the block."""
+    from wakesteer.bus import signing
+    if "--key" in args or any(a.startswith("--key=") for a in args) or os.environ.get(signing.KEY_ENV):
+        yield None
+        return
+    folder = tempfile.mkdtemp(prefix="wakesteer-key.")
+    try:
+        key = os.path.join(folder, "run.key")
+        signing.keygen(key)
+        os.environ[signing.KEY_ENV] = key
+        yield key
+    finally:
+        os.environ.pop(signing.KEY_ENV, None)
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 def module_argv(module: str, args: list) -> list:

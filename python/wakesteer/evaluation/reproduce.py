@@ -48,6 +48,7 @@ from wakesteer.bus.simbus import die_with_parent
 
 from wakesteer.evaluation import results_doc
 from wakesteer.evaluation import selection
+from wakesteer.bus import signing
 
 REPO = pathlib.Path(__file__).resolve().parents[3]
 
@@ -488,7 +489,9 @@ def main(argv=None) -> int:
                     help="trainings at once, each in its own process (default 1: one after the other, in this one)")
     from wakesteer.envs import closed_loop
     closed_loop.add_farm_arguments(ap, solve_budget=False)
+    signing.add_key_argument(ap)
     a = ap.parse_args(argv)
+    signing.use_key_argument(ap, a)
     if "ttl=0" not in os.environ.get("LCM_DEFAULT_URL", ""):
         ap.error("no private LCM URL: run it as `tools/wakesteer reproduce`")
     try:

@@ -34,6 +34,7 @@ from wakesteer.envs import fields as fieldsmod
 from wakesteer.envs import scenarios
 from wakesteer.envs import obs as obsmod
 from wakesteer.bus import procstat
+from wakesteer.bus import signing
 
 FARM_DEFAULTS = {
     "farm": {
@@ -408,7 +409,9 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override, e.g. run.total_steps=50000")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     ap.add_argument("--no-resume", action="store_true", help="ignore the run folder's checkpoints")
+    signing.add_key_argument(ap)
     a = ap.parse_args(argv)
+    signing.use_key_argument(ap, a)
     from wakesteer.rl.training import run_training  # after the arguments: --help answers without loading torch
     try:
         cfg = load_config(a.config, a.set)
