@@ -12,10 +12,9 @@ import time
 
 import pytest
 
-from conftest import REPO_ROOT
 from ray_helpers import children_of, cluster_processes, local_ray_env, two_node_cluster  # noqa: F401  (fixtures)
 
-AEP_TOOL = REPO_ROOT / "tools" / "experiments" / "aep.py"
+AEP_TOOL = ["-m", "wakesteer.evaluation.aep"]  # the campaign, as `wakesteer aep` runs it
 # 2 runs (2 controllers, 1 field) of 4 sectors (two along the row: the table steers); a run of
 # about 2 s, long enough for a kill to land mid-run
 SMALL = ["--mode", "dynamic", "--sectors", "4", "--speeds", "10", "--seeds", "4", "--controllers", "greedy,lut",
@@ -29,7 +28,7 @@ def _need_namespace():
 
 
 def _run(*args, env=None):
-    return subprocess.run([sys.executable, str(AEP_TOOL), *args], capture_output=True, text=True, timeout=300,
+    return subprocess.run([sys.executable, *AEP_TOOL, *args], capture_output=True, text=True, timeout=300,
                           env=env)
 
 
@@ -81,7 +80,7 @@ def _worker_running_a_task(cluster):
 def _kill_a_worker_mid_run(cluster, *args):
     """Runs the campaign on the cluster and kills one worker with -9 while it runs a task: (the
     campaign's exit status, its stderr, the killed pid)."""
-    driver = subprocess.Popen([sys.executable, str(AEP_TOOL), *SMALL, "--ray-address", cluster.address, *args],
+    driver = subprocess.Popen([sys.executable, *AEP_TOOL, *SMALL, "--ray-address", cluster.address, *args],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline, victim = time.monotonic() + 120, None

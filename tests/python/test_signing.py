@@ -111,7 +111,7 @@ def test_a_tool_refuses_a_bad_key_in_one_line(tmp_path):
     bad = tmp_path / "bad.key"
     bad.write_bytes(os.urandom(16))
     os.chmod(bad, 0o600)
-    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "experiments" / "eval.py"), "--controller",
+    proc = subprocess.run([sys.executable, "-m", "wakesteer.evaluation.eval", "--controller",
                            "greedy", "--key", str(bad)], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.strip().splitlines() == [f"wakesteer eval: --key: key file {bad} holds 16 bytes, not 32 "

@@ -20,11 +20,10 @@ import time
 
 import pytest
 
-from conftest import REPO_ROOT
 
 ATTACKER = pathlib.Path(__file__).resolve().parent / "lcm_attacker.py"
-EVAL_PY = REPO_ROOT / "tools" / "experiments" / "eval.py"
-REPLAY_PY = REPO_ROOT / "tools" / "experiments" / "replay.py"
+EVAL_PY = ["-m", "wakesteer.evaluation.eval"]
+REPLAY_PY = ["-m", "wakesteer.evaluation.replay"]
 ATTACK_MESSAGES = 100_000
 ATTACK_RATE_PER_S = 10000
 # longer than the attack (10 s at its rate): about 30 s on 2 busy cores
@@ -52,7 +51,7 @@ def _keygen(path: pathlib.Path) -> pathlib.Path:
 
 
 def _eval(url: str, key: pathlib.Path, out: pathlib.Path, *extra: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, str(EVAL_PY), *EVAL_ARGS, "--key", str(key), "--share-url",
+    return subprocess.Popen([sys.executable, *EVAL_PY, *EVAL_ARGS, "--key", str(key), "--share-url",
                              "--json", str(out), "--timeout", "300", *extra],
                             env=dict(os.environ, LCM_DEFAULT_URL=url), stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
@@ -132,11 +131,11 @@ def test_an_attacker_with_no_key_changes_nothing(tmp_path):
     print(json.dumps({"attacker": report, "rejected": figures}, indent=1))
 
     # the recording holds signed messages, and replay verifies them with the key
-    replay = subprocess.run([sys.executable, str(REPLAY_PY), str(log), "--key", str(key)],
+    replay = subprocess.run([sys.executable, *REPLAY_PY, str(log), "--key", str(key)],
                             capture_output=True, text=True, timeout=300)
     assert replay.returncode == 0, replay.stderr[-3000:]
     verified = json.loads(replay.stdout)["log_verification"]
     assert verified["ok"] > 0 and verified["bad_mac"] == verified["no_signature"] == 0, verified
-    unkeyed = subprocess.run([sys.executable, str(REPLAY_PY), str(log)], capture_output=True, text=True, timeout=120,
+    unkeyed = subprocess.run([sys.executable, *REPLAY_PY, str(log)], capture_output=True, text=True, timeout=120,
                              env={k: v for k, v in os.environ.items() if k != "WAKESTEER_KEY_FILE"})
     assert unkeyed.returncode == 2 and "its messages are signed" in unkeyed.stderr, unkeyed.stderr[-2000:]
