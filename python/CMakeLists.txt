@@ -7,7 +7,8 @@
 # such installs at once raced on it (ctest -j 2).
 set(pkg_dir ${SKBUILD_PLATLIB_DIR}/wakesteer)
 set(pkg_binaries wakesteer-sim wakesteer-controller wakesteer-policy-tool)
-foreach(tool wakesteer-steady-yaw wakesteer-bench-wake wakesteer-bench-sim wakesteer-mpc-cost wakesteer-bench-mpc)
+foreach(tool wakesteer-steady-yaw wakesteer-bench-wake wakesteer-bench-sim wakesteer-mpc-cost wakesteer-bench-mpc
+             wakesteer-bench-sign)
   if(TARGET ${tool})
     list(APPEND pkg_binaries ${tool})
   endif()

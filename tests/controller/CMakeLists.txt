@@ -20,10 +20,14 @@ if(NOT WAKESTEER_SANITIZE)  # it interposes the allocator
   wakesteer_strict(test_ctrl_mpc_alloc)
   add_test(NAME ctrl_mpc_alloc COMMAND test_ctrl_mpc_alloc)
   # The MPC's DIRECT against NLopt's, the reference it follows (NLopt: linked by this test only).
-  add_executable(test_ctrl_direct test_direct.cpp)
-  target_link_libraries(test_ctrl_direct PRIVATE wakesteer_ctrl_core NLopt::nlopt)
-  wakesteer_strict(test_ctrl_direct)
-  add_test(NAME ctrl_direct COMMAND test_ctrl_direct)
+  # Natively only: Debian's arm64 NLopt is built with fused multiply-adds, so it is no bit-exact
+  # reference there (the firmware's in-the-loop test shows the aarch64 DIRECT equal to the native one).
+  if(NOT CMAKE_CROSSCOMPILING)
+    add_executable(test_ctrl_direct test_direct.cpp)
+    target_link_libraries(test_ctrl_direct PRIVATE wakesteer_ctrl_core NLopt::nlopt)
+    wakesteer_strict(test_ctrl_direct)
+    add_test(NAME ctrl_direct COMMAND test_ctrl_direct)
+  endif()
 endif()
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/policy.cmake)

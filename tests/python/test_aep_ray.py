@@ -4,6 +4,7 @@ again and the result is unchanged; a wrong --ray-address or a missing Ray is one
 Every Ray process a test starts is stopped in a finally (ray_helpers), by process id."""
 import json
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -107,7 +108,8 @@ def test_a_worker_killed_mid_run_is_retried_and_the_result_is_unchanged(serial, 
     assert victim not in dict(cluster_processes(two_node_cluster.temp_dirs))
     # without retries the same kill fails the campaign, in one line: the kill did hit a running task
     status, stderr, _ = _kill_a_worker_mid_run(two_node_cluster, "--ray-retries", "0", "--out", str(tmp_path / "once"))
-    assert status == 2 and "aep: run greedy at 10 m/s" in stderr and "died" in stderr, stderr
+    # (whichever run the worker had: greedy's or the table's, as the host schedules them)
+    assert status == 2 and re.search(r"aep: run (greedy|lut) at 10 m/s, seed \d+: its worker died", stderr), stderr
     assert "Traceback" not in stderr and len(stderr.strip().splitlines()) == 1, stderr
 
 
