@@ -340,8 +340,10 @@ def main(argv=None) -> int:
                 bar.update(1)
     if bar:
         bar.close()
-    report = {"type": "benchmark", "what": "the test protocol: every deployable controller on test fields, paired "
-                                           "95 % intervals against both tables and the idealised MPC",
+    what = ("the test protocol: every deployable controller on test fields, paired 95 % intervals against both "
+            "tables and the idealised MPC") if role == "test" else (
+            "the protocol on validation fields (design and selection, not a test result): paired 95 % intervals")
+    report = {"type": "benchmark", "what": what,
               "command": command, "variants": variants, "labels": {v: VARIANTS[v][3] for v in variants},
               "controller_args": {v: [VARIANTS[v][0], *VARIANTS[v][1]] for v in variants},
               "protocol": {"field_role": role,
