@@ -131,6 +131,7 @@ cmd_firmware() {
       ensure_built
       firmware_build >&2
       python_env
+      with_run_key "$@"  # signed, as the native fault trials
       # each trial makes its own namespace (as tools/wakesteer fault-trials)
       # paced trials at 50x (a step every 100 ms, not 50 ms): QEMU translates a restarted
       # controller's code afresh, and its first answers came later than 50 ms on a loaded host
