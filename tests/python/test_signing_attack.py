@@ -26,8 +26,9 @@ EVAL_PY = ["-m", "wakesteer.evaluation.eval"]
 REPLAY_PY = ["-m", "wakesteer.evaluation.replay"]
 ATTACK_MESSAGES = 100_000
 ATTACK_RATE_PER_S = 10000
-# longer than the attack (10 s at its rate): about 30 s on 2 busy cores
-EVAL_ARGS = ["--controller", "mpc-ideal", "--wd", "270", "--burn-in", "60", "--duration", "40000", "--traces"]
+# Longer than the attack (10 s at its rate): a simulated 40 000 s took 30 s on 2 busy cores but 7 s
+# on idle ones, less than the attack; 160 000 s leaves a margin of four there.
+EVAL_ARGS = ["--controller", "mpc-ideal", "--wd", "270", "--burn-in", "60", "--duration", "160000", "--traces"]
 # who listens on which channel in an mpc-ideal evaluation
 RECEIVERS = {
     "sim": ("WAKESTEER_SIM_CTRL", "WAKESTEER_YAW_CMD"),
