@@ -89,6 +89,22 @@ double Direct::best_of_side(int i) const {
   return a < b ? a : b;
 }
 
+void Direct::shrink_side(int id, int s) {
+  double *r = rect(id), *w = r + 3 + n_;
+  w[s] *= kThird;
+  r[0] = diameter(w);
+  r[2] = age_++;
+  resort(id);
+}
+
+double *Direct::new_child(int parent, int s, int side) {
+  const double *r = rect(parent);
+  double *q = rect(n_rects_);
+  std::memcpy(q, r, sizeof(double) * static_cast<size_t>(stride_));
+  q[3 + s] += r[3 + n_ + s] * (2 * side - 1);  // the centre of the lower or the upper third
+  return q;
+}
+
 bool Direct::divide(int id) {
   double *r = rect(id), *c = r + 3, *w = c + n_;
   double wmax = w[0];
@@ -98,15 +114,10 @@ bool Direct::divide(int id) {
   for (int i = 0; i < n_; ++i)
     if (wmax - w[i] <= wmax * kEqualSideTolerance) ++nlongest;
   if (nlongest < n_) {  // trisect the (first) longest side
-    w[imax] *= kThird;
-    r[0] = diameter(w);
-    r[2] = age_++;
-    resort(id);
+    shrink_side(id, imax);
     for (int side = 0; side <= 1; ++side) {
       const int child = n_rects_;
-      double *q = rect(child);
-      std::memcpy(q, r, sizeof(double) * static_cast<size_t>(stride_));
-      q[3 + imax] += w[imax] * (2 * side - 1);
+      double *q = new_child(id, imax, side);
       if (evaluate(q + 3, &q[1])) return true;
       q[2] = age_++;
       insert(child);
@@ -135,15 +146,10 @@ bool Direct::divide(int id) {
   }
   for (int k = 0; k < n_; ++k) {
     const int s = side_order_[k];
-    w[s] *= kThird;
-    r[0] = diameter(w);
-    r[2] = age_++;
-    resort(id);
+    shrink_side(id, s);
     for (int side = 0; side <= 1; ++side) {
       const int child = n_rects_;
-      double *q = rect(child);
-      std::memcpy(q, r, sizeof(double) * static_cast<size_t>(stride_));
-      q[3 + s] += w[s] * (2 * side - 1);
+      double *q = new_child(id, s, side);
       q[1] = side_values_[2 * s + side];
       q[2] = age_++;
       insert(child);

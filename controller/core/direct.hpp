@@ -40,11 +40,13 @@ class Direct {
   void resort(int id);                          // after its key changed
   int first_greater(double d, double f) const;  // position of the first rect with key > (d, f)
   double diameter(const double *w) const;
-  double best_of_side(int i) const;              // the lesser of side i's two samples (negated values)
-  bool evaluate(double *centre, double *value);  // true: the budget is spent, stop
-  bool divide(int id);                           // true: stop
-  bool divide_potentially_optimal();             // true: stop
-  int lower_hull();                              // into hull_, returns its length
+  double best_of_side(int i) const;                // the lesser of side i's two samples (negated values)
+  bool evaluate(double *centre, double *value);    // true: the budget is spent, stop
+  void shrink_side(int id, int s);                 // side s to a third, the rectangle re-sorted
+  double *new_child(int parent, int s, int side);  // parent moved a third along s, in slot n_rects_
+  bool divide(int id);                             // true: stop
+  bool divide_potentially_optimal();               // true: stop
+  int lower_hull();                                // into hull_, returns its length
 
   int n_, budget_, stride_;
   Objective f_ = nullptr;
